@@ -1,0 +1,124 @@
+// Coverage planning figures: split + sweep of the 90x60 m MBZIRC arena for 3 agents (target
+// <= 10 ms), the rasterised covered fraction, and A* around a pole.
+#include <benchmark/benchmark.h>
+#include <octomap/OcTree.h>
+
+#include "magpie/planning/obstacle_map.hpp"
+#include "magpie/planning/region_split.hpp"
+#include "magpie/planning/sweep_planner.hpp"
+
+namespace magpie::planning {
+namespace {
+
+const Polygon2 kArena{{0, 0}, {90, 0}, {90, 60}, {0, 60}};
+
+SweepOptions Sweep() {
+  SweepOptions o;
+  o.altitude_m = 10.0;
+  o.fov_x_rad = 1.2;
+  o.fov_y_rad = 0.9;
+  o.overlap = 0.2;
+  return o;
+}
+
+void BM_PlanArena90x60ThreeAgents(benchmark::State& state) {
+  const std::vector<Eigen::Vector2d> starts{{40, -6}, {45, -6}, {50, -6}};
+  for (auto _ : state) {
+    const RegionSplitResult split = SplitArena(kArena, 3, {});
+    for (int k = 0; k < 3; ++k) {
+      SweepPlan plan = PlanSweep(split.regions[k], starts[k], Sweep());
+      benchmark::DoNotOptimize(plan.waypoints.data());
+    }
+  }
+}
+BENCHMARK(BM_PlanArena90x60ThreeAgents)->Unit(benchmark::kMicrosecond);
+
+void BM_PlanNonConvexArenaThreeAgents(benchmark::State& state) {
+  const Polygon2 l_shape{{0, 0}, {90, 0}, {90, 30}, {50, 30}, {50, 60}, {0, 60}};
+  for (auto _ : state) {
+    const RegionSplitResult split = SplitArena(l_shape, 3, {});
+    for (int k = 0; k < 3; ++k) {
+      SweepPlan plan = PlanSweep(split.regions[k], {45, -6}, Sweep());
+      benchmark::DoNotOptimize(plan.waypoints.data());
+    }
+  }
+}
+BENCHMARK(BM_PlanNonConvexArenaThreeAgents)->Unit(benchmark::kMicrosecond);
+
+void BM_CoveredFraction(benchmark::State& state) {
+  const RegionSplitResult split = SplitArena(kArena, 3, {});
+  const SweepPlan plan = PlanSweep(split.regions[0], {40, -6}, Sweep());
+  const double res = 0.01 * static_cast<double>(state.range(0));
+  double f = 0.0;
+  for (auto _ : state) {
+    f = CoveredFraction(plan, res);
+    benchmark::DoNotOptimize(f);
+  }
+  state.counters["covered_fraction"] = f;
+}
+BENCHMARK(BM_CoveredFraction)->Arg(5)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+void BM_AStarAroundPole(benchmark::State& state) {
+  octomap::OcTree tree(0.1);
+  for (double z = 0.05; z < 12.0; z += 0.1) {
+    for (double x = -0.3; x <= 0.3; x += 0.05) {
+      for (double y = -0.3; y <= 0.3; y += 0.05) {
+        if (x * x + y * y <= 0.09) {
+          tree.updateNode(octomap::point3d(static_cast<float>(45 + x), static_cast<float>(30 + y),
+                                           static_cast<float>(z)),
+                          true);
+        }
+      }
+    }
+  }
+  ObstacleMapOptions o;
+  o.clearance_m = 1.5;
+  o.voxel_size_m = 0.25;
+  o.min_W = Eigen::Vector3d(-10, -20, 1);
+  o.max_W = Eigen::Vector3d(100, 70, 20);
+  const ObstacleMap map(tree, o);
+  int expansions = 0;
+  for (auto _ : state) {
+    const PathResult path = map.FindPath({35, 30, 10}, {55, 30, 10});
+    expansions = path.expansions;
+    benchmark::DoNotOptimize(path.points_W.data());
+  }
+  state.counters["expansions"] = expansions;
+}
+BENCHMARK(BM_AStarAroundPole)->Unit(benchmark::kMillisecond);
+
+// Rasterising the octree into the inflated planning grid (done once at configure time).
+void BM_BuildMapFromOctree(benchmark::State& state) {
+  octomap::OcTree tree(0.1);
+  for (int pole = 0; pole < 5; ++pole) {
+    for (double z = 0.05; z < 12.0; z += 0.1) {
+      for (double x = -0.3; x <= 0.3; x += 0.05) {
+        for (double y = -0.3; y <= 0.3; y += 0.05) {
+          if (x * x + y * y <= 0.09) {
+            tree.updateNode(octomap::point3d(static_cast<float>(15 * pole + 10 + x),
+                                             static_cast<float>(30 + y), static_cast<float>(z)),
+                            true);
+          }
+        }
+      }
+    }
+  }
+  ObstacleMapOptions o;
+  o.clearance_m = 1.5;
+  o.voxel_size_m = 0.25;
+  o.min_W = Eigen::Vector3d(-10, -20, 1);
+  o.max_W = Eigen::Vector3d(100, 70, 20);
+  long blocked = 0;
+  for (auto _ : state) {
+    const ObstacleMap map(tree, o);
+    blocked = map.blocked_voxels();
+    benchmark::DoNotOptimize(blocked);
+  }
+  state.counters["blocked_voxels"] = static_cast<double>(blocked);
+}
+BENCHMARK(BM_BuildMapFromOctree)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace magpie::planning
+
+BENCHMARK_MAIN();
