@@ -80,6 +80,38 @@ struct MulticopterParams {
 
   // Empty if valid, else "field = value, expected ..." for the first bad field.
   std::string Validate() const;
+  // Calls v(name, field) for every field (scenario overrides, docs).
+  template <class V>
+  void VisitFields(V&& v) {
+    v("mass_kg", mass_kg);
+    v("inertia_kgm2", inertia_kgm2);
+    v("drag_coeff_x", drag_coeff_x);
+    v("drag_coeff_y", drag_coeff_y);
+    v("drag_coeff_z", drag_coeff_z);
+    v("roll_pitch_tau_s", roll_pitch_tau_s);
+    v("roll_pitch_gain", roll_pitch_gain);
+    v("yaw_rate_tau_s", yaw_rate_tau_s);
+    v("max_tilt_cmd_rad", max_tilt_cmd_rad);
+    v("max_yaw_rate_radps", max_yaw_rate_radps);
+    v("attitude_natural_freq_radps", attitude_natural_freq_radps);
+    v("attitude_damping", attitude_damping);
+    v("min_thrust_n", min_thrust_n);
+    v("max_thrust_n", max_thrust_n);
+    v("arm_length_m", arm_length_m);
+    v("rotor_max_thrust_n", rotor_max_thrust_n);
+    v("rotor_min_thrust_n", rotor_min_thrust_n);
+    v("rotor_moment_coeff_m", rotor_moment_coeff_m);
+    v("rotor_diameter_m", rotor_diameter_m);
+    v("figure_of_merit", figure_of_merit);
+    v("motor_efficiency", motor_efficiency);
+    v("air_density_kgpm3", air_density_kgpm3);
+    v("contact_height_m", contact_height_m);
+    v("collision_radius_m", collision_radius_m);
+    v("crash_tilt_rad", crash_tilt_rad);
+    v("crash_impact_speed_mps", crash_impact_speed_mps);
+    v("crash_landing_tilt_rad", crash_landing_tilt_rad);
+    v("crash_landing_horizontal_speed_mps", crash_landing_horizontal_speed_mps);
+  }
 };
 
 struct MulticopterState {
