@@ -1,1 +1,1 @@
-magpie_add_subdirectories()
+# bringup/ holds configuration only (container YAML, QoS XML, scenarios); nothing to build.

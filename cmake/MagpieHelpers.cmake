@@ -6,8 +6,13 @@ function(magpie_warnings target)
                                            -Wnon-virtual-dtor -Wno-psabi)
 endfunction()
 
+# Developer switch: -DMAGPIE_ONLY="runtime;perception" configures only the listed component,
+# sim, driver and test folders (by folder name), e.g. to build one part while another is being
+# written. Empty (the default) builds everything.
+set(MAGPIE_ONLY "" CACHE STRING "Only configure these folder names (empty: all)")
+
 # Add every subdirectory of the current source dir that holds a CMakeLists.txt, in
-# alphabetical order, skipping the names given in EXCLUDE.
+# alphabetical order, skipping the names given in EXCLUDE (and those not in MAGPIE_ONLY).
 function(magpie_add_subdirectories)
   cmake_parse_arguments(ARG "" "" "EXCLUDE" ${ARGN})
   file(GLOB children LIST_DIRECTORIES true RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
@@ -16,7 +21,8 @@ function(magpie_add_subdirectories)
   foreach(child ${children})
     if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${child}
        AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt
-       AND NOT child IN_LIST ARG_EXCLUDE)
+       AND NOT child IN_LIST ARG_EXCLUDE
+       AND (NOT MAGPIE_ONLY OR child IN_LIST MAGPIE_ONLY))
       add_subdirectory(${child})
     endif()
   endforeach()
@@ -65,3 +71,16 @@ function(magpie_add_benchmark name)
 endfunction()
 
 include(GoogleTest)
+
+# magpie_add_component_plugin(<name> SOURCES plugin.cpp [LIBS ...])
+# A component plugin: <build>/lib/lib<name>.so, loaded by magpie_container with dlopen. Only the
+# MAGPIE_REGISTER_COMPONENT descriptor is exported (hidden visibility for everything else).
+function(magpie_add_component_plugin name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_library(${name} MODULE ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} magpie_runtime)
+  set_target_properties(${name} PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                           VISIBILITY_INLINES_HIDDEN ON)
+  magpie_warnings(${name})
+  set_property(GLOBAL APPEND PROPERTY MAGPIE_PLUGINS ${name})
+endfunction()

@@ -1,0 +1,193 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  magpie's named QoS profiles and discovery settings, tuned for WiFi between MAVs.
+  Every setting and its reason: docs/qos.md. Components refer to profiles by name only:
+    sensor   best-effort, keep-last 1, volatile       camera, IMU, odometry within a process
+    state    best-effort, keep-last 1 per key,        AgentState over WiFi
+             deadline, lifespan, liveliness lease
+    command  reliable, keep-last 10, volatile,        references, commands
+             heartbeat 100 ms
+    latched  reliable, transient-local, keep-last 1   configuration, mission status
+  Participant profiles (container key participant_profile):
+    magpie_participant            multicast SPDP discovery (default)
+    magpie_participant_unicast    unicast initial peers (networks that drop multicast)
+    magpie_participant_client     Discovery Server client (fast-discovery-server -i 0)
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <!-- Shared memory between processes on one host: the 512 KB default segment makes a
+           1 MB image take ~11 ms and a 9.4 MB one never arrive best-effort; 32 MB holds a
+           2048x1536 RGB frame (9.4 MB) with room for three in flight. -->
+      <transport_descriptor>
+        <transport_id>magpie_shm</transport_id>
+        <type>SHM</type>
+        <segment_size>33554432</segment_size>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>magpie_udp</transport_id>
+        <type>UDPv4</type>
+      </transport_descriptor>
+    </transport_descriptors>
+
+    <participant profile_name="magpie_participant" is_default_profile="true">
+      <rtps>
+        <userTransports>
+          <transport_id>magpie_shm</transport_id>
+          <transport_id>magpie_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <!-- A MAV that is gone is noticed in 4 s, not the 20 s default. -->
+            <leaseDuration><sec>4</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec><nanosec>0</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <participant profile_name="magpie_participant_unicast">
+      <rtps>
+        <userTransports>
+          <transport_id>magpie_shm</transport_id>
+          <transport_id>magpie_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>4</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec><nanosec>0</nanosec></leaseAnnouncement>
+          </discovery_config>
+          <!-- Edit to the other MAVs' addresses (or set FASTDDS_ENVIRONMENT_FILE). -->
+          <initialPeersList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <participant profile_name="magpie_participant_client">
+      <rtps>
+        <userTransports>
+          <transport_id>magpie_shm</transport_id>
+          <transport_id>magpie_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <discoveryProtocol>CLIENT</discoveryProtocol>
+            <discoveryServersList>
+              <!-- fast-discovery-server -i 0 -l <address> -p 11811 -->
+              <RemoteServer prefix="44.53.00.5f.45.50.52.4f.53.49.4d.41">
+                <metatrafficUnicastLocatorList>
+                  <locator><udpv4><address>127.0.0.1</address><port>11811</port></udpv4></locator>
+                </metatrafficUnicastLocatorList>
+              </RemoteServer>
+            </discoveryServersList>
+            <leaseDuration><sec>4</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec><nanosec>0</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- sensor: newest sample only; a lost one is replaced by the next. -->
+    <data_writer profile_name="sensor">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="sensor">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- state: one instance per agent (keyed), newest only; an agent silent for 0.5 s misses its
+         deadline, a sample older than 1 s is dropped (never steer on stale positions), and a
+         writer silent for 2 s is declared not alive. -->
+    <data_writer profile_name="state">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+        <lifespan><duration><sec>1</sec><nanosec>0</nanosec></duration></lifespan>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>2</sec><nanosec>0</nanosec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period>
+        </liveliness>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="state">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+        <lifespan><duration><sec>1</sec><nanosec>0</nanosec></duration></lifespan>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>2</sec><nanosec>0</nanosec></lease_duration>
+        </liveliness>
+      </qos>
+    </data_reader>
+
+    <!-- command: every sample matters; a lost one is repaired within ~100 ms, not 3 s. -->
+    <data_writer profile_name="command">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>10000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+        <nackResponseDelay><sec>0</sec><nanosec>5000000</nanosec></nackResponseDelay>
+      </times>
+    </data_writer>
+    <data_reader profile_name="command">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <times>
+        <heartbeatResponseDelay><sec>0</sec><nanosec>5000000</nanosec></heartbeatResponseDelay>
+      </times>
+    </data_reader>
+
+    <!-- latched: late joiners get the last sample (configuration, mission status). -->
+    <data_writer profile_name="latched">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
+    <data_reader profile_name="latched">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_reader>
+  </profiles>
+</dds>

@@ -1,0 +1,116 @@
+#include "magpie/runtime/context.hpp"
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <regex>
+#include <stdexcept>
+
+#include "magpie/runtime/executor.hpp"
+#include "magpie/runtime/qos.hpp"
+
+namespace magpie::runtime {
+namespace dds = eprosima::fastdds::dds;
+
+Context::Context(const ContextOptions& options, Executor& executor)
+    : options_(options), executor_(executor), log_(options.agent_id + ".runtime", &executor.clock()) {}
+
+std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor& executor,
+                                         std::string* error) {
+  auto fail = [error](const std::string& m) {
+    if (error) *error = m;
+    return nullptr;
+  };
+  if (!LoadQosProfiles(options.qos_file, error)) return nullptr;
+  std::unique_ptr<Context> ctx(new Context(options, executor));
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  dds::DomainParticipantQos pqos;
+  if (factory->get_participant_qos_from_profile(options.participant_profile, pqos) !=
+      ReturnCode_t::RETCODE_OK) {
+    return fail(options.qos_file + ": participant profile '" + options.participant_profile +
+                "' not found");
+  }
+  // The participant's name is what DDS spy tools and ROS 2's graph show.
+  pqos.name(options.agent_id);
+  ctx->participant_ = factory->create_participant(options.domain_id, pqos);
+  if (ctx->participant_ == nullptr) {
+    return fail("cannot create a DDS participant on domain " + std::to_string(options.domain_id));
+  }
+  ctx->publisher_ = ctx->participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
+  ctx->subscriber_ = ctx->participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
+  if (ctx->publisher_ == nullptr || ctx->subscriber_ == nullptr) {
+    return fail("cannot create the DDS publisher/subscriber");
+  }
+  return ctx;
+}
+
+Context::~Context() {
+  if (participant_ == nullptr) return;
+  // Entities of components are gone by now (Component::Cleanup); delete whatever is left
+  // (topics, publisher, subscriber) before the participant.
+  for (auto& [name, entry] : topics_) {
+    if (entry.refs != 0) {
+      log_.Warn() << "topic " << name << " still referenced " << entry.refs << "x at shutdown";
+    }
+  }
+  participant_->delete_contained_entities();
+  dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+Clock& Context::clock() { return executor_.clock(); }
+
+std::string Context::AgentTopic(const std::string& name) const {
+  return "rt/" + options_.agent_id + "/" + name;
+}
+
+std::string Context::SwarmTopic(const std::string& name) { return "rt/swarm/" + name; }
+
+bool Context::IsValidTopicName(const std::string& name) {
+  static const std::regex pattern("rt(/[A-Za-z0-9_]+)+");
+  return std::regex_match(name, pattern);
+}
+
+dds::Topic* Context::AcquireTopic(const std::string& topic_name, dds::TopicDataType* type) {
+  std::unique_ptr<dds::TopicDataType> owned(type);
+  if (!IsValidTopicName(topic_name)) {
+    throw std::runtime_error("invalid topic name '" + topic_name +
+                             "': expected rt/<token>/... with tokens of [A-Za-z0-9_]");
+  }
+  const std::string type_name = owned->getName();
+  auto it = topics_.find(topic_name);
+  if (it != topics_.end()) {
+    if (it->second.topic->get_type_name() != type_name) {
+      throw std::runtime_error("topic " + topic_name + " already has type " +
+                               it->second.topic->get_type_name() + ", not " + type_name);
+    }
+    ++it->second.refs;
+    return it->second.topic;
+  }
+  if (participant_->find_type(type_name).empty()) {
+    dds::TypeSupport support(owned.release());
+    if (support.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error("cannot register type " + type_name);
+    }
+  }
+  dds::Topic* topic = participant_->create_topic(topic_name, type_name, dds::TOPIC_QOS_DEFAULT);
+  if (topic == nullptr) throw std::runtime_error("cannot create topic " + topic_name);
+  topics_[topic_name] = {topic, 1};
+  return topic;
+}
+
+void Context::ReleaseTopic(dds::Topic* topic) {
+  for (auto it = topics_.begin(); it != topics_.end(); ++it) {
+    if (it->second.topic != topic) continue;
+    if (--it->second.refs == 0) {
+      participant_->delete_topic(topic);
+      topics_.erase(it);
+    }
+    return;
+  }
+}
+
+}  // namespace magpie::runtime
