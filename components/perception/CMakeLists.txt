@@ -1,0 +1,14 @@
+# magpie_perception: colour-blob detection, inverse projection, multi-object tracking.
+# Pure library (Eigen, OpenCV, yaml-cpp); no DDS.
+magpie_add_library(magpie_perception
+  SOURCES
+    src/camera_model.cpp
+    src/color_table.cpp
+    src/detector.cpp
+    src/hungarian.cpp
+    src/image_view.cpp
+    src/inverse_projection.cpp
+    src/tracker.cpp
+  PUBLIC_LIBS Eigen3::Eigen ${OpenCV_LIBS}
+  PRIVATE_LIBS yaml-cpp)
+target_include_directories(magpie_perception PUBLIC ${OpenCV_INCLUDE_DIRS})
