@@ -1,0 +1,128 @@
+#include "magpie/runtime/executor.hpp"
+
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "magpie/runtime/component.hpp"
+#include "magpie/runtime/context.hpp"
+#include "magpie_msgs/msg/heartbeat.hpp"
+#include "test_util.hpp"
+
+namespace magpie::runtime {
+namespace {
+
+std::vector<std::string> RunTimers() {
+  SimClock clock;
+  Executor executor(clock);
+  std::vector<std::string> log;
+  auto stamp = [&](const std::string& name) {
+    return [&, name] { log.push_back(name + "@" + std::to_string(clock.NowNs() / 1000000)); };
+  };
+  executor.AddTimer(SToNs(0.10), stamp("a"));
+  executor.AddTimer(SToNs(0.25), stamp("b"));
+  executor.AddTimer(SToNs(0.10), stamp("c"));  // same period as a, created later: fires after a
+  executor.SpinLockstep(clock, SToNs(0.5));
+  EXPECT_EQ(clock.NowNs(), SToNs(0.5));
+  return log;
+}
+
+TEST(Executor, LockstepFiresTimersInDeadlineThenCreationOrder) {
+  const std::vector<std::string> expected = {"a@100", "c@100", "a@200", "c@200", "b@250",
+                                             "a@300", "c@300", "a@400", "c@400", "a@500",
+                                             "b@500", "c@500"};
+  EXPECT_EQ(RunTimers(), expected);
+}
+
+TEST(Executor, LockstepIsDeterministic) { EXPECT_EQ(RunTimers(), RunTimers()); }
+
+TEST(Executor, LockstepStopsWhenNoTimerIsLeftOrStopHolds) {
+  SimClock clock;
+  Executor executor(clock);
+  int fired = 0;
+  executor.AddTimer(SToNs(1.0), [&] { ++fired; });
+  executor.SpinLockstep(clock, SToNs(100.0), [&] { return fired == 3; });
+  EXPECT_EQ(fired, 3);
+  EXPECT_EQ(clock.NowNs(), SToNs(3.0));
+
+  SimClock clock2;
+  Executor empty(clock2);
+  EXPECT_EQ(empty.SpinLockstep(clock2, SToNs(10.0)), 1u);  // one pass, then nothing to wait for
+  EXPECT_EQ(clock2.NowNs(), 0);
+}
+
+TEST(Executor, CancelledTimerNeverFiresAgain) {
+  SimClock clock;
+  Executor executor(clock);
+  int fired = 0;
+  auto t = executor.AddTimer(SToNs(0.1), [&] { ++fired; });
+  executor.AddTimer(SToNs(0.25), [&] { executor.RemoveTimer(t); });
+  executor.AddTimer(SToNs(1.0), [] {});
+  executor.SpinLockstep(clock, SToNs(1.0));
+  EXPECT_EQ(fired, 2);
+}
+
+TEST(SimClock, NeverGoesBackwards) {
+  SimClock clock(SToNs(5.0));
+  EXPECT_TRUE(clock.Set(SToNs(6.0)));
+  EXPECT_FALSE(clock.Set(SToNs(5.5)));
+  EXPECT_EQ(clock.NowNs(), SToNs(6.0));
+}
+
+// A chain timer -> topic A -> callback -> topic B -> callback must complete within one simulated
+// instant, before the clock moves on.
+class Relay : public Component {
+ public:
+  std::vector<int64_t> a_stamps, b_stamps;
+
+ protected:
+  CallbackReturn OnConfigure() override {
+    pub_a_ = CreatePublisher<magpie_msgs::msg::Heartbeat>(AgentTopic("a"), "command");
+    pub_b_ = CreatePublisher<magpie_msgs::msg::Heartbeat>(AgentTopic("b"), "command");
+    sub_a_ = CreateSubscription<magpie_msgs::msg::Heartbeat>(
+        AgentTopic("a"), "command", [this](const magpie_msgs::msg::Heartbeat& m) {
+          a_stamps.push_back(NowNs());
+          pub_b_->Publish(m);
+        });
+    sub_b_ = CreateSubscription<magpie_msgs::msg::Heartbeat>(
+        AgentTopic("b"), "command",
+        [this](const magpie_msgs::msg::Heartbeat&) { b_stamps.push_back(NowNs()); });
+    timer_ = CreateTimer(0.01, [this] {
+      magpie_msgs::msg::Heartbeat m;
+      m.count(++count_);
+      pub_a_->Publish(m);
+    });
+    return CallbackReturn::kSuccess;
+  }
+
+ private:
+  std::shared_ptr<Publisher<magpie_msgs::msg::Heartbeat>> pub_a_, pub_b_;
+  std::shared_ptr<Subscription<magpie_msgs::msg::Heartbeat>> sub_a_, sub_b_;
+  std::shared_ptr<Timer> timer_;
+  uint64_t count_ = 0;
+};
+
+TEST(Executor, LockstepRunsPublishChainsWithinTheSameInstant) {
+  SimClock clock;
+  Executor executor(clock);
+  std::string error;
+  auto ctx = Context::Create({"mav1", testing::UniqueDomain(1), testing::QosFile()}, executor,
+                             &error);
+  ASSERT_TRUE(ctx) << error;
+  Relay relay;
+  relay.Bind(*ctx, "relay");
+  ASSERT_TRUE(relay.Configure(&error)) << error;
+  ASSERT_TRUE(relay.Activate(&error)) << error;
+  executor.SpinLockstep(clock, SToNs(1.0));
+  ASSERT_EQ(relay.a_stamps.size(), 100u);
+  ASSERT_EQ(relay.b_stamps.size(), 100u);
+  for (size_t i = 0; i < 100; ++i) {
+    EXPECT_EQ(relay.a_stamps[i], SToNs(0.01) * static_cast<int64_t>(i + 1));
+    EXPECT_EQ(relay.b_stamps[i], relay.a_stamps[i]);
+  }
+  relay.Shutdown();
+}
+
+}  // namespace
+}  // namespace magpie::runtime
