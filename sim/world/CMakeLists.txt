@@ -3,7 +3,15 @@
 magpie_add_library(magpie_sim_world
   SOURCES
     src/battery.cpp
+    src/geometry2d.cpp
+    src/gripper.cpp
     src/multicopter.cpp
+    src/objects.cpp
+    src/obstacles.cpp
+    src/scenario.cpp
     src/sensors.cpp
     src/wind.cpp
-  PUBLIC_LIBS magpie_common Eigen3::Eigen)
+    src/world.cpp
+  PUBLIC_LIBS magpie_common Eigen3::Eigen
+  PRIVATE_LIBS yaml-cpp ${OCTOMAP_LIBRARIES})
+target_include_directories(magpie_sim_world SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

@@ -1,0 +1,40 @@
+# MBZIRC 2017 Challenge 3: three MAVs search a 90 x 60 m arena for ferrous discs and drop them
+# into a box. Every key is documented in docs/scenarios.md.
+name: mbzirc2017
+seed: 1                       # RNG seed; --seed overrides
+time_limit_s: 1200            # 20 minutes, as in the competition
+physics_rate_hz: 400
+geodetic_origin: {latitude_deg: 24.4175, longitude_deg: 54.4390, altitude_m: 5.0}  # Abu Dhabi
+arena:
+  boundary: [[0, 0], [90, 0], [90, 60], [0, 60]]   # ENU metres, counter-clockwise
+  regions:                                          # one convex region per agent
+    - [[0, 0], [30, 0], [30, 60], [0, 60]]
+    - [[30, 0], [60, 0], [60, 60], [30, 60]]
+    - [[60, 0], [90, 0], [90, 60], [60, 60]]
+drop_zone: {center: [45, -4], size: [3, 3], height_m: 0.5}
+agents:                                             # on the ground at the start zone
+  - {id: mav1, start: [39, -6, 0], start_yaw_rad: 1.5708}
+  - {id: mav2, start: [45, -8, 0], start_yaw_rad: 1.5708}
+  - {id: mav3, start: [51, -6, 0], start_yaw_rad: 1.5708}
+objects:
+  - {kind: static, color: red, diameter_m: 0.2, position: [12.0, 30.5]}
+  - {kind: static, color: green, diameter_m: 0.2, position: [47.5, 12.0]}
+  - {kind: static, color: blue, diameter_m: 0.2, position: [78.0, 48.0]}
+  - {kind: static, color: red, diameter_m: 0.2, position: [65.0, 8.5]}
+  - {random: {count: 8, kind: static, colors: [red, green, blue], diameter_m: 0.2,
+              min_separation_m: 3.0, margin_m: 2.0}}
+  - {kind: moving, color: yellow, diameter_m: 0.2, position: [60, 20], speed_mps: 0.28}
+  - {kind: moving, color: yellow, diameter_m: 0.2, position: [25, 40], speed_mps: 0.28,
+     heading_rad: 3.1}
+  - {kind: moving, color: yellow, diameter_m: 0.2, position: [45, 50], speed_mps: 0.28,
+     heading_rad: -1.5}
+moving_objects: {turn_rate_std_radps: 0.2, turn_rate_tau_s: 5.0, boundary_margin_m: 2.0}
+obstacles:                                          # surveyed; exported as an OctoMap
+  - {cylinder: {center: [30, 30], radius_m: 0.15, height_m: 6.0}}   # light poles
+  - {cylinder: {center: [60, 30], radius_m: 0.15, height_m: 6.0}}
+  - {cylinder: {center: [45, 58], radius_m: 0.15, height_m: 6.0}}
+  - {box: {center: [88.5, 30, 2.0], size: [1.0, 8.0, 4.0]}}         # a camera tower
+octomap_resolution_m: 0.2
+environment:
+  wind: {mean_mps: [2.0, 0.0, 0.0], gust_std_mps: 0.5, gust_tau_s: 3.0}
+gripper: {paint_failure_probability: 0.2}           # the paint layer defeated the EPM at times
