@@ -1,0 +1,178 @@
+// The decentralized mission finite state machine (paper Sec. "Decentralized Finite State
+// Machine"): after take-off an agent alternates between exploring its region and greedily picking
+// up and delivering objects; it lands when the battery is low and it is not delivering, and at the
+// end (sweep done, no known objects). Pure logic: the caller feeds MissionInputs each tick (any
+// rate, stamps from the Clock) and publishes the MissionOutput; no DDS, no wall clock, no
+// randomness, so the same inputs always give the same outputs.
+//
+// States, exits and timeouts: see docs/mission.md (table) and the comments in mission_logic.cpp.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "magpie/mission/claims.hpp"
+#include "magpie/mission/object_memory.hpp"
+#include "magpie/mission/servoing.hpp"
+#include "magpie/mission/types.hpp"
+#include "magpie/planning/obstacle_map.hpp"
+#include "magpie/planning/sweep_planner.hpp"
+
+namespace magpie::mission {
+
+// Per-state timeouts, seconds, each (0, 1e5]. Idle and Landed wait for an operator: no timeout.
+struct MissionTimeouts {
+  double takeoff_s = 30.0;
+  double explore_s = 1500.0;  // the whole sweep (time spent in Explore, cumulative)
+  double servo_s = 40.0;
+  double grasp_s = 20.0;
+  double verify_s = 8.0;
+  double deliver_s = 120.0;
+  double release_s = 6.0;
+  double recover_s = 20.0;
+  double land_s = 90.0;
+};
+
+struct MissionOptions {
+  std::string agent_id = "mav1";        // as in AgentState; tie-break of claims, non-empty
+  double takeoff_altitude_m = 10.0;     // body z after take-off and for recover, (0.5, 200] m
+  double transit_altitude_m = 10.0;     // body z for delivery transit, (0.5, 200] m
+  double climb_speed_mps = 1.0;         // take-off / recover / verify climb, (0, 5] m/s
+  double cruise_speed_mps = 3.0;        // sweep and transit speed, (0, 15] m/s
+  double cruise_accel_mps2 = 1.0;       // slows down before waypoints, (0, 10] m/s^2
+  double lookahead_m = 3.0;             // carrot distance along the path, (0, 50] m
+  double waypoint_tolerance_m = 0.5;    // waypoint / altitude reached, (0, 10] m
+  double ground_z_m = 0.0;              // ground height (body z when landed), [-1e4, 1e4] m
+  double land_speed_mps = 0.5;          // (0, 3] m/s
+  double landed_height_m = 0.2;         // landed when body z - ground_z below this, (0, 2] m
+  double battery_low_v = 21.0;          // land below this unless delivering, [0, 100] V
+  double battery_critical_v = 19.8;     // land below this even when delivering, [0, low] V
+  double odometry_timeout_s = 0.5;      // vehicle state older than this: land, (0, 10] s
+  double track_timeout_s = 1.0;         // target track older than this: object lost, (0, 10] s
+  int min_hall_contacts = 2;            // Hall sensors (of 4) needed for contact, [1, 4]
+  double contact_loss_grace_s = 0.3;    // contact may drop out this long, [0, 5] s
+  double contact_wait_s = 1.5;          // at the bottom of the descent without contact, [0, 20] s
+  double verify_height_m = 1.5;         // climb this far with the object, [0.2, 20] m
+  double verify_hold_s = 0.5;           // contact held at the verify height, [0, 10] s
+  Eigen::Vector3d drop_box_W = Eigen::Vector3d(45.0, -4.0, 0.0);  // box centre, top z, ENU m
+  double drop_height_m = 2.0;           // gripper height above the box to release, [0.3, 20] m
+  double drop_tolerance_m = 0.5;        // release point reached, (0, 5] m
+  double drop_exclusion_radius_m = 3.0; // tracks this close to the box are delivered objects,
+                                        // [0, 50] m (horizontal)
+  double carried_ignore_radius_m = 1.0; // while carrying, tracks this close are ours, [0, 10] m
+  double release_wait_s = 1.0;          // after an off pulse before checking, (0, 10] s
+  int release_retries = 2;              // extra off pulses, [0, 10]
+  int transition_log_size = 32;         // transitions kept in MissionStatus, [1, 1000]
+  MissionTimeouts timeouts;
+  ServoOptions servo;
+  ClaimOptions claims;
+  ObjectMemoryOptions memory;           // memory.max_failures: blacklist after N failed attempts
+
+  std::string Validate() const;
+  bool IsValid() const { return Validate().empty(); }
+};
+
+class MissionLogic {
+ public:
+  // nullptr and *error set when the options are invalid or the sweep plan is not ok. `map` may be
+  // null (no obstacles); it must outlive the logic.
+  static std::unique_ptr<MissionLogic> Create(const MissionOptions& options,
+                                              planning::SweepPlan sweep,
+                                              const planning::ObstacleMap* map,
+                                              std::string* error);
+
+  // One step. Stamps must not go backwards (such a tick is rejected and the last output repeated).
+  MissionOutput Tick(const MissionInputs& in);
+
+  Mode mode() const { return mode_; }
+  const planning::SweepProgress& progress() const { return progress_; }
+  const ObjectMemory& memory() const { return memory_; }
+  const MissionStatus& status() const { return status_; }
+  const MissionOptions& options() const { return options_; }
+
+ private:
+  MissionLogic(const MissionOptions& options, planning::SweepPlan sweep,
+               const planning::ObstacleMap* map);
+
+  void ReadInputs(const MissionInputs& in);
+  void HandleCommand(Command command);
+  void Step(const MissionInputs& in);
+  void Enter(Mode to, const std::string& reason);
+  MissionOutput Output(const MissionInputs& in);
+
+  // State steps (each may call Enter once).
+  void StepTakeOff();
+  void StepExplore(const MissionInputs& in);
+  void StepServo(const MissionInputs& in);
+  void StepGrasp(const MissionInputs& in);
+  void StepVerify();
+  void StepDeliver();
+  void StepRelease();
+  void StepRecover(const MissionInputs& in);
+  void StepLand();
+
+  double Elapsed() const;   // s in the current mode
+  double Timeout(Mode m) const;
+  bool Contact() const { return gripper_.hall_contacts >= options_.min_hall_contacts; }
+  bool ContactLostTooLong();
+  bool Reached(const Eigen::Vector3d& p) const;
+  Eigen::Vector3d GripperNow() const;
+  int SelectCandidate(const MissionInputs& in);
+  bool PeerBeatsObject(const MissionInputs& in, const TrackedObject& t) const;
+  void FailTarget();  // counts a failed attempt on the target (may blacklist it)
+  void Pulse(MagnetCommand magnet);
+  std::vector<Eigen::Vector3d> Transit(const Eigen::Vector3d& from, const Eigen::Vector3d& to);
+  bool ExploreTarget(Eigen::Vector3d* target, double* yaw) const;
+  void AdvanceExplore();
+  PositionReference Carrot(const Eigen::Vector3d& from, const Eigen::Vector3d& to,
+                           double yaw) const;
+  PositionReference Hold(const Eigen::Vector3d& p, double yaw) const;
+
+  MissionOptions options_;
+  planning::SweepPlan sweep_;
+  const planning::ObstacleMap* map_;
+
+  Mode mode_ = Mode::kIdle;
+  int64_t now_ns_ = 0;
+  int64_t mode_since_ns_ = 0;
+  bool have_tick_ = false;
+  double dt_s_ = 0.0;
+  double explore_time_s_ = 0.0;
+  MissionOutput last_output_;
+
+  bool have_vehicle_ = false;
+  bool vehicle_fresh_ = false;
+  VehicleState vehicle_;
+  GripperState gripper_;
+  bool battery_low_ = false;
+  bool battery_critical_ = false;
+  double battery_v_ = 0.0;
+
+  MissionStatus status_;
+  ObjectMemory memory_;
+  planning::SweepProgress progress_;
+
+  // Path following (explore detours, delivery).
+  std::vector<Eigen::Vector3d> route_;
+  size_t route_index_ = 0;
+  Eigen::Vector3d segment_start_ = Eigen::Vector3d::Zero();
+  int revisit_id_ = -1;
+
+  // Target object and claim.
+  int target_id_ = -1;
+  Claim claim_;
+  double yaw_hold_ = 0.0;
+  int64_t centred_since_ns_ = -1;
+  double z_ref_G_ = 0.0;
+  int64_t last_pulse_ns_ = 0;
+  int64_t bottom_since_ns_ = -1;
+  int64_t contact_lost_since_ns_ = -1;
+  int64_t hold_since_ns_ = -1;
+  int release_attempts_ = 0;
+  Eigen::Vector3d hold_W_ = Eigen::Vector3d::Zero();  // take-off / verify / release / land point
+  double z_ramp_ = 0.0;                                // take-off / recover / land ramp, body z
+  GripperCommand gripper_cmd_;
+};
+
+}  // namespace magpie::mission

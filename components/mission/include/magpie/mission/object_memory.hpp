@@ -1,0 +1,57 @@
+// What an agent remembers about the objects it has seen, in world coordinates: the latest track of
+// each, grasp failures and the blacklist. Tracks are associated to remembered objects by track id
+// first, then by colour within match_radius_m (a new track of the same object, e.g. after it left
+// the view, keeps its failure count and blacklisting).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "magpie/mission/types.hpp"
+
+namespace magpie::mission {
+
+struct ObjectMemoryOptions {
+  double match_radius_m = 1.0;   // re-association radius (same colour), (0, 20] m
+  double forget_after_s = 120.0; // forget objects not seen this long (not blacklisted), (0, 1e4] s
+  int max_failures = 3;          // blacklist an object after this many failed attempts, [1, 100]
+
+  std::string Validate() const;
+  bool IsValid() const { return Validate().empty(); }
+};
+
+struct KnownObject {
+  int id = 0;                // local id, never reused
+  TrackedObject last;        // latest estimate (its stamp is when it was last seen)
+  int failures = 0;
+  bool blacklisted = false;
+  int64_t yielded_until_ns = 0;  // given up to a peer's better claim until then
+};
+
+class ObjectMemory {
+ public:
+  explicit ObjectMemory(const ObjectMemoryOptions& options = ObjectMemoryOptions())
+      : options_(options) {}
+
+  // Associates the tracks (already filtered for validity by the caller) and forgets stale objects.
+  void Update(const std::vector<TrackedObject>& tracks, int64_t now_ns);
+
+  KnownObject* Find(int id);
+  const KnownObject* Find(int id) const;
+  // True when the object was seen within max_age_s of now; *track gets its latest estimate.
+  bool Fresh(int id, int64_t now_ns, double max_age_s, TrackedObject* track = nullptr) const;
+  // Counts a failed attempt; returns true when this blacklists the object.
+  bool RecordFailure(int id);
+  void Remove(int id);  // delivered (or vanished)
+
+  const std::vector<KnownObject>& objects() const { return objects_; }
+  int CountActive() const;  // not blacklisted
+  int CountBlacklisted() const;
+
+ private:
+  ObjectMemoryOptions options_;
+  std::vector<KnownObject> objects_;
+  int next_id_ = 1;
+};
+
+}  // namespace magpie::mission

@@ -1,0 +1,141 @@
+// Inputs and outputs of the mission logic (pure data, no DDS). World frame ENU, metres, seconds
+// as int64 nanosecond stamps; body frame FLU.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace magpie::mission {
+
+enum class Mode : uint8_t {
+  kIdle = 0,     // on the ground, waiting for a start command
+  kTakeOff,      // climbing to the sweep altitude
+  kExplore,      // flying the coverage sweep (resumes where it broke off)
+  kServo,        // approaching an object inside the view cone, centring in the ball above it
+  kGrasp,        // magnet on, descending onto the object using the current track
+  kVerifyGrasp,  // climbing with the object, Hall sensors must keep reporting contact
+  kDeliver,      // transit to the drop box with the object
+  kRelease,      // magnet off above the drop box
+  kRecover,      // after an aborted/failed grasp: magnet off, climb back to the sweep altitude
+  kLand,         // descending to the ground
+  kLanded,       // on the ground after the mission (start again with a start command)
+};
+const char* ModeName(Mode mode);
+
+// The own vehicle's state estimate (e.g. from state_estimation's Odometry).
+struct VehicleState {
+  int64_t stamp_ns = 0;
+  Eigen::Vector3d p_WB = Eigen::Vector3d::Zero();    // m, ENU
+  Eigen::Vector3d v_WB_W = Eigen::Vector3d::Zero();  // m/s, ENU
+  double yaw_rad = 0.0;                              // heading, ENU (0 = east, CCW)
+};
+
+// One tracked object (from object_tracking's ObjectTracks; ids are per agent).
+struct TrackedObject {
+  uint32_t track_id = 0;
+  int64_t stamp_ns = 0;                              // time of the estimate
+  Eigen::Vector3d p_WO = Eigen::Vector3d::Zero();    // m, ENU (z = the object's top surface)
+  Eigen::Vector3d v_WO_W = Eigen::Vector3d::Zero();  // m/s, ENU
+  std::string color;                                 // e.g. "red"
+};
+
+struct GripperState {
+  int64_t stamp_ns = 0;
+  int hall_contacts = 0;   // Hall sensors (of 4) whose flux change indicates ferrous contact
+  bool magnet_on = false;  // EPM state as last switched
+};
+
+struct BatteryState {
+  int64_t stamp_ns = 0;
+  double voltage_v = 0.0;
+};
+
+// The object an agent announces in its AgentState. Track ids are per agent, so the object is
+// named by world position and colour.
+struct Claim {
+  bool active = false;
+  Eigen::Vector3d p_WO = Eigen::Vector3d::Zero();  // m, ENU
+  std::string color;
+  double priority = 0.0;  // lower is better: horizontal distance agent-object at claim time, m
+  bool carrying = false;  // the agent holds the object (beats every other claim)
+};
+
+// Another agent's AgentState, as far as the mission needs it.
+struct PeerState {
+  std::string agent_id;
+  int64_t stamp_ns = 0;
+  Eigen::Vector3d p_WB = Eigen::Vector3d::Zero();
+  Claim claim;
+};
+
+enum class Command : uint8_t {
+  kNone = 0,
+  kStart,  // take off and run the mission; a no-op while flying
+  kLand,   // land now (overrides delivering); a no-op while landing or on the ground
+};
+
+struct MissionInputs {
+  int64_t stamp_ns = 0;  // now (the Clock's time)
+  bool has_vehicle = false;
+  VehicleState vehicle;
+  std::vector<TrackedObject> tracks;  // the latest ObjectTracks (all tracks currently alive)
+  bool has_gripper = false;
+  GripperState gripper;
+  bool has_battery = false;
+  BatteryState battery;
+  std::vector<PeerState> peers;  // latest AgentState of each other agent
+  Command command = Command::kNone;
+};
+
+struct PositionReference {
+  bool valid = false;  // false: send nothing (on the ground)
+  int64_t stamp_ns = 0;
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // m, ENU, body (B) position reference
+  Eigen::Vector3d v_W = Eigen::Vector3d::Zero();  // m/s, ENU, feed-forward velocity
+  double yaw_rad = 0.0;
+};
+
+enum class MagnetCommand : uint8_t { kOff = 0, kOn };
+
+struct GripperCommand {
+  MagnetCommand magnet = MagnetCommand::kOff;
+  // Increments each time a (re)magnetisation or demagnetisation pulse is requested; the gripper
+  // component fires one EPM pulse in the `magnet` direction per new value.
+  uint32_t pulse_seq = 0;
+};
+
+struct Transition {
+  Mode from = Mode::kIdle;
+  Mode to = Mode::kIdle;
+  std::string reason;
+  int64_t stamp_ns = 0;
+};
+
+struct MissionStatus {
+  Mode mode = Mode::kIdle;
+  int64_t mode_since_ns = 0;
+  size_t sweep_next_index = 0;  // SweepProgress
+  size_t sweep_waypoints = 0;
+  int objects_known = 0;        // remembered, not delivered, not blacklisted
+  int objects_delivered = 0;
+  int objects_blacklisted = 0;
+  int grasp_failures = 0;       // aborted or failed grasps (all objects)
+  int yields = 0;               // objects given up to a better claim
+  int ignored_commands = 0;     // idempotent no-ops (e.g. start while flying)
+  int rejected_inputs = 0;      // non-finite or out-of-range inputs dropped
+  int64_t transitions_total = 0;
+  std::vector<Transition> recent_transitions;  // oldest first, at most transition_log_size
+};
+
+struct MissionOutput {
+  Mode mode = Mode::kIdle;
+  PositionReference reference;
+  GripperCommand gripper;
+  Claim claim;           // announce in AgentState (claim.active false: none)
+  bool transitioned = false;  // a transition happened this tick
+  MissionStatus status;
+};
+
+}  // namespace magpie::mission

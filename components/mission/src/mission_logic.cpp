@@ -1,0 +1,891 @@
+#include "magpie/mission/mission_logic.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace magpie::mission {
+namespace {
+
+constexpr double kNsPerS = 1e9;
+
+int64_t ToNs(double s) { return static_cast<int64_t>(std::llround(s * kNsPerS)); }
+
+bool InFlight(Mode m) { return m != Mode::kIdle && m != Mode::kLanded; }
+
+// Holding (or about to hold) an object: battery-low landing waits until it is released.
+bool Delivering(Mode m) {
+  return m == Mode::kVerifyGrasp || m == Mode::kDeliver || m == Mode::kRelease;
+}
+
+std::string Fmt(double v, int precision = 2) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(precision);
+  s << v;
+  return s.str();
+}
+
+std::string Describe(const TrackedObject& t) {
+  return t.color + " object at (" + Fmt(t.p_WO.x(), 1) + ", " + Fmt(t.p_WO.y(), 1) + ")";
+}
+
+}  // namespace
+
+const char* ModeName(Mode mode) {
+  switch (mode) {
+    case Mode::kIdle: return "idle";
+    case Mode::kTakeOff: return "take_off";
+    case Mode::kExplore: return "explore";
+    case Mode::kServo: return "servo";
+    case Mode::kGrasp: return "grasp";
+    case Mode::kVerifyGrasp: return "verify_grasp";
+    case Mode::kDeliver: return "deliver";
+    case Mode::kRelease: return "release";
+    case Mode::kRecover: return "recover";
+    case Mode::kLand: return "land";
+    case Mode::kLanded: return "landed";
+  }
+  return "unknown";
+}
+
+std::string MissionOptions::Validate() const {
+  std::ostringstream err;
+  auto bad = [&err](const std::string& name, double v, const std::string& range) {
+    err << name << " = " << v << ", expected " << range;
+  };
+  auto in = [](double v, double lo, double hi) { return v >= lo && v <= hi; };
+  auto open_lo = [](double v, double lo, double hi) { return v > lo && v <= hi; };
+  if (agent_id.empty()) {
+    err << "agent_id is empty, expected a non-empty agent name";
+  } else if (!open_lo(takeoff_altitude_m, 0.5, 200.0)) {
+    bad("takeoff_altitude_m", takeoff_altitude_m, "(0.5, 200] m");
+  } else if (!open_lo(transit_altitude_m, 0.5, 200.0)) {
+    bad("transit_altitude_m", transit_altitude_m, "(0.5, 200] m");
+  } else if (!open_lo(climb_speed_mps, 0.0, 5.0)) {
+    bad("climb_speed_mps", climb_speed_mps, "(0, 5] m/s");
+  } else if (!open_lo(cruise_speed_mps, 0.0, 15.0)) {
+    bad("cruise_speed_mps", cruise_speed_mps, "(0, 15] m/s");
+  } else if (!open_lo(cruise_accel_mps2, 0.0, 10.0)) {
+    bad("cruise_accel_mps2", cruise_accel_mps2, "(0, 10] m/s^2");
+  } else if (!open_lo(lookahead_m, 0.0, 50.0)) {
+    bad("lookahead_m", lookahead_m, "(0, 50] m");
+  } else if (!open_lo(waypoint_tolerance_m, 0.0, 10.0)) {
+    bad("waypoint_tolerance_m", waypoint_tolerance_m, "(0, 10] m");
+  } else if (!in(ground_z_m, -1e4, 1e4)) {
+    bad("ground_z_m", ground_z_m, "[-1e4, 1e4] m");
+  } else if (!open_lo(land_speed_mps, 0.0, 3.0)) {
+    bad("land_speed_mps", land_speed_mps, "(0, 3] m/s");
+  } else if (!open_lo(landed_height_m, 0.0, 2.0)) {
+    bad("landed_height_m", landed_height_m, "(0, 2] m");
+  } else if (!in(battery_low_v, 0.0, 100.0)) {
+    bad("battery_low_v", battery_low_v, "[0, 100] V");
+  } else if (!in(battery_critical_v, 0.0, battery_low_v)) {
+    bad("battery_critical_v", battery_critical_v, "[0, battery_low_v] V");
+  } else if (!open_lo(odometry_timeout_s, 0.0, 10.0)) {
+    bad("odometry_timeout_s", odometry_timeout_s, "(0, 10] s");
+  } else if (!open_lo(track_timeout_s, 0.0, 10.0)) {
+    bad("track_timeout_s", track_timeout_s, "(0, 10] s");
+  } else if (min_hall_contacts < 1 || min_hall_contacts > 4) {
+    bad("min_hall_contacts", min_hall_contacts, "[1, 4]");
+  } else if (!in(contact_loss_grace_s, 0.0, 5.0)) {
+    bad("contact_loss_grace_s", contact_loss_grace_s, "[0, 5] s");
+  } else if (!in(contact_wait_s, 0.0, 20.0)) {
+    bad("contact_wait_s", contact_wait_s, "[0, 20] s");
+  } else if (!in(verify_height_m, 0.2, 20.0)) {
+    bad("verify_height_m", verify_height_m, "[0.2, 20] m");
+  } else if (!in(verify_hold_s, 0.0, 10.0)) {
+    bad("verify_hold_s", verify_hold_s, "[0, 10] s");
+  } else if (!drop_box_W.allFinite()) {
+    err << "drop_box_W is not finite, expected ENU metres";
+  } else if (!in(drop_height_m, 0.3, 20.0)) {
+    bad("drop_height_m", drop_height_m, "[0.3, 20] m");
+  } else if (!open_lo(drop_tolerance_m, 0.0, 5.0)) {
+    bad("drop_tolerance_m", drop_tolerance_m, "(0, 5] m");
+  } else if (!in(drop_exclusion_radius_m, 0.0, 50.0)) {
+    bad("drop_exclusion_radius_m", drop_exclusion_radius_m, "[0, 50] m");
+  } else if (!in(carried_ignore_radius_m, 0.0, 10.0)) {
+    bad("carried_ignore_radius_m", carried_ignore_radius_m, "[0, 10] m");
+  } else if (!open_lo(release_wait_s, 0.0, 10.0)) {
+    bad("release_wait_s", release_wait_s, "(0, 10] s");
+  } else if (release_retries < 0 || release_retries > 10) {
+    bad("release_retries", release_retries, "[0, 10]");
+  } else if (transition_log_size < 1 || transition_log_size > 1000) {
+    bad("transition_log_size", transition_log_size, "[1, 1000]");
+  } else {
+    const std::pair<const char*, double> entries[] = {
+        {"timeouts.takeoff_s", timeouts.takeoff_s}, {"timeouts.explore_s", timeouts.explore_s},
+        {"timeouts.servo_s", timeouts.servo_s},     {"timeouts.grasp_s", timeouts.grasp_s},
+        {"timeouts.verify_s", timeouts.verify_s},   {"timeouts.deliver_s", timeouts.deliver_s},
+        {"timeouts.release_s", timeouts.release_s}, {"timeouts.recover_s", timeouts.recover_s},
+        {"timeouts.land_s", timeouts.land_s}};
+    for (const auto& [name, v] : entries) {
+      if (!open_lo(v, 0.0, 1e5)) {
+        bad(name, v, "(0, 1e5] s");
+        return err.str();
+      }
+    }
+    std::string sub = servo.Validate();
+    if (!sub.empty()) return "servo." + sub;
+    sub = claims.Validate();
+    if (!sub.empty()) return "claims." + sub;
+    sub = memory.Validate();
+    if (!sub.empty()) return "memory." + sub;
+  }
+  return err.str();
+}
+
+std::unique_ptr<MissionLogic> MissionLogic::Create(const MissionOptions& options,
+                                                   planning::SweepPlan sweep,
+                                                   const planning::ObstacleMap* map,
+                                                   std::string* error) {
+  std::string why = options.Validate();
+  if (why.empty() && !sweep.ok) why = "sweep plan: " + (sweep.error.empty() ? "not ok" : sweep.error);
+  if (!why.empty()) {
+    if (error) *error = why;
+    return nullptr;
+  }
+  return std::unique_ptr<MissionLogic>(new MissionLogic(options, std::move(sweep), map));
+}
+
+MissionLogic::MissionLogic(const MissionOptions& options, planning::SweepPlan sweep,
+                           const planning::ObstacleMap* map)
+    : options_(options), sweep_(std::move(sweep)), map_(map), memory_(options.memory) {
+  status_.sweep_waypoints = sweep_.waypoints.size();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Inputs
+
+void MissionLogic::ReadInputs(const MissionInputs& in) {
+  if (in.has_vehicle) {
+    const VehicleState& v = in.vehicle;
+    if (v.p_WB.allFinite() && v.v_WB_W.allFinite() && std::isfinite(v.yaw_rad)) {
+      vehicle_ = v;
+      have_vehicle_ = true;
+    } else {
+      ++status_.rejected_inputs;
+    }
+  }
+  vehicle_fresh_ = have_vehicle_ && now_ns_ - vehicle_.stamp_ns <= ToNs(options_.odometry_timeout_s);
+  if (in.has_gripper) {
+    if (in.gripper.hall_contacts >= 0 && in.gripper.hall_contacts <= 4) {
+      gripper_ = in.gripper;
+    } else {
+      ++status_.rejected_inputs;
+    }
+  }
+  if (in.has_battery) {
+    if (std::isfinite(in.battery.voltage_v) && in.battery.voltage_v >= 0.0) {
+      battery_v_ = in.battery.voltage_v;
+      battery_low_ = battery_v_ < options_.battery_low_v;
+      battery_critical_ = battery_v_ < options_.battery_critical_v;
+    } else {
+      ++status_.rejected_inputs;
+    }
+  }
+  const bool carrying = Delivering(mode_);
+  std::vector<TrackedObject> tracks;
+  tracks.reserve(in.tracks.size());
+  for (const auto& t : in.tracks) {
+    if (!t.p_WO.allFinite() || !t.v_WO_W.allFinite() || t.stamp_ns > now_ns_ + ToNs(1.0)) {
+      ++status_.rejected_inputs;
+      continue;
+    }
+    // Objects already in the drop box.
+    if ((t.p_WO.head<2>() - options_.drop_box_W.head<2>()).norm() <=
+        options_.drop_exclusion_radius_m) {
+      continue;
+    }
+    // The object in our own gripper.
+    if (carrying && have_vehicle_ &&
+        (t.p_WO.head<2>() - vehicle_.p_WB.head<2>()).norm() <= options_.carried_ignore_radius_m) {
+      continue;
+    }
+    tracks.push_back(t);
+  }
+  memory_.Update(tracks, now_ns_);
+}
+
+void MissionLogic::HandleCommand(Command command) {
+  switch (command) {
+    case Command::kNone:
+      return;
+    case Command::kStart:
+      if (InFlight(mode_)) {
+        ++status_.ignored_commands;  // already flying: a no-op, not an error
+      } else if (!vehicle_fresh_) {
+        ++status_.ignored_commands;
+        Enter(mode_, "start refused: no fresh vehicle state");
+      } else if (battery_low_) {
+        ++status_.ignored_commands;
+        Enter(mode_, "start refused: battery low (" + Fmt(battery_v_) + " V)");
+      } else {
+        Enter(Mode::kTakeOff, "start command");
+      }
+      return;
+    case Command::kLand:
+      if (!InFlight(mode_) || mode_ == Mode::kLand) {
+        ++status_.ignored_commands;
+      } else {
+        Enter(Mode::kLand, "land command");
+      }
+      return;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Helpers
+
+double MissionLogic::Elapsed() const {
+  return static_cast<double>(now_ns_ - mode_since_ns_) / kNsPerS;
+}
+
+double MissionLogic::Timeout(Mode m) const {
+  const MissionTimeouts& t = options_.timeouts;
+  switch (m) {
+    case Mode::kTakeOff: return t.takeoff_s;
+    case Mode::kExplore: return t.explore_s;
+    case Mode::kServo: return t.servo_s;
+    case Mode::kGrasp: return t.grasp_s;
+    case Mode::kVerifyGrasp: return t.verify_s;
+    case Mode::kDeliver: return t.deliver_s;
+    case Mode::kRelease: return t.release_s;
+    case Mode::kRecover: return t.recover_s;
+    case Mode::kLand: return t.land_s;
+    case Mode::kIdle:
+    case Mode::kLanded: return std::numeric_limits<double>::infinity();
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+bool MissionLogic::ContactLostTooLong() {
+  if (Contact()) {
+    contact_lost_since_ns_ = -1;
+    return false;
+  }
+  if (contact_lost_since_ns_ < 0) contact_lost_since_ns_ = now_ns_;
+  return now_ns_ - contact_lost_since_ns_ > ToNs(options_.contact_loss_grace_s);
+}
+
+bool MissionLogic::Reached(const Eigen::Vector3d& p) const {
+  return (vehicle_.p_WB - p).norm() <= options_.waypoint_tolerance_m;
+}
+
+Eigen::Vector3d MissionLogic::GripperNow() const {
+  return GripperPosition(options_.servo, vehicle_.p_WB, vehicle_.yaw_rad);
+}
+
+void MissionLogic::Pulse(MagnetCommand magnet) {
+  gripper_cmd_.magnet = magnet;
+  ++gripper_cmd_.pulse_seq;
+  last_pulse_ns_ = now_ns_;
+}
+
+bool MissionLogic::PeerBeatsObject(const MissionInputs& in, const TrackedObject& t) const {
+  Claim would;
+  would.active = true;
+  would.p_WO = t.p_WO;
+  would.color = t.color;
+  would.priority = ClaimPriority(vehicle_.p_WB, t.p_WO);
+  return WinningPeer(in.peers, now_ns_, would, options_.agent_id, options_.claims) != nullptr;
+}
+
+int MissionLogic::SelectCandidate(const MissionInputs& in) {
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (const auto& o : memory_.objects()) {
+    if (o.blacklisted || o.yielded_until_ns > now_ns_) continue;
+    if (!memory_.Fresh(o.id, now_ns_, options_.track_timeout_s)) continue;
+    if (PeerBeatsObject(in, o.last)) {
+      // Someone better placed already goes for it: leave it alone for a while.
+      memory_.Find(o.id)->yielded_until_ns = now_ns_ + ToNs(options_.claims.yield_hold_s);
+      continue;
+    }
+    const double d = (o.last.p_WO.head<2>() - vehicle_.p_WB.head<2>()).norm();
+    if (d < best_d) {
+      best_d = d;
+      best = o.id;
+    }
+  }
+  return best;
+}
+
+void MissionLogic::FailTarget() {
+  ++status_.grasp_failures;
+  memory_.RecordFailure(target_id_);
+}
+
+std::vector<Eigen::Vector3d> MissionLogic::Transit(const Eigen::Vector3d& from,
+                                                   const Eigen::Vector3d& to) {
+  if (map_ == nullptr || map_->SegmentFree(from, to)) return {to};
+  const planning::PathResult path = map_->FindPath(from, to);
+  if (!path.ok) return {};
+  return std::vector<Eigen::Vector3d>(path.points_W.begin() + 1, path.points_W.end());
+}
+
+bool MissionLogic::ExploreTarget(Eigen::Vector3d* target, double* yaw) const {
+  *yaw = yaw_hold_;
+  if (route_index_ < route_.size()) {
+    *target = route_[route_index_];
+    if (progress_.next_index < sweep_.waypoints.size()) {
+      *yaw = sweep_.waypoints[progress_.next_index].yaw_rad;
+    }
+    return true;
+  }
+  if (progress_.has_resume_point) {
+    *target = progress_.resume_W;
+    if (progress_.next_index < sweep_.waypoints.size()) {
+      *yaw = sweep_.waypoints[progress_.next_index].yaw_rad;
+    }
+    return true;
+  }
+  if (progress_.next_index < sweep_.waypoints.size()) {
+    *target = sweep_.waypoints[progress_.next_index].p_W;
+    *yaw = sweep_.waypoints[progress_.next_index].yaw_rad;
+    return true;
+  }
+  return false;
+}
+
+void MissionLogic::AdvanceExplore() {
+  Eigen::Vector3d target;
+  double yaw;
+  if (!ExploreTarget(&target, &yaw)) return;
+  segment_start_ = target;
+  if (route_index_ < route_.size()) {
+    ++route_index_;
+  } else if (progress_.has_resume_point) {
+    progress_.has_resume_point = false;
+  } else {
+    ++progress_.next_index;
+  }
+}
+
+PositionReference MissionLogic::Carrot(const Eigen::Vector3d& from, const Eigen::Vector3d& to,
+                                       double yaw) const {
+  PositionReference ref;
+  ref.valid = true;
+  ref.stamp_ns = now_ns_;
+  ref.yaw_rad = yaw;
+  const Eigen::Vector3d seg = to - from;
+  const double len = seg.norm();
+  if (len < 1e-6) {
+    ref.p_W = to;
+    return ref;
+  }
+  const Eigen::Vector3d dir = seg / len;
+  const double s = std::clamp((vehicle_.p_WB - from).dot(dir), 0.0, len);
+  const double ahead = std::min(len, s + options_.lookahead_m);
+  ref.p_W = from + ahead * dir;
+  const double remaining = (to - vehicle_.p_WB).norm();
+  const double speed =
+      std::min(options_.cruise_speed_mps, std::sqrt(2.0 * options_.cruise_accel_mps2 * remaining));
+  ref.v_W = ahead < len ? Eigen::Vector3d(speed * dir) : Eigen::Vector3d::Zero();
+  return ref;
+}
+
+PositionReference MissionLogic::Hold(const Eigen::Vector3d& p, double yaw) const {
+  PositionReference ref;
+  ref.valid = true;
+  ref.stamp_ns = now_ns_;
+  ref.p_W = p;
+  ref.yaw_rad = yaw;
+  return ref;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Transitions
+
+void MissionLogic::Enter(Mode to, const std::string& reason) {
+  Transition t{mode_, to, reason, now_ns_};
+  status_.recent_transitions.push_back(t);
+  while (static_cast<int>(status_.recent_transitions.size()) > options_.transition_log_size) {
+    status_.recent_transitions.erase(status_.recent_transitions.begin());
+  }
+  ++status_.transitions_total;
+  if (to == mode_) return;  // a logged event without a mode change (e.g. a refused command)
+  const Mode from = mode_;
+  if (from == Mode::kExplore) explore_time_s_ += Elapsed();
+  mode_ = to;
+  mode_since_ns_ = now_ns_;
+  last_output_.transitioned = true;
+  const Eigen::Vector3d p = vehicle_.p_WB;
+  switch (to) {
+    case Mode::kTakeOff:
+      hold_W_ = p;
+      z_ramp_ = p.z();
+      yaw_hold_ = vehicle_.yaw_rad;
+      break;
+    case Mode::kExplore: {
+      claim_ = Claim();
+      target_id_ = -1;
+      if (gripper_cmd_.magnet == MagnetCommand::kOn) Pulse(MagnetCommand::kOff);
+      // Back to where the sweep broke off (around obstacles if needed).
+      route_.clear();
+      route_index_ = 0;
+      segment_start_ = p;
+      Eigen::Vector3d target;
+      double yaw;
+      if (ExploreTarget(&target, &yaw)) {
+        route_ = Transit(p, target);
+        if (!route_.empty()) route_.pop_back();  // the target itself is followed as usual
+      }
+      break;
+    }
+    case Mode::kServo:
+      yaw_hold_ = vehicle_.yaw_rad;
+      centred_since_ns_ = -1;
+      break;
+    case Mode::kGrasp:
+      Pulse(MagnetCommand::kOn);
+      z_ref_G_ = GripperNow().z();
+      bottom_since_ns_ = -1;
+      break;
+    case Mode::kVerifyGrasp:
+      hold_W_ = p;
+      z_ramp_ = p.z();
+      contact_lost_since_ns_ = -1;
+      hold_since_ns_ = -1;
+      claim_.carrying = true;
+      break;
+    case Mode::kDeliver: {
+      // The object rides with us now; forget it as a ground object.
+      memory_.Remove(target_id_);
+      contact_lost_since_ns_ = -1;
+      const Eigen::Vector3d climb(p.x(), p.y(), std::max(p.z(), options_.transit_altitude_m));
+      const Eigen::Vector3d above_box(options_.drop_box_W.x(), options_.drop_box_W.y(),
+                                      options_.transit_altitude_m);
+      Eigen::Vector3d release_G = options_.drop_box_W;
+      release_G.z() += options_.drop_height_m;
+      const Eigen::Vector3d release_B = BodyForGripper(options_.servo, release_G, yaw_hold_);
+      route_ = {climb};
+      const auto leg = Transit(climb, above_box);
+      route_.insert(route_.end(), leg.begin(), leg.end());
+      const auto down = Transit(above_box, release_B);
+      route_.insert(route_.end(), down.begin(), down.end());
+      if (leg.empty() || down.empty()) route_.clear();  // no path: StepDeliver fails
+      route_index_ = 0;
+      segment_start_ = p;
+      break;
+    }
+    case Mode::kRelease:
+      hold_W_ = p;
+      Pulse(MagnetCommand::kOff);
+      release_attempts_ = 1;
+      break;
+    case Mode::kRecover:
+      claim_ = Claim();
+      if (gripper_cmd_.magnet == MagnetCommand::kOn) Pulse(MagnetCommand::kOff);
+      hold_W_ = p;
+      z_ramp_ = p.z();
+      break;
+    case Mode::kLand:
+      claim_ = Claim();
+      if (gripper_cmd_.magnet == MagnetCommand::kOn) Pulse(MagnetCommand::kOff);
+      hold_W_ = p;
+      z_ramp_ = p.z();
+      break;
+    case Mode::kIdle:
+    case Mode::kLanded:
+      claim_ = Claim();
+      break;
+  }
+}
+
+void MissionLogic::Step(const MissionInputs& in) {
+  // Global failure exit: no fresh state estimate while flying.
+  if (InFlight(mode_) && mode_ != Mode::kLand && !vehicle_fresh_) {
+    Enter(Mode::kLand, "odometry stale");
+    return;
+  }
+  // Battery: land unless delivering; land even when delivering below the critical voltage.
+  if (InFlight(mode_) && mode_ != Mode::kLand) {
+    if (battery_critical_) {
+      Enter(Mode::kLand, "battery critical (" + Fmt(battery_v_) + " V)");
+      return;
+    }
+    if (battery_low_ && !Delivering(mode_)) {
+      Enter(Mode::kLand, "battery low (" + Fmt(battery_v_) + " V)");
+      return;
+    }
+  }
+  switch (mode_) {
+    case Mode::kIdle:
+    case Mode::kLanded: break;
+    case Mode::kTakeOff: StepTakeOff(); break;
+    case Mode::kExplore: StepExplore(in); break;
+    case Mode::kServo: StepServo(in); break;
+    case Mode::kGrasp: StepGrasp(in); break;
+    case Mode::kVerifyGrasp: StepVerify(); break;
+    case Mode::kDeliver: StepDeliver(); break;
+    case Mode::kRelease: StepRelease(); break;
+    case Mode::kRecover: StepRecover(in); break;
+    case Mode::kLand: StepLand(); break;
+  }
+}
+
+void MissionLogic::StepTakeOff() {
+  z_ramp_ = std::min(options_.takeoff_altitude_m, z_ramp_ + options_.climb_speed_mps * dt_s_);
+  if (std::abs(vehicle_.p_WB.z() - options_.takeoff_altitude_m) <= options_.waypoint_tolerance_m) {
+    Enter(Mode::kExplore, "take-off altitude reached");
+  } else if (Elapsed() > Timeout(mode_)) {
+    Enter(Mode::kLand, "take-off timeout");
+  }
+}
+
+void MissionLogic::StepExplore(const MissionInputs& in) {
+  if (explore_time_s_ + Elapsed() > Timeout(mode_)) {
+    Enter(Mode::kLand, "explore timeout");
+    return;
+  }
+  const int candidate = SelectCandidate(in);
+  if (candidate >= 0) {
+    const KnownObject* o = memory_.Find(candidate);
+    target_id_ = candidate;
+    revisit_id_ = -1;
+    // Resume the sweep exactly here afterwards (unless heading back to a resume point already).
+    if (!progress_.has_resume_point && route_index_ >= route_.size()) {
+      progress_.BreakOff(vehicle_.p_WB);
+    }
+    claim_.active = true;
+    claim_.p_WO = o->last.p_WO;
+    claim_.color = o->last.color;
+    claim_.priority = ClaimPriority(vehicle_.p_WB, o->last.p_WO);
+    claim_.carrying = false;
+    Enter(Mode::kServo, "detected " + Describe(o->last));
+    return;
+  }
+  Eigen::Vector3d target;
+  double yaw;
+  // Advance past every reached waypoint (several may be reached in one tick).
+  for (int guard = 0; guard < 1000 && ExploreTarget(&target, &yaw) && Reached(target); ++guard) {
+    AdvanceExplore();
+  }
+  if (ExploreTarget(&target, &yaw)) return;
+
+  // Sweep done. Revisit remembered objects that are out of view; land when none is left.
+  if (revisit_id_ >= 0) {
+    const KnownObject* o = memory_.Find(revisit_id_);
+    if (o == nullptr) {
+      revisit_id_ = -1;
+    } else {
+      Eigen::Vector3d above = o->last.p_WO;
+      above.z() = options_.takeoff_altitude_m;
+      if (Reached(above)) {
+        memory_.Remove(revisit_id_);  // not seen where it was: gone (picked by someone, moved)
+        revisit_id_ = -1;
+      } else {
+        return;
+      }
+    }
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& o : memory_.objects()) {
+    if (o.blacklisted || o.yielded_until_ns > now_ns_) continue;
+    const double d = (o.last.p_WO.head<2>() - vehicle_.p_WB.head<2>()).norm();
+    if (d < best) {
+      best = d;
+      revisit_id_ = o.id;
+    }
+  }
+  if (revisit_id_ >= 0) {
+    segment_start_ = vehicle_.p_WB;
+    return;
+  }
+  Enter(Mode::kLand, "region done, no known objects");
+}
+
+void MissionLogic::StepServo(const MissionInputs& in) {
+  TrackedObject track;
+  if (!memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s, &track)) {
+    FailTarget();
+    Enter(Mode::kExplore, "object lost while servoing");
+    return;
+  }
+  claim_.p_WO = track.p_WO;
+  if (const PeerState* peer =
+          WinningPeer(in.peers, now_ns_, claim_, options_.agent_id, options_.claims)) {
+    memory_.Find(target_id_)->yielded_until_ns = now_ns_ + ToNs(options_.claims.yield_hold_s);
+    ++status_.yields;
+    Enter(Mode::kExplore, "yield to " + peer->agent_id + "'s claim");
+    return;
+  }
+  if (Elapsed() > Timeout(mode_)) {
+    FailTarget();
+    Enter(Mode::kExplore, "servo timeout");
+    return;
+  }
+  const Eigen::Vector3d now_O = PredictObject(track, now_ns_, options_.servo.latency_s);
+  if (InBall(options_.servo, GripperNow(), now_O)) {
+    if (centred_since_ns_ < 0) centred_since_ns_ = now_ns_;
+    if (now_ns_ - centred_since_ns_ >= ToNs(options_.servo.centered_dwell_s)) {
+      Enter(Mode::kGrasp, "centred above the object");
+    }
+  } else {
+    centred_since_ns_ = -1;
+  }
+}
+
+void MissionLogic::StepGrasp(const MissionInputs& in) {
+  if (Contact()) {
+    Enter(Mode::kVerifyGrasp,
+          "contact (" + std::to_string(gripper_.hall_contacts) + " Hall sensors)");
+    return;
+  }
+  TrackedObject track;
+  if (!memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s, &track)) {
+    FailTarget();
+    Enter(Mode::kRecover, "object lost during descent");
+    return;
+  }
+  claim_.p_WO = track.p_WO;
+  if (const PeerState* peer =
+          WinningPeer(in.peers, now_ns_, claim_, options_.agent_id, options_.claims)) {
+    memory_.Find(target_id_)->yielded_until_ns = now_ns_ + ToNs(options_.claims.yield_hold_s);
+    ++status_.yields;
+    Enter(Mode::kRecover, "yield to " + peer->agent_id + "'s claim during descent");
+    return;
+  }
+  if (Elapsed() > Timeout(mode_)) {
+    FailTarget();
+    Enter(Mode::kRecover, "grasp timeout");
+    return;
+  }
+  const double bottom = track.p_WO.z() - options_.servo.push_depth_m;
+  if (z_ref_G_ <= bottom + 1e-6 && GripperNow().z() <= track.p_WO.z() + 0.1) {
+    if (bottom_since_ns_ < 0) bottom_since_ns_ = now_ns_;
+    if (now_ns_ - bottom_since_ns_ > ToNs(options_.contact_wait_s)) {
+      FailTarget();
+      Enter(Mode::kRecover, "no contact at the bottom of the descent");
+    }
+  } else {
+    bottom_since_ns_ = -1;
+  }
+}
+
+void MissionLogic::StepVerify() {
+  z_ramp_ = std::min(hold_W_.z() + options_.verify_height_m,
+                     z_ramp_ + options_.climb_speed_mps * dt_s_);
+  if (ContactLostTooLong()) {
+    FailTarget();
+    Enter(Mode::kRecover, "grasp lost while verifying");
+    return;
+  }
+  if (Elapsed() > Timeout(mode_)) {
+    FailTarget();
+    Enter(Mode::kRecover, "verify timeout");
+    return;
+  }
+  const bool at_height =
+      vehicle_.p_WB.z() >= hold_W_.z() + options_.verify_height_m - options_.waypoint_tolerance_m;
+  if (at_height && Contact()) {
+    if (hold_since_ns_ < 0) hold_since_ns_ = now_ns_;
+    if (now_ns_ - hold_since_ns_ >= ToNs(options_.verify_hold_s)) {
+      Enter(Mode::kDeliver, "grasp verified");
+    }
+  } else {
+    hold_since_ns_ = -1;
+  }
+}
+
+void MissionLogic::StepDeliver() {
+  if (route_.empty()) {
+    Enter(Mode::kLand, "no free path to the drop box");
+    return;
+  }
+  if (ContactLostTooLong()) {
+    ++status_.grasp_failures;
+    Enter(Mode::kExplore, "object dropped in transit");
+    return;
+  }
+  if (Elapsed() > Timeout(mode_)) {
+    Enter(Mode::kLand, "deliver timeout");
+    return;
+  }
+  while (route_index_ < route_.size() && Reached(route_[route_index_])) {
+    segment_start_ = route_[route_index_];
+    ++route_index_;
+  }
+  if (route_index_ >= route_.size() &&
+      (vehicle_.p_WB - route_.back()).norm() <= options_.drop_tolerance_m) {
+    Enter(Mode::kRelease, "above the drop box");
+  }
+}
+
+void MissionLogic::StepRelease() {
+  if (now_ns_ - last_pulse_ns_ >= ToNs(options_.release_wait_s)) {
+    if (!Contact()) {
+      ++status_.objects_delivered;
+      claim_ = Claim();
+      if (battery_low_) {
+        Enter(Mode::kLand, "released; battery low (" + Fmt(battery_v_) + " V)");
+      } else {
+        Enter(Mode::kExplore, "released into the drop box");
+      }
+      return;
+    }
+    if (release_attempts_ <= options_.release_retries) {
+      ++release_attempts_;
+      Pulse(MagnetCommand::kOff);
+    } else {
+      Enter(Mode::kLand, "release failed: object still attached");
+      return;
+    }
+  }
+  if (Elapsed() > Timeout(mode_)) Enter(Mode::kLand, "release timeout");
+}
+
+void MissionLogic::StepRecover(const MissionInputs& in) {
+  z_ramp_ = std::min(options_.takeoff_altitude_m, z_ramp_ + options_.climb_speed_mps * dt_s_);
+  if (Elapsed() > Timeout(mode_)) {
+    Enter(Mode::kExplore, "recover timeout");
+    return;
+  }
+  if (std::abs(vehicle_.p_WB.z() - options_.takeoff_altitude_m) > options_.waypoint_tolerance_m) {
+    return;
+  }
+  const KnownObject* o = memory_.Find(target_id_);
+  TrackedObject track;
+  if (o != nullptr && !o->blacklisted && o->yielded_until_ns <= now_ns_ &&
+      memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s, &track) &&
+      !PeerBeatsObject(in, track)) {
+    claim_.active = true;
+    claim_.p_WO = track.p_WO;
+    claim_.color = track.color;
+    claim_.priority = ClaimPriority(vehicle_.p_WB, track.p_WO);
+    claim_.carrying = false;
+    Enter(Mode::kServo, "retry (attempt " + std::to_string(o->failures + 1) + ")");
+    return;
+  }
+  Enter(Mode::kExplore, o != nullptr && o->blacklisted ? "object blacklisted after " +
+                                                             std::to_string(o->failures) +
+                                                             " failures"
+                                                       : "giving up the object");
+}
+
+void MissionLogic::StepLand() {
+  z_ramp_ = std::max(options_.ground_z_m, z_ramp_ - options_.land_speed_mps * dt_s_);
+  const bool down = vehicle_.p_WB.z() - options_.ground_z_m <= options_.landed_height_m &&
+                    vehicle_.v_WB_W.norm() < 0.3;
+  if (down) {
+    Enter(Mode::kLanded, "touchdown");
+  } else if (Elapsed() > Timeout(mode_)) {
+    Enter(Mode::kLanded, "land timeout");
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Outputs
+
+MissionOutput MissionLogic::Output(const MissionInputs& in) {
+  MissionOutput out;
+  out.mode = mode_;
+  out.transitioned = last_output_.transitioned;
+  switch (mode_) {
+    case Mode::kIdle:
+    case Mode::kLanded:
+      break;  // no reference: on the ground
+    case Mode::kTakeOff:
+    case Mode::kRecover: {
+      const bool climbing = z_ramp_ < options_.takeoff_altitude_m;
+      out.reference = Hold(Eigen::Vector3d(hold_W_.x(), hold_W_.y(), z_ramp_), vehicle_.yaw_rad);
+      if (mode_ == Mode::kTakeOff) out.reference.yaw_rad = yaw_hold_;
+      if (climbing) out.reference.v_W.z() = options_.climb_speed_mps;
+      break;
+    }
+    case Mode::kExplore: {
+      Eigen::Vector3d target;
+      double yaw;
+      if (ExploreTarget(&target, &yaw)) {
+        out.reference = Carrot(segment_start_, target, yaw);
+        yaw_hold_ = yaw;
+      } else if (const KnownObject* o = revisit_id_ >= 0 ? memory_.Find(revisit_id_) : nullptr) {
+        Eigen::Vector3d above = o->last.p_WO;
+        above.z() = options_.takeoff_altitude_m;
+        out.reference = Carrot(segment_start_, above, yaw_hold_);
+      } else {
+        out.reference = Hold(vehicle_.p_WB, yaw_hold_);
+      }
+      break;
+    }
+    case Mode::kServo: {
+      TrackedObject track;
+      memory_.Fresh(target_id_, now_ns_, 1e9, &track);
+      const double max_z_G = options_.takeoff_altitude_m + options_.servo.p_BG.z();
+      out.reference =
+          ServoApproachReference(options_.servo, vehicle_, track, now_ns_, max_z_G, yaw_hold_);
+      break;
+    }
+    case Mode::kGrasp: {
+      TrackedObject track;
+      memory_.Fresh(target_id_, now_ns_, 1e9, &track);
+      bool paused = false;
+      out.reference = ServoDescentReference(options_.servo, vehicle_, track, now_ns_, dt_s_,
+                                            yaw_hold_, &z_ref_G_, &paused);
+      // Re-magnetise during the descent to amplify the holding force (paper).
+      if (now_ns_ - last_pulse_ns_ >= ToNs(options_.servo.remagnetize_period_s)) {
+        Pulse(MagnetCommand::kOn);
+      }
+      break;
+    }
+    case Mode::kVerifyGrasp: {
+      const double top = hold_W_.z() + options_.verify_height_m;
+      out.reference = Hold(Eigen::Vector3d(hold_W_.x(), hold_W_.y(), z_ramp_), yaw_hold_);
+      if (z_ramp_ < top) out.reference.v_W.z() = options_.climb_speed_mps;
+      claim_.p_WO = vehicle_.p_WB;
+      break;
+    }
+    case Mode::kDeliver: {
+      if (route_index_ < route_.size()) {
+        out.reference = Carrot(segment_start_, route_[route_index_], yaw_hold_);
+      } else if (!route_.empty()) {
+        out.reference = Hold(route_.back(), yaw_hold_);
+      } else {
+        out.reference = Hold(vehicle_.p_WB, yaw_hold_);
+      }
+      claim_.p_WO = vehicle_.p_WB;
+      break;
+    }
+    case Mode::kRelease:
+      out.reference = Hold(hold_W_, yaw_hold_);
+      break;
+    case Mode::kLand: {
+      out.reference = Hold(Eigen::Vector3d(hold_W_.x(), hold_W_.y(), z_ramp_), yaw_hold_);
+      if (z_ramp_ > options_.ground_z_m) out.reference.v_W.z() = -options_.land_speed_mps;
+      break;
+    }
+  }
+  (void)in;
+  out.gripper = gripper_cmd_;
+  out.claim = claim_;
+  status_.mode = mode_;
+  status_.mode_since_ns = mode_since_ns_;
+  status_.sweep_next_index = progress_.next_index;
+  status_.objects_known = memory_.CountActive();
+  status_.objects_blacklisted = memory_.CountBlacklisted();
+  out.status = status_;
+  return out;
+}
+
+MissionOutput MissionLogic::Tick(const MissionInputs& in) {
+  if (have_tick_ && in.stamp_ns < now_ns_) {
+    ++status_.rejected_inputs;
+    last_output_.status = status_;
+    last_output_.transitioned = false;
+    return last_output_;
+  }
+  dt_s_ = have_tick_ ? static_cast<double>(in.stamp_ns - now_ns_) / kNsPerS : 0.0;
+  if (!have_tick_) mode_since_ns_ = in.stamp_ns;
+  have_tick_ = true;
+  now_ns_ = in.stamp_ns;
+  last_output_.transitioned = false;
+  ReadInputs(in);
+  HandleCommand(in.command);
+  Step(in);
+  last_output_ = Output(in);
+  return last_output_;
+}
+
+}  // namespace magpie::mission

@@ -1,0 +1,136 @@
+#include "magpie/mission/servoing.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace magpie::mission {
+namespace {
+
+Eigen::Vector3d RotateYaw(const Eigen::Vector3d& v, double yaw) {
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  return Eigen::Vector3d(c * v.x() - s * v.y(), s * v.x() + c * v.y(), v.z());
+}
+
+}  // namespace
+
+std::string ServoOptions::Validate() const {
+  std::ostringstream err;
+  auto in = [](double v, double lo, double hi) { return v >= lo && v <= hi; };
+  if (!p_BG.allFinite() || p_BG.norm() > 5.0) {
+    err << "p_BG = [" << p_BG.transpose() << "], expected finite, |p_BG| <= 5 m";
+  } else if (!(cone_half_angle_rad > 0.0 && cone_half_angle_rad <= 1.5)) {
+    err << "cone_half_angle_rad = " << cone_half_angle_rad << ", expected (0, 1.5] rad";
+  } else if (!in(cone_apex_height_m, 0.0, 20.0)) {
+    err << "cone_apex_height_m = " << cone_apex_height_m << ", expected [0, 20] m";
+  } else if (!in(ball_height_m, 0.2, 20.0)) {
+    err << "ball_height_m = " << ball_height_m << ", expected [0.2, 20] m";
+  } else if (!(ball_radius_m > 0.0 && ball_radius_m <= 5.0)) {
+    err << "ball_radius_m = " << ball_radius_m << ", expected (0, 5] m";
+  } else if (!in(centered_dwell_s, 0.0, 10.0)) {
+    err << "centered_dwell_s = " << centered_dwell_s << ", expected [0, 10] s";
+  } else if (!(descent_speed_mps > 0.0 && descent_speed_mps <= 3.0)) {
+    err << "descent_speed_mps = " << descent_speed_mps << ", expected (0, 3] m/s";
+  } else if (!(descent_cone_half_angle_rad > 0.0 && descent_cone_half_angle_rad <= 1.5)) {
+    err << "descent_cone_half_angle_rad = " << descent_cone_half_angle_rad
+        << ", expected (0, 1.5] rad";
+  } else if (!in(push_depth_m, 0.0, 1.0)) {
+    err << "push_depth_m = " << push_depth_m << ", expected [0, 1] m";
+  } else if (!(remagnetize_period_s > 0.0 && remagnetize_period_s <= 10.0)) {
+    err << "remagnetize_period_s = " << remagnetize_period_s << ", expected (0, 10] s";
+  } else if (!in(latency_s, 0.0, 2.0)) {
+    err << "latency_s = " << latency_s << ", expected [0, 2] s";
+  } else if (!(approach_speed_mps > 0.0 && approach_speed_mps <= 10.0)) {
+    err << "approach_speed_mps = " << approach_speed_mps << ", expected (0, 10] m/s";
+  } else if (!in(max_lead_s, 0.0, 10.0)) {
+    err << "max_lead_s = " << max_lead_s << ", expected [0, 10] s";
+  } else if (!(max_reference_step_m > 0.0 && max_reference_step_m <= 100.0)) {
+    err << "max_reference_step_m = " << max_reference_step_m << ", expected (0, 100] m";
+  }
+  return err.str();
+}
+
+Eigen::Vector3d GripperPosition(const ServoOptions& o, const Eigen::Vector3d& p_WB,
+                                double yaw_rad) {
+  return p_WB + RotateYaw(o.p_BG, yaw_rad);
+}
+
+Eigen::Vector3d BodyForGripper(const ServoOptions& o, const Eigen::Vector3d& p_WG,
+                               double yaw_rad) {
+  return p_WG - RotateYaw(o.p_BG, yaw_rad);
+}
+
+Eigen::Vector3d PredictObject(const TrackedObject& track, int64_t now_ns, double lead_s) {
+  const double dt = 1e-9 * static_cast<double>(now_ns - track.stamp_ns) + lead_s;
+  Eigen::Vector3d p = track.p_WO;
+  p.head<2>() += dt * track.v_WO_W.head<2>();
+  return p;
+}
+
+double ConeMinHeight(const ServoOptions& o, double dxy_m) {
+  return o.cone_apex_height_m + dxy_m / std::tan(o.cone_half_angle_rad);
+}
+
+bool InCone(const ServoOptions& o, const Eigen::Vector3d& p_WG, const Eigen::Vector3d& p_WO) {
+  const double dxy = (p_WG.head<2>() - p_WO.head<2>()).norm();
+  return p_WG.z() - p_WO.z() >= ConeMinHeight(o, dxy) - 1e-9;
+}
+
+bool InBall(const ServoOptions& o, const Eigen::Vector3d& p_WG, const Eigen::Vector3d& p_WO) {
+  const Eigen::Vector3d centre = p_WO + Eigen::Vector3d(0.0, 0.0, o.ball_height_m);
+  return (p_WG - centre).norm() <= o.ball_radius_m;
+}
+
+PositionReference ServoApproachReference(const ServoOptions& o, const VehicleState& vehicle,
+                                         const TrackedObject& track, int64_t now_ns,
+                                         double max_z_W, double yaw_rad) {
+  const Eigen::Vector3d p_WG = GripperPosition(o, vehicle.p_WB, vehicle.yaw_rad);
+  const Eigen::Vector3d now_O = PredictObject(track, now_ns, o.latency_s);
+  const double dxy = (p_WG.head<2>() - now_O.head<2>()).norm();
+  // Intercept: aim where the object will be when we get there.
+  const double t_go = std::min(dxy / o.approach_speed_mps, o.max_lead_s);
+  const Eigen::Vector3d aim_O = PredictObject(track, now_ns, o.latency_s + t_go);
+  Eigen::Vector3d target_G = aim_O;
+  const double height = std::max(o.ball_height_m, ConeMinHeight(o, dxy));
+  target_G.z() = std::min(now_O.z() + height, max_z_W);
+  Eigen::Vector2d step = target_G.head<2>() - p_WG.head<2>();
+  if (step.norm() > o.max_reference_step_m) {
+    target_G.head<2>() = p_WG.head<2>() + step.normalized() * o.max_reference_step_m;
+  }
+  PositionReference ref;
+  ref.valid = true;
+  ref.stamp_ns = now_ns;
+  ref.p_W = BodyForGripper(o, target_G, yaw_rad);
+  ref.v_W = Eigen::Vector3d(track.v_WO_W.x(), track.v_WO_W.y(), 0.0);
+  ref.yaw_rad = yaw_rad;
+  return ref;
+}
+
+PositionReference ServoDescentReference(const ServoOptions& o, const VehicleState& vehicle,
+                                        const TrackedObject& track, int64_t now_ns, double dt_s,
+                                        double yaw_rad, double* z_ref_G, bool* paused) {
+  const Eigen::Vector3d p_WG = GripperPosition(o, vehicle.p_WB, vehicle.yaw_rad);
+  const Eigen::Vector3d aim_O = PredictObject(track, now_ns, o.latency_s);
+  const double dxy = (p_WG.head<2>() - aim_O.head<2>()).norm();
+  const double allowed =
+      o.ball_radius_m + std::max(0.0, p_WG.z() - aim_O.z()) * std::tan(o.descent_cone_half_angle_rad);
+  const bool off_centre = dxy > allowed;
+  const double bottom = aim_O.z() - o.push_depth_m;
+  bool descending = false;
+  if (!off_centre && *z_ref_G > bottom) {
+    *z_ref_G = std::max(bottom, *z_ref_G - o.descent_speed_mps * std::max(0.0, dt_s));
+    descending = *z_ref_G > bottom;
+  }
+  if (paused) *paused = off_centre;
+  PositionReference ref;
+  ref.valid = true;
+  ref.stamp_ns = now_ns;
+  const Eigen::Vector3d target_G(aim_O.x(), aim_O.y(), *z_ref_G);
+  ref.p_W = BodyForGripper(o, target_G, yaw_rad);
+  ref.v_W = Eigen::Vector3d(track.v_WO_W.x(), track.v_WO_W.y(),
+                            descending ? -o.descent_speed_mps : 0.0);
+  ref.yaw_rad = yaw_rad;
+  return ref;
+}
+
+}  // namespace magpie::mission

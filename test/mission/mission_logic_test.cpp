@@ -1,0 +1,803 @@
+// Mission FSM tests with a fake, deterministic world: the vehicle follows the position reference
+// kinematically (v = 2 (p_ref - p) + v_ref, |v| <= 5 m/s), objects move at constant velocity, the
+// "tracker" reports every object within the camera's view, and the Hall sensors report contact
+// when the gripper presses on an object.
+#include "magpie/mission/mission_logic.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iterator>
+
+namespace magpie::mission {
+namespace {
+
+constexpr int64_t kTickNs = 50'000'000;  // 20 Hz
+constexpr double kTickS = 0.05;
+
+planning::SweepPlan SmallPlan() {
+  planning::Region region;
+  region.cells.push_back({{0, 0}, {20, 0}, {20, 20}, {0, 20}});
+  region.area_m2 = 400;
+  planning::SweepOptions so;
+  so.altitude_m = 10.0;
+  return planning::PlanSweep(region, {0, 0}, so);
+}
+
+MissionOptions Defaults() {
+  MissionOptions o;
+  o.agent_id = "mav1";
+  o.takeoff_altitude_m = 10.0;
+  o.transit_altitude_m = 10.0;
+  o.drop_box_W = Eigen::Vector3d(10, -5, 0);
+  o.servo.p_BG = Eigen::Vector3d(0, 0, -0.3);
+  return o;
+}
+
+struct FakeObject {
+  Eigen::Vector3d p;
+  Eigen::Vector3d v = Eigen::Vector3d::Zero();
+  std::string color = "red";
+  bool attached = false;
+  bool delivered = false;
+};
+
+class Sim {
+ public:
+  explicit Sim(const MissionOptions& o = Defaults(), planning::SweepPlan plan = SmallPlan(),
+               const planning::ObstacleMap* map = nullptr)
+      : options(o) {
+    std::string error;
+    logic = MissionLogic::Create(o, std::move(plan), map, &error);
+    EXPECT_NE(logic, nullptr) << error;
+    in.has_vehicle = in.has_gripper = in.has_battery = true;
+  }
+
+  // One 50 ms tick of the fake world, then the logic.
+  const MissionOutput& Step(Command cmd = Command::kNone) {
+    t += kTickNs;
+    if (follow && out.reference.valid) {
+      Eigen::Vector3d vel = 2.0 * (out.reference.p_W - p) + out.reference.v_W;
+      if (vel.norm() > 5.0) vel *= 5.0 / vel.norm();
+      p += vel * kTickS;
+      v = vel;
+    } else {
+      v.setZero();
+    }
+    p.z() = std::max(p.z(), 0.0);
+    const bool magnet = out.gripper.magnet == MagnetCommand::kOn;
+    const Eigen::Vector3d g = p + options.servo.p_BG;
+    contacts = 0;
+    for (auto& o : objects) {
+      if (o.delivered) continue;
+      if (o.attached) {
+        if (!magnet) {
+          o.attached = false;
+          o.delivered = (o.p.head<2>() - options.drop_box_W.head<2>()).norm() < 1.5;
+          o.p.z() = 0.1;
+        } else {
+          o.p = g;
+          contacts = 4;
+        }
+        continue;
+      }
+      o.p.head<2>() += o.v.head<2>() * kTickS;
+      const bool touching =
+          (g.head<2>() - o.p.head<2>()).norm() < 0.15 && g.z() <= o.p.z() + 0.05;
+      if (touching) {
+        contacts = 4;
+        if (magnet && !paint_blocks_grip) o.attached = true;
+      }
+    }
+    if (forced_contacts >= 0) contacts = forced_contacts;
+    in.tracks.clear();
+    for (size_t i = 0; i < objects.size(); ++i) {
+      const auto& o = objects[i];
+      if (!visible || o.delivered || o.attached) continue;
+      if ((o.p.head<2>() - p.head<2>()).norm() > std::max(1.0, p.z() * std::tan(0.45))) continue;
+      TrackedObject tr;
+      tr.track_id = static_cast<uint32_t>(i + 1);
+      tr.stamp_ns = t;
+      tr.p_WO = o.p;
+      tr.v_WO_W = o.v;
+      tr.color = o.color;
+      in.tracks.push_back(tr);
+    }
+    in.stamp_ns = t;
+    if (odometry) {
+      in.vehicle.stamp_ns = t;
+      in.vehicle.p_WB = p;
+      in.vehicle.v_WB_W = v;
+    }
+    in.gripper.stamp_ns = t;
+    in.gripper.hall_contacts = contacts;
+    in.gripper.magnet_on = magnet;
+    in.battery.stamp_ns = t;
+    in.battery.voltage_v = battery_v;
+    in.peers = peers;
+    in.command = cmd;
+    out = logic->Tick(in);
+    return out;
+  }
+
+  bool RunUntil(Mode m, double max_s) {
+    for (int i = 0; i < static_cast<int>(max_s / kTickS); ++i) {
+      if (Step().mode == m) return true;
+    }
+    return false;
+  }
+  void Run(double s) {
+    for (int i = 0; i < static_cast<int>(s / kTickS); ++i) Step();
+  }
+  Mode mode() const { return logic->mode(); }
+  const Transition& Last() const { return logic->status().recent_transitions.back(); }
+
+  // Drives the mission into `m` along the nominal path (object at (4, 8)).
+  void Reach(Mode m) {
+    if (objects.empty()) objects.push_back(FakeObject{Eigen::Vector3d(4, 8, 0.1)});
+    if (mode() == Mode::kIdle) Step(Command::kStart);
+    const Mode path[] = {Mode::kTakeOff, Mode::kExplore, Mode::kServo, Mode::kGrasp,
+                         Mode::kVerifyGrasp, Mode::kDeliver, Mode::kRelease};
+    size_t next = 0;  // the states up to the current one are done
+    for (size_t i = 0; i < std::size(path); ++i) {
+      if (path[i] == mode()) next = i + 1;
+    }
+    for (size_t i = next; i < std::size(path); ++i) {
+      const Mode s = path[i];
+      if (mode() == m) return;
+      ASSERT_TRUE(RunUntil(s, 120.0)) << "stuck in " << ModeName(mode()) << " on the way to "
+                                      << ModeName(s);
+    }
+    ASSERT_EQ(mode(), m);
+  }
+
+  MissionOptions options;
+  std::unique_ptr<MissionLogic> logic;
+  MissionInputs in;
+  MissionOutput out;
+  int64_t t = 1'000'000'000;
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  Eigen::Vector3d v = Eigen::Vector3d::Zero();
+  std::vector<FakeObject> objects;
+  std::vector<PeerState> peers;
+  double battery_v = 24.0;
+  bool follow = true;
+  bool odometry = true;
+  bool visible = true;
+  bool paint_blocks_grip = false;
+  int forced_contacts = -1;
+  int contacts = 0;
+};
+
+// ---- Idle, commands -----------------------------------------------------------------------------
+
+TEST(MissionLogic, StartsIdleWithoutReference) {
+  Sim sim;
+  EXPECT_EQ(sim.Step().mode, Mode::kIdle);
+  EXPECT_FALSE(sim.out.reference.valid);
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOff);
+  EXPECT_FALSE(sim.out.claim.active);
+}
+
+TEST(MissionLogic, CommandsAreIdempotent) {
+  Sim sim;
+  sim.Step(Command::kLand);  // land while on the ground: no-op
+  EXPECT_EQ(sim.mode(), Mode::kIdle);
+  EXPECT_EQ(sim.logic->status().ignored_commands, 1);
+  sim.Step(Command::kStart);
+  EXPECT_EQ(sim.mode(), Mode::kTakeOff);
+  const int64_t transitions = sim.logic->status().transitions_total;
+  sim.Step(Command::kStart);  // take off while flying: no-op, not an error
+  sim.Step(Command::kStart);
+  EXPECT_EQ(sim.mode(), Mode::kTakeOff);
+  EXPECT_EQ(sim.logic->status().ignored_commands, 3);
+  EXPECT_EQ(sim.logic->status().transitions_total, transitions);
+  sim.Step(Command::kLand);
+  EXPECT_EQ(sim.mode(), Mode::kLand);
+  sim.Step(Command::kLand);  // land while landing: no-op
+  EXPECT_EQ(sim.mode(), Mode::kLand);
+  EXPECT_EQ(sim.logic->status().ignored_commands, 4);
+}
+
+TEST(MissionLogic, StartRefusedOnLowBattery) {
+  Sim sim;
+  sim.battery_v = 20.5;
+  sim.Step(Command::kStart);
+  EXPECT_EQ(sim.mode(), Mode::kIdle);
+  EXPECT_NE(sim.Last().reason.find("battery low"), std::string::npos);
+}
+
+// ---- TakeOff ------------------------------------------------------------------------------------
+
+TEST(MissionLogic, TakeOffSuccess) {
+  Sim sim;
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 30));
+  EXPECT_EQ(sim.Last().from, Mode::kTakeOff);
+  EXPECT_EQ(sim.Last().reason, "take-off altitude reached");
+  EXPECT_NEAR(sim.p.z(), 10.0, 0.5);
+}
+
+TEST(MissionLogic, TakeOffTimeout) {
+  Sim sim;
+  sim.follow = false;  // motors never spin up
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 40));
+  EXPECT_EQ(sim.Last().reason, "take-off timeout");
+}
+
+TEST(MissionLogic, TakeOffLowBattery) {
+  Sim sim;
+  sim.Step(Command::kStart);
+  sim.Run(2);
+  sim.battery_v = 20.9;
+  sim.Step();
+  EXPECT_EQ(sim.mode(), Mode::kLand);
+  EXPECT_NE(sim.Last().reason.find("battery low"), std::string::npos);
+}
+
+TEST(MissionLogic, TakeOffFailsOnStaleOdometry) {
+  Sim sim;
+  sim.Step(Command::kStart);
+  sim.Run(1);
+  sim.odometry = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 2));
+  EXPECT_EQ(sim.Last().reason, "odometry stale");
+}
+
+// ---- Explore ------------------------------------------------------------------------------------
+
+TEST(MissionLogic, ExploreSweepsRegionThenLands) {
+  Sim sim;
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 200));
+  EXPECT_EQ(sim.Last().from, Mode::kExplore);
+  EXPECT_EQ(sim.Last().reason, "region done, no known objects");
+  EXPECT_EQ(sim.logic->progress().next_index, sim.logic->status().sweep_waypoints);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 60));
+  EXPECT_EQ(sim.Last().reason, "touchdown");
+  EXPECT_FALSE(sim.Step().reference.valid);
+}
+
+TEST(MissionLogic, ExploreTimeout) {
+  MissionOptions o = Defaults();
+  o.timeouts.explore_s = 5.0;
+  Sim sim(o);
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 60));
+  EXPECT_EQ(sim.Last().reason, "explore timeout");
+}
+
+TEST(MissionLogic, ExploreLowBattery) {
+  Sim sim;
+  sim.Reach(Mode::kExplore);
+  sim.objects.clear();
+  sim.battery_v = 20.0;
+  sim.Step();
+  EXPECT_EQ(sim.mode(), Mode::kLand);
+  EXPECT_NE(sim.Last().reason.find("battery low"), std::string::npos);
+}
+
+TEST(MissionLogic, ExploreSwitchesToServoOnDetection) {
+  Sim sim;
+  sim.Reach(Mode::kServo);
+  EXPECT_EQ(sim.Last().from, Mode::kExplore);
+  EXPECT_NE(sim.Last().reason.find("detected red object"), std::string::npos);
+  EXPECT_TRUE(sim.out.claim.active);
+  EXPECT_EQ(sim.out.claim.color, "red");
+  EXPECT_TRUE(sim.logic->progress().has_resume_point);
+}
+
+// ---- Servo --------------------------------------------------------------------------------------
+
+TEST(MissionLogic, ServoCentresThenGrasps) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  EXPECT_EQ(sim.Last().from, Mode::kServo);
+  EXPECT_EQ(sim.Last().reason, "centred above the object");
+  const Eigen::Vector3d g = sim.p + sim.options.servo.p_BG;
+  EXPECT_TRUE(InBall(sim.options.servo, g, sim.objects[0].p));
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOn);  // magnet engaged in the ball
+}
+
+TEST(MissionLogic, ServoKeepsTheMavInTheCone) {
+  Sim sim;
+  sim.Reach(Mode::kServo);
+  while (sim.mode() == Mode::kServo) {
+    const Eigen::Vector3d ref_G = sim.out.reference.p_W + sim.options.servo.p_BG;
+    const double dxy = (ref_G.head<2>() - sim.objects[0].p.head<2>()).norm();
+    EXPECT_GE(ref_G.z() - sim.objects[0].p.z() + 1e-6,
+              std::min(ConeMinHeight(sim.options.servo, dxy), 9.7 - sim.objects[0].p.z()));
+    sim.Step();
+  }
+}
+
+TEST(MissionLogic, ServoObjectLostReturnsToExploreAndResumes) {
+  Sim sim;
+  sim.Reach(Mode::kServo);
+  const Eigen::Vector3d resume = sim.logic->progress().resume_W;
+  sim.visible = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 3));
+  EXPECT_EQ(sim.Last().reason, "object lost while servoing");
+  EXPECT_EQ(sim.logic->status().grasp_failures, 1);
+  // The sweep resumes at the break-off point first.
+  sim.Step();
+  EXPECT_TRUE(sim.logic->progress().has_resume_point);
+  const Eigen::Vector3d to_resume = resume - sim.p;
+  EXPECT_GT((sim.out.reference.p_W - sim.p).normalized().dot(to_resume.normalized()), 0.9);
+}
+
+TEST(MissionLogic, ServoTimeout) {
+  MissionOptions o = Defaults();
+  o.timeouts.servo_s = 3.0;
+  Sim sim(o);
+  sim.Reach(Mode::kServo);
+  sim.follow = false;  // never centres
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 5));
+  EXPECT_EQ(sim.Last().reason, "servo timeout");
+}
+
+TEST(MissionLogic, ServoLowBattery) {
+  Sim sim;
+  sim.Reach(Mode::kServo);
+  sim.battery_v = 20.0;
+  sim.Step();
+  EXPECT_EQ(sim.mode(), Mode::kLand);
+  EXPECT_FALSE(sim.out.claim.active);
+}
+
+// ---- Grasp --------------------------------------------------------------------------------------
+
+TEST(MissionLogic, GraspContactGoesToVerifyAndRemagnetises) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  const uint32_t pulses_at_start = sim.out.gripper.pulse_seq;
+  const int64_t t0 = sim.t;
+  ASSERT_TRUE(sim.RunUntil(Mode::kVerifyGrasp, 20));
+  EXPECT_NE(sim.Last().reason.find("contact"), std::string::npos);
+  const double descent_s = static_cast<double>(sim.t - t0) * 1e-9;
+  EXPECT_GE(sim.out.gripper.pulse_seq - pulses_at_start,
+            static_cast<uint32_t>(descent_s / sim.options.servo.remagnetize_period_s) - 1);
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOn);
+}
+
+TEST(MissionLogic, LostObjectMidDescentAbortsCleanly) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  sim.Run(1.0);
+  ASSERT_EQ(sim.mode(), Mode::kGrasp);
+  const uint32_t pulses = sim.out.gripper.pulse_seq;
+  sim.visible = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 3));
+  EXPECT_EQ(sim.Last().reason, "object lost during descent");
+  // Clean abort: magnet switched off with a pulse, claim withdrawn, climbing back.
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOff);
+  EXPECT_GT(sim.out.gripper.pulse_seq, pulses);
+  EXPECT_FALSE(sim.out.claim.active);
+  EXPECT_GT(sim.out.reference.v_W.z(), 0.0);
+  EXPECT_EQ(sim.logic->status().grasp_failures, 1);
+  // Object still invisible at the sweep altitude: back to exploring.
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 20));
+  EXPECT_EQ(sim.Last().reason, "giving up the object");
+}
+
+TEST(MissionLogic, GraspTimeout) {
+  MissionOptions o = Defaults();
+  o.timeouts.grasp_s = 2.0;
+  Sim sim(o);
+  sim.Reach(Mode::kGrasp);
+  sim.follow = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 4));
+  EXPECT_EQ(sim.Last().reason, "grasp timeout");
+}
+
+TEST(MissionLogic, GraspNoContactAtBottom) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  sim.forced_contacts = 0;  // Hall sensors never fire
+  sim.paint_blocks_grip = true;
+  ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 15));
+  EXPECT_EQ(sim.Last().reason, "no contact at the bottom of the descent");
+}
+
+TEST(MissionLogic, GraspLowBatteryLandsWithMagnetOff) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  sim.battery_v = 20.0;
+  sim.Step();
+  EXPECT_EQ(sim.mode(), Mode::kLand);
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOff);
+}
+
+// ---- VerifyGrasp --------------------------------------------------------------------------------
+
+TEST(MissionLogic, VerifySuccess) {
+  Sim sim;
+  sim.Reach(Mode::kDeliver);
+  EXPECT_EQ(sim.Last().from, Mode::kVerifyGrasp);
+  EXPECT_EQ(sim.Last().reason, "grasp verified");
+  EXPECT_TRUE(sim.objects[0].attached);
+  EXPECT_TRUE(sim.out.claim.active);
+  EXPECT_TRUE(sim.out.claim.carrying);
+}
+
+TEST(MissionLogic, VerifyGraspLostGoesToRecover) {
+  Sim sim;
+  sim.paint_blocks_grip = true;  // contact when pressed, but the magnet does not hold
+  sim.Reach(Mode::kVerifyGrasp);
+  ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 5));
+  EXPECT_EQ(sim.Last().reason, "grasp lost while verifying");
+}
+
+TEST(MissionLogic, VerifyTimeout) {
+  MissionOptions o = Defaults();
+  o.timeouts.verify_s = 2.0;
+  Sim sim(o);
+  sim.Reach(Mode::kVerifyGrasp);
+  sim.follow = false;
+  sim.forced_contacts = 4;
+  ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 4));
+  EXPECT_EQ(sim.Last().reason, "verify timeout");
+}
+
+TEST(MissionLogic, VerifyIgnoresLowBatteryButNotCritical) {
+  Sim sim;
+  sim.Reach(Mode::kVerifyGrasp);
+  sim.battery_v = 20.5;  // low: keep delivering
+  sim.Step();
+  EXPECT_EQ(sim.mode(), Mode::kVerifyGrasp);
+  sim.battery_v = 19.0;  // critical: land even while delivering
+  sim.Step();
+  EXPECT_EQ(sim.mode(), Mode::kLand);
+  EXPECT_NE(sim.Last().reason.find("battery critical"), std::string::npos);
+}
+
+// ---- Deliver ------------------------------------------------------------------------------------
+
+TEST(MissionLogic, DeliverReachesDropBox) {
+  Sim sim;
+  sim.Reach(Mode::kRelease);
+  EXPECT_EQ(sim.Last().reason, "above the drop box");
+  const Eigen::Vector3d g = sim.p + sim.options.servo.p_BG;
+  EXPECT_LT((g.head<2>() - sim.options.drop_box_W.head<2>()).norm(), 0.6);
+  EXPECT_NEAR(g.z(), sim.options.drop_box_W.z() + sim.options.drop_height_m, 0.6);
+}
+
+TEST(MissionLogic, DeliverObjectDropped) {
+  Sim sim;
+  sim.Reach(Mode::kDeliver);
+  sim.Run(1.0);
+  sim.objects[0].attached = false;  // falls off
+  sim.objects[0].p.z() = 0.1;
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 2));
+  EXPECT_EQ(sim.Last().reason, "object dropped in transit");
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOff);
+}
+
+TEST(MissionLogic, DeliverTimeout) {
+  MissionOptions o = Defaults();
+  o.timeouts.deliver_s = 2.0;
+  Sim sim(o);
+  sim.Reach(Mode::kDeliver);
+  sim.follow = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 4));
+  EXPECT_EQ(sim.Last().reason, "deliver timeout");
+}
+
+TEST(MissionLogic, DeliverContinuesOnLowBatteryThenLands) {
+  Sim sim;
+  sim.Reach(Mode::kDeliver);
+  sim.battery_v = 20.5;
+  ASSERT_TRUE(sim.RunUntil(Mode::kRelease, 60));  // delivering: not landing yet
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 5));
+  EXPECT_NE(sim.Last().reason.find("released; battery low"), std::string::npos);
+  EXPECT_EQ(sim.logic->status().objects_delivered, 1);
+}
+
+// ---- Release ------------------------------------------------------------------------------------
+
+TEST(MissionLogic, ReleaseDeliversAndExploresAgain) {
+  Sim sim;
+  sim.Reach(Mode::kRelease);
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOff);
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 5));
+  EXPECT_EQ(sim.Last().reason, "released into the drop box");
+  EXPECT_TRUE(sim.objects[0].delivered);
+  EXPECT_EQ(sim.logic->status().objects_delivered, 1);
+  EXPECT_FALSE(sim.out.claim.active);
+  // The delivered object (in the box) is never a candidate again; the sweep finishes and lands.
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 200));
+  EXPECT_EQ(sim.Last().reason, "region done, no known objects");
+}
+
+TEST(MissionLogic, ReleaseFailsWhenObjectStuck) {
+  Sim sim;
+  sim.Reach(Mode::kRelease);
+  sim.forced_contacts = 4;
+  const uint32_t pulses = sim.out.gripper.pulse_seq;
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 5));
+  EXPECT_EQ(sim.Last().reason, "release failed: object still attached");
+  EXPECT_EQ(sim.out.gripper.pulse_seq - pulses,
+            static_cast<uint32_t>(sim.options.release_retries));
+}
+
+TEST(MissionLogic, ReleaseTimeout) {
+  MissionOptions o = Defaults();
+  o.release_wait_s = 5.0;
+  o.timeouts.release_s = 2.0;
+  Sim sim(o);
+  sim.Reach(Mode::kRelease);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 3));
+  EXPECT_EQ(sim.Last().reason, "release timeout");
+}
+
+// ---- Recover, retries and blacklist -------------------------------------------------------------
+
+TEST(MissionLogic, FailedGraspRetriesThenBlacklists) {
+  Sim sim;
+  sim.paint_blocks_grip = true;
+  sim.Reach(Mode::kVerifyGrasp);
+  // Attempt 1 fails in verify; attempts 2 and 3 are retries from Recover.
+  for (int attempt = 1; attempt <= 2; ++attempt) {
+    ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 30)) << attempt;
+    ASSERT_TRUE(sim.RunUntil(Mode::kServo, 30)) << attempt;
+    EXPECT_EQ(sim.Last().reason, "retry (attempt " + std::to_string(attempt + 1) + ")");
+  }
+  ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 60));
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 30));
+  EXPECT_EQ(sim.Last().reason, "object blacklisted after 3 failures");
+  EXPECT_EQ(sim.logic->status().grasp_failures, 3);
+  EXPECT_EQ(sim.out.status.objects_blacklisted, 1);
+  // Still visible, but never selected again: the sweep completes and the agent lands.
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 200));
+  EXPECT_EQ(sim.Last().reason, "region done, no known objects");
+  const int64_t blacklisted_at = sim.t;
+  for (const auto& t : sim.logic->status().recent_transitions) {
+    if (t.stamp_ns > blacklisted_at && t.from == Mode::kExplore) {
+      EXPECT_NE(t.to, Mode::kServo);
+    }
+  }
+}
+
+TEST(MissionLogic, RecoverTimeout) {
+  MissionOptions o = Defaults();
+  o.timeouts.recover_s = 2.0;
+  Sim sim(o);
+  sim.Reach(Mode::kGrasp);
+  sim.visible = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 3));
+  sim.follow = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 3));
+  EXPECT_EQ(sim.Last().reason, "recover timeout");
+}
+
+TEST(MissionLogic, RecoverLowBattery) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  sim.visible = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 3));
+  sim.battery_v = 20.0;
+  sim.Step();
+  EXPECT_EQ(sim.mode(), Mode::kLand);
+}
+
+// ---- Land ---------------------------------------------------------------------------------------
+
+TEST(MissionLogic, LandTimeout) {
+  MissionOptions o = Defaults();
+  o.timeouts.land_s = 2.0;
+  Sim sim(o);
+  sim.Reach(Mode::kExplore);
+  sim.Step(Command::kLand);
+  ASSERT_EQ(sim.mode(), Mode::kLand);
+  EXPECT_EQ(sim.Last().reason, "land command");
+  sim.follow = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 3));
+  EXPECT_EQ(sim.Last().reason, "land timeout");
+  // Start again from Landed (on the ground).
+  sim.p.z() = 0.0;
+  sim.follow = true;
+  sim.Step(Command::kStart);
+  EXPECT_EQ(sim.mode(), Mode::kTakeOff);
+}
+
+TEST(MissionLogic, LandCommandOverridesDelivery) {
+  Sim sim;
+  sim.Reach(Mode::kDeliver);
+  sim.Step(Command::kLand);
+  EXPECT_EQ(sim.mode(), Mode::kLand);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 60));
+}
+
+// ---- Claims between two agents ------------------------------------------------------------------
+
+PeerState AsPeer(const std::string& id, const Sim& sim) {
+  PeerState p;
+  p.agent_id = id;
+  p.stamp_ns = sim.t;
+  p.p_WB = sim.p;
+  p.claim = sim.out.claim;
+  return p;
+}
+
+// Two agents start on either side of one object and both claim it in the same tick; after one
+// exchange of AgentState exactly one keeps it. Returns the winner's id.
+std::string Conflict(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2) {
+  MissionOptions o1 = Defaults();
+  MissionOptions o2 = Defaults();
+  o2.agent_id = "mav2";
+  Sim a(o1), b(o2);
+  a.objects.push_back(FakeObject{Eigen::Vector3d(4, 8, 0.1)});
+  b.objects = a.objects;
+  a.p = p1;
+  b.p = p2;
+  a.Step(Command::kStart);
+  b.Step(Command::kStart);
+  bool both_claimed = false;
+  for (int i = 0; i < 2000 && a.mode() != Mode::kVerifyGrasp && b.mode() != Mode::kVerifyGrasp;
+       ++i) {
+    a.peers = {AsPeer("mav2", b)};
+    b.peers = {AsPeer("mav1", a)};
+    a.Step();
+    b.Step();
+    both_claimed = both_claimed || (a.out.claim.active && b.out.claim.active);
+    EXPECT_FALSE(a.mode() == Mode::kGrasp && b.mode() == Mode::kGrasp);
+  }
+  EXPECT_TRUE(both_claimed);
+  EXPECT_EQ(a.logic->status().yields + b.logic->status().yields, 1);
+  if (a.mode() == Mode::kVerifyGrasp) {
+    EXPECT_EQ(a.logic->status().yields, 0);
+    EXPECT_NE(b.mode(), Mode::kGrasp);
+    return "mav1";
+  }
+  if (b.mode() == Mode::kVerifyGrasp) {
+    EXPECT_EQ(b.logic->status().yields, 0);
+    EXPECT_NE(a.mode(), Mode::kGrasp);
+    return "mav2";
+  }
+  return "";
+}
+
+TEST(MissionLogic, TwoAgentsResolveAClaimConflict) {
+  // mav2 is closer (1.5 m vs 2 m): mav1 gives the object up.
+  EXPECT_EQ(Conflict({4, 10, 0}, {4, 6.5, 0}), "mav2");
+  // mav1 is closer.
+  EXPECT_EQ(Conflict({4, 9.0, 0}, {4, 6.0, 0}), "mav1");
+  // Equal distance: the tie goes to the smaller id, mav1.
+  EXPECT_EQ(Conflict({4, 10, 0}, {4, 6, 0}), "mav1");
+}
+
+TEST(MissionLogic, YieldsWhileServoingToBetterClaim) {
+  Sim sim;
+  sim.Reach(Mode::kServo);
+  Claim theirs = sim.out.claim;
+  theirs.priority = 0.0;  // a peer right above it
+  PeerState peer;
+  peer.agent_id = "mav3";
+  peer.stamp_ns = sim.t;
+  peer.claim = theirs;
+  sim.peers = {peer};
+  sim.peers[0].stamp_ns = sim.t + kTickNs;
+  sim.Step();
+  EXPECT_EQ(sim.mode(), Mode::kExplore);
+  EXPECT_EQ(sim.Last().reason, "yield to mav3's claim");
+  EXPECT_EQ(sim.logic->status().yields, 1);
+  EXPECT_FALSE(sim.out.claim.active);
+  // While the peer's claim stands, the object is not taken up again.
+  for (int i = 0; i < 40; ++i) {
+    sim.peers[0].stamp_ns = sim.t + kTickNs;
+    sim.Step();
+    EXPECT_EQ(sim.mode(), Mode::kExplore);
+  }
+}
+
+// ---- Moving objects -----------------------------------------------------------------------------
+
+void PickMoving(double speed_mps) {
+  Sim sim;
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 30));
+  // The object drives into view, crossing the sweep.
+  FakeObject o{Eigen::Vector3d(sim.p.x() - 3, sim.p.y() + 3, 0.1)};
+  o.v = Eigen::Vector3d(speed_mps, 0, 0);
+  sim.objects.push_back(o);
+  sim.Reach(Mode::kVerifyGrasp);
+  EXPECT_TRUE(sim.objects[0].attached) << speed_mps;
+  ASSERT_TRUE(sim.RunUntil(Mode::kDeliver, 10));
+}
+
+TEST(MissionLogic, InterceptsObjectMovingAt1kmh) { PickMoving(1.0 / 3.6); }
+TEST(MissionLogic, InterceptsObjectMovingAt5kmh) { PickMoving(5.0 / 3.6); }
+
+// ---- Status, inputs, options --------------------------------------------------------------------
+
+TEST(MissionLogic, TransitionsAreLoggedAndBounded) {
+  MissionOptions o = Defaults();
+  o.transition_log_size = 4;
+  Sim sim(o);
+  sim.Reach(Mode::kRelease);
+  const MissionStatus& s = sim.logic->status();
+  EXPECT_EQ(s.recent_transitions.size(), 4u);
+  EXPECT_EQ(s.transitions_total, 7);  // idle>takeoff>explore>servo>grasp>verify>deliver>release
+  for (size_t i = 1; i < s.recent_transitions.size(); ++i) {
+    EXPECT_EQ(s.recent_transitions[i].from, s.recent_transitions[i - 1].to);
+    EXPECT_GE(s.recent_transitions[i].stamp_ns, s.recent_transitions[i - 1].stamp_ns);
+    EXPECT_FALSE(s.recent_transitions[i].reason.empty());
+  }
+  EXPECT_EQ(s.recent_transitions.back().to, Mode::kRelease);
+  EXPECT_EQ(sim.out.status.mode, Mode::kRelease);
+}
+
+TEST(MissionLogic, ObjectsInTheDropBoxAreIgnored) {
+  Sim sim;
+  sim.objects.push_back(FakeObject{Eigen::Vector3d(10.5, -4.5, 0.1)});  // in the box
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 30));
+  sim.p = Eigen::Vector3d(10, -4, 10);  // right above the box
+  sim.Run(1.0);
+  EXPECT_EQ(sim.mode(), Mode::kExplore);
+  EXPECT_EQ(sim.logic->memory().objects().size(), 0u);
+}
+
+TEST(MissionLogic, BadInputsAreRejectedAndCounted) {
+  Sim sim;
+  sim.Step(Command::kStart);
+  sim.Run(1.0);
+  sim.in.vehicle.p_WB.x() = std::nan("");
+  sim.odometry = false;
+  sim.in.vehicle.stamp_ns = sim.t + kTickNs;
+  sim.Step();
+  EXPECT_GE(sim.logic->status().rejected_inputs, 1);
+  EXPECT_EQ(sim.mode(), Mode::kTakeOff);  // the last good state is still fresh
+  // Time going backwards: the tick is rejected and the last output repeated.
+  MissionInputs back = sim.in;
+  back.stamp_ns = sim.t - 10 * kTickNs;
+  const MissionOutput repeated = sim.logic->Tick(back);
+  EXPECT_EQ(repeated.mode, Mode::kTakeOff);
+  EXPECT_GE(sim.logic->status().rejected_inputs, 2);
+  // Out-of-range Hall count and a NaN track.
+  sim.odometry = true;
+  sim.forced_contacts = 9;
+  TrackedObject nan_track;
+  nan_track.p_WO.x() = std::nan("");
+  sim.Step();
+  sim.in.tracks = {nan_track};
+  const int before = sim.logic->status().rejected_inputs;
+  sim.logic->Tick(sim.in);
+  EXPECT_GT(sim.logic->status().rejected_inputs, before);
+}
+
+TEST(MissionLogic, OptionsValidationNamesTheField) {
+  MissionOptions o = Defaults();
+  EXPECT_TRUE(o.IsValid()) << o.Validate();
+  o.battery_critical_v = 30.0;
+  EXPECT_NE(o.Validate().find("battery_critical_v"), std::string::npos);
+  o = Defaults();
+  o.timeouts.grasp_s = 0.0;
+  EXPECT_NE(o.Validate().find("timeouts.grasp_s"), std::string::npos);
+  o = Defaults();
+  o.servo.descent_speed_mps = 10.0;
+  EXPECT_NE(o.Validate().find("servo.descent_speed_mps"), std::string::npos);
+  o = Defaults();
+  o.memory.max_failures = 0;
+  EXPECT_NE(o.Validate().find("memory.max_failures"), std::string::npos);
+  std::string error;
+  EXPECT_EQ(MissionLogic::Create(o, SmallPlan(), nullptr, &error), nullptr);
+  EXPECT_NE(error.find("max_failures"), std::string::npos);
+  EXPECT_EQ(MissionLogic::Create(Defaults(), planning::SweepPlan(), nullptr, &error), nullptr);
+  EXPECT_NE(error.find("sweep plan"), std::string::npos);
+}
+
+TEST(MissionLogic, DeterministicForTheSameInputs) {
+  std::vector<Eigen::Vector3d> ref_a, ref_b;
+  for (auto* refs : {&ref_a, &ref_b}) {
+    Sim sim;
+    sim.Reach(Mode::kRelease);
+    for (int i = 0; i < 20; ++i) refs->push_back(sim.Step().reference.p_W);
+  }
+  ASSERT_EQ(ref_a.size(), ref_b.size());
+  for (size_t i = 0; i < ref_a.size(); ++i) EXPECT_EQ(ref_a[i], ref_b[i]);
+}
+
+}  // namespace
+}  // namespace magpie::mission

@@ -1,0 +1,137 @@
+#include "magpie/mission/servoing.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace magpie::mission {
+namespace {
+
+ServoOptions Options() {
+  ServoOptions o;
+  o.p_BG = Eigen::Vector3d(0, 0, -0.3);
+  o.cone_half_angle_rad = 0.6;
+  o.cone_apex_height_m = 0.5;
+  o.ball_height_m = 1.5;
+  o.ball_radius_m = 0.2;
+  o.latency_s = 0.1;
+  o.approach_speed_mps = 2.0;
+  o.max_lead_s = 3.0;
+  o.max_reference_step_m = 4.0;
+  return o;
+}
+
+TrackedObject Track(Eigen::Vector3d p, Eigen::Vector3d v = Eigen::Vector3d::Zero(),
+                    int64_t stamp = 0) {
+  TrackedObject t;
+  t.p_WO = p;
+  t.v_WO_W = v;
+  t.stamp_ns = stamp;
+  t.color = "red";
+  return t;
+}
+
+TEST(Servoing, ConeMinimumHeightFormula) {
+  const ServoOptions o = Options();
+  EXPECT_DOUBLE_EQ(ConeMinHeight(o, 0.0), 0.5);
+  EXPECT_NEAR(ConeMinHeight(o, 2.0), 0.5 + 2.0 / std::tan(0.6), 1e-12);
+  const Eigen::Vector3d obj(10, 5, 0.1);
+  const double h = ConeMinHeight(o, 3.0);
+  EXPECT_TRUE(InCone(o, obj + Eigen::Vector3d(3.0, 0, h + 0.01), obj));
+  EXPECT_FALSE(InCone(o, obj + Eigen::Vector3d(3.0, 0, h - 0.01), obj));
+  EXPECT_TRUE(InCone(o, obj + Eigen::Vector3d(0, -3.0, h + 0.01), obj));  // rotation symmetric
+}
+
+TEST(Servoing, BallAboveObject) {
+  const ServoOptions o = Options();
+  const Eigen::Vector3d obj(1, 2, 0.0);
+  EXPECT_TRUE(InBall(o, obj + Eigen::Vector3d(0, 0, 1.5), obj));
+  EXPECT_TRUE(InBall(o, obj + Eigen::Vector3d(0.1, 0.1, 1.6), obj));
+  EXPECT_FALSE(InBall(o, obj + Eigen::Vector3d(0.25, 0, 1.5), obj));
+  EXPECT_FALSE(InBall(o, obj + Eigen::Vector3d(0, 0, 1.25), obj));
+}
+
+TEST(Servoing, GripperOffsetRotatesWithYaw) {
+  ServoOptions o = Options();
+  o.p_BG = Eigen::Vector3d(0.2, 0, -0.3);
+  const Eigen::Vector3d p_WG = GripperPosition(o, Eigen::Vector3d(1, 1, 5), M_PI / 2);
+  EXPECT_TRUE(p_WG.isApprox(Eigen::Vector3d(1, 1.2, 4.7)));
+  EXPECT_TRUE(BodyForGripper(o, p_WG, M_PI / 2).isApprox(Eigen::Vector3d(1, 1, 5)));
+}
+
+TEST(Servoing, ApproachStaysInConeAndCentresAtBallHeight) {
+  const ServoOptions o = Options();
+  const TrackedObject track = Track({10, 0, 0});
+  VehicleState v;
+  // Far (6 m horizontally) and high: the reference keeps the cone height for the current offset.
+  v.p_WB = Eigen::Vector3d(4, 0, 10);
+  PositionReference ref = ServoApproachReference(o, v, track, 0, 9.7, 0.0);
+  const Eigen::Vector3d ref_G = GripperPosition(o, ref.p_W, 0.0);
+  EXPECT_NEAR(ref_G.z(), std::min(9.7, ConeMinHeight(o, 6.0)), 1e-9);
+  EXPECT_NEAR(ref_G.x(), 4 + 4.0, 1e-9);  // horizontal step limited to 4 m
+  // Close: the reference height is the ball height over the object.
+  v.p_WB = Eigen::Vector3d(10.05, 0, 3);
+  ref = ServoApproachReference(o, v, track, 0, 9.7, 0.0);
+  const Eigen::Vector3d close_G = GripperPosition(o, ref.p_W, 0.0);
+  EXPECT_NEAR(close_G.z(), std::max(1.5, ConeMinHeight(o, 0.05)), 1e-9);
+  EXPECT_NEAR(close_G.x(), 10.0, 1e-9);
+  // Capped at the sweep altitude: never climbs above max_z_W.
+  v.p_WB = Eigen::Vector3d(0, 0, 5);
+  ref = ServoApproachReference(o, v, Track({30, 0, 0}), 0, 4.7, 0.0);
+  EXPECT_NEAR(GripperPosition(o, ref.p_W, 0.0).z(), 4.7, 1e-9);
+}
+
+TEST(Servoing, LeadsMovingTarget) {
+  const ServoOptions o = Options();
+  const Eigen::Vector3d vel(1.4, 0, 0);  // 5 km/h
+  const TrackedObject track = Track({10, 0, 0}, vel, /*stamp=*/0);
+  VehicleState v;
+  v.p_WB = Eigen::Vector3d(10, -2, 5);
+  const int64_t now = 200000000;  // track is 0.2 s old
+  const PositionReference ref = ServoApproachReference(o, v, track, now, 9.7, 0.0);
+  // Object now (+latency): x = 10 + 1.4 * 0.3 = 10.42; gripper-object distance ~2.04 m,
+  // t_go = 2.04 / 2 = 1.02 s, so the aim point is 1.4 * 1.02 m further ahead.
+  const double dxy = (Eigen::Vector2d(10, -2) - Eigen::Vector2d(10.42, 0)).norm();
+  const double expected_x = 10 + 1.4 * (0.2 + 0.1 + dxy / 2.0);
+  EXPECT_NEAR(GripperPosition(o, ref.p_W, 0.0).x(), expected_x, 1e-9);
+  EXPECT_NEAR(ref.v_W.x(), 1.4, 1e-12);  // velocity feed-forward
+  EXPECT_NEAR(ref.v_W.z(), 0.0, 1e-12);
+}
+
+TEST(Servoing, DescentRampsAndPausesOffCentre) {
+  const ServoOptions o = Options();
+  const TrackedObject track = Track({0, 0, 0.1});
+  VehicleState v;
+  v.p_WB = Eigen::Vector3d(0, 0, 1.9);  // gripper at 1.6, centred
+  double z_ref = 1.6;
+  bool paused = true;
+  PositionReference ref = ServoDescentReference(o, v, track, 0, 0.5, 0.0, &z_ref, &paused);
+  EXPECT_FALSE(paused);
+  EXPECT_NEAR(z_ref, 1.6 - 0.4 * 0.5, 1e-12);
+  EXPECT_NEAR(ref.v_W.z(), -0.4, 1e-12);
+  // 1 m off-centre at 1.5 m: outside the descent cone (0.2 + 1.5 tan 0.3 = 0.66 m): hold.
+  v.p_WB = Eigen::Vector3d(1.0, 0, 1.8);
+  const double held = z_ref;
+  ref = ServoDescentReference(o, v, track, 0, 0.5, 0.0, &z_ref, &paused);
+  EXPECT_TRUE(paused);
+  EXPECT_DOUBLE_EQ(z_ref, held);
+  EXPECT_NEAR(ref.v_W.z(), 0.0, 1e-12);
+  EXPECT_NEAR(ref.p_W.x(), 0.0, 1e-12);  // still centring
+  // Never below the object's top minus the push depth.
+  v.p_WB = Eigen::Vector3d(0, 0, 0.5);
+  for (int i = 0; i < 100; ++i) ServoDescentReference(o, v, track, 0, 0.5, 0.0, &z_ref, &paused);
+  EXPECT_NEAR(z_ref, 0.1 - o.push_depth_m, 1e-12);
+}
+
+TEST(Servoing, OptionsValidation) {
+  ServoOptions o = Options();
+  EXPECT_TRUE(o.IsValid());
+  o.cone_half_angle_rad = 0.0;
+  EXPECT_NE(o.Validate().find("cone_half_angle_rad"), std::string::npos);
+  o = Options();
+  o.ball_radius_m = std::nan("");
+  EXPECT_NE(o.Validate().find("ball_radius_m"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace magpie::mission
