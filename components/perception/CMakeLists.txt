@@ -12,3 +12,7 @@ magpie_add_library(magpie_perception
   PUBLIC_LIBS Eigen3::Eigen ${OpenCV_LIBS}
   PRIVATE_LIBS yaml-cpp)
 target_include_directories(magpie_perception PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+magpie_add_executable(magpie_tune_colors
+  SOURCES tools/tune_colors.cpp
+  LIBS magpie_perception yaml-cpp ${OpenCV_LIBS})

@@ -8,3 +8,7 @@ magpie_add_gtest(magpie_test_perception
     tracker_test.cpp
   LIBS magpie_perception
   TIMEOUT 60)
+
+magpie_add_benchmark(magpie_bench_perception
+  SOURCES perception_bench.cpp
+  LIBS magpie_perception)

@@ -415,9 +415,19 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
   if (use_alpha) {
     obj /= n_obj;
     bg /= n_bg;
-    contrast = obj - bg;
-    contrast2 = contrast.squaredNorm();
-    if (contrast2 < 100.0) use_alpha = false;  // < 10 levels: colour mixing is meaningless
+    // Project on the part of (object - background) orthogonal to the background colour: ground
+    // texture, shadows and vignetting scale the background's RGB (luminance), which then does
+    // not move alpha. Falls back to the full difference when the object is (nearly) a brighter
+    // or darker version of the background (e.g. white on grey).
+    const Eigen::Vector3d diff = obj - bg;
+    contrast = diff;
+    if (bg.norm() > 10.0) {
+      const Eigen::Vector3d bg_dir = bg.normalized();
+      const Eigen::Vector3d chroma = diff - diff.dot(bg_dir) * bg_dir;
+      if (chroma.squaredNorm() > 0.25 * diff.squaredNorm()) contrast = chroma;
+    }
+    contrast2 = contrast.dot(diff);  // alpha = 1 at the object colour, 0 at the background
+    if (!(contrast2 > 100.0)) use_alpha = false;  // < 10 levels: colour mixing is meaningless
   }
   double m00 = 0, m10 = 0, m01 = 0, m20 = 0, m11 = 0, m02 = 0;
   for (int y = 0; y < e.height; ++y) {
