@@ -1,0 +1,1108 @@
+#include "magpie/sim/renderer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+namespace magpie {
+namespace sim {
+namespace {
+
+// ---- Colour table -----------------------------------------------------------------------------
+const std::vector<NamedColor> kColorTable = {
+    // Challenge objects (MBZIRC 2017 Challenge 3 colours).
+    {"red", 0.80, 0.08, 0.08},
+    {"green", 0.10, 0.55, 0.15},
+    {"blue", 0.08, 0.20, 0.70},
+    {"yellow", 0.90, 0.80, 0.08},
+    {"orange", 0.95, 0.45, 0.05},
+    // Neutral distractors and parts.
+    {"white", 0.92, 0.92, 0.92},
+    {"light_grey", 0.70, 0.70, 0.70},
+    {"grey", 0.50, 0.50, 0.50},
+    {"dark_grey", 0.22, 0.22, 0.22},
+    {"black", 0.04, 0.04, 0.04},
+    {"metal", 0.58, 0.58, 0.60},
+    {"brown", 0.40, 0.26, 0.14},
+    // Grounds and background.
+    {"sand", 0.74, 0.64, 0.46},
+    {"asphalt", 0.27, 0.27, 0.29},
+    {"grass", 0.22, 0.40, 0.14},
+    {"concrete", 0.60, 0.59, 0.56},
+    {"sky", 0.75, 0.82, 0.92},
+};
+
+// ---- Deterministic random numbers (same on every platform) ------------------------------------
+uint64_t SplitMix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+class Rng {
+public:
+  explicit Rng(uint64_t seed) : state_(seed) {}
+  uint64_t Next() {
+    state_ += 0x9E3779B97F4A7C15ull;
+    return SplitMix64(state_);
+  }
+  double Uniform() { return (Next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
+  double Gaussian() {  // Box-Muller
+    const double u1 = 1.0 - Uniform();
+    const double u2 = Uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+  }
+
+private:
+  uint64_t state_;
+};
+
+// ---- Ray map cache ----------------------------------------------------------------------------
+// Undistorted normalized ray (x, y) of every pixel centre, computed once per camera model.
+struct RayMap {
+  CameraModel camera;
+  std::vector<float> xy;  // 2 floats per pixel, row-major
+};
+
+std::shared_ptr<const RayMap> BuildRayMap(const CameraModel& cam) {
+  auto map = std::make_shared<RayMap>();
+  map->camera = cam;
+  map->xy.resize(2ull * cam.width * cam.height);
+  for (int v = 0; v < cam.height; ++v) {
+    Eigen::Vector2d guess(0.0, 0.0);
+    for (int u = 0; u < cam.width; ++u) {
+      const Eigen::Vector2d xy_d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy);
+      // Newton from the neighbour's solution (the first pixel of a row starts from CameraModel).
+      Eigen::Vector2d xy = u == 0 ? cam.Undistort(xy_d) : guess;
+      if (u > 0) {
+        const auto& d = cam.d;
+        for (int iter = 0; iter < 20; ++iter) {
+          const double x = xy.x();
+          const double y = xy.y();
+          const double r2 = x * x + y * y;
+          const double radial = 1.0 + r2 * (d[0] + r2 * (d[1] + r2 * d[4]));
+          const double dradial = d[0] + r2 * (2.0 * d[1] + r2 * 3.0 * d[4]);
+          const Eigen::Vector2d f = cam.Distort(xy) - xy_d;
+          const double j00 = radial + 2.0 * x * x * dradial + 2.0 * d[2] * y + 6.0 * d[3] * x;
+          const double j01 = 2.0 * x * y * dradial + 2.0 * d[2] * x + 2.0 * d[3] * y;
+          const double j11 = radial + 2.0 * y * y * dradial + 6.0 * d[2] * y + 2.0 * d[3] * x;
+          const double det = j00 * j11 - j01 * j01;
+          const Eigen::Vector2d step((j11 * f.x() - j01 * f.y()) / det,
+                                     (j00 * f.y() - j01 * f.x()) / det);
+          xy -= step;
+          if (step.squaredNorm() < 1e-26) break;
+        }
+      }
+      guess = xy;
+      const size_t i = 2ull * (static_cast<size_t>(v) * cam.width + u);
+      map->xy[i] = static_cast<float>(xy.x());
+      map->xy[i + 1] = static_cast<float>(xy.y());
+    }
+  }
+  return map;
+}
+
+std::shared_ptr<const RayMap> GetRayMap(const CameraModel& cam) {
+  static std::mutex mutex;
+  static std::vector<std::weak_ptr<const RayMap>> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  for (auto it = cache.begin(); it != cache.end();) {
+    if (auto map = it->lock()) {
+      if (map->camera == cam) return map;
+      ++it;
+    } else {
+      it = cache.erase(it);
+    }
+  }
+  auto map = BuildRayMap(cam);
+  cache.push_back(map);
+  return map;
+}
+
+// ---- Procedural ground texture ----------------------------------------------------------------
+uint32_t PackRgb(double r, double g, double b) {
+  auto q = [](double x) {
+    return static_cast<uint32_t>(std::clamp(std::lround(x * 255.0), 0l, 255l));
+  };
+  return q(r) | (q(g) << 8) | (q(b) << 16);
+}
+
+// The ground texture: 8-bit palette indices (a quarter of the cache footprint of RGB texels,
+// which is what the per-pixel fetch is bound by) and a 256-entry palette. Entries
+// 0..kRampSize-1 are the base colour at luminance factors m_lo..m_hi, then pebble colours, then
+// the sky and the mean ground colour (for pixels that need them).
+constexpr int kRampSize = 190;
+constexpr int kSkyEntry = 254;
+constexpr int kMeanEntry = 255;
+
+struct GroundTexture {
+  std::vector<uint32_t> palette;             // 256 packed RGB (byte 0 = R)
+  std::vector<std::vector<uint8_t>> levels;  // mip level L: (n >> L)^2 indices
+  double m_lo = 1.0;
+  double m_hi = 1.0;
+  int RampIndex(double m) const {
+    if (m_hi <= m_lo) return 0;
+    const double f = (m - m_lo) / (m_hi - m_lo) * (kRampSize - 1) + 0.5;
+    return static_cast<int>(std::clamp(f, 0.0, kRampSize - 1.0));
+  }
+};
+
+// Periodic multi-octave value noise plus grain and pebbles: a sand/asphalt-like luminance
+// around the base colour, n x n texels (n a power of two), with `levels` mip levels.
+GroundTexture MakeGroundTexture(int n, int num_levels, const Eigen::Vector3d& albedo,
+                                double contrast, uint64_t seed) {
+  Rng rng(SplitMix64(seed ^ 0x5A17D5EEDull));
+  std::vector<float> lum(static_cast<size_t>(n) * n, 0.0f);
+  // Octaves from coarse mottling (n/4 texels) to 2-texel grain; amplitude ~ period^0.2.
+  for (int period = n / 4; period >= 2; period /= 2) {
+    const int cells = n / period;
+    std::vector<float> lattice(static_cast<size_t>(cells) * cells);
+    for (auto& x : lattice) x = static_cast<float>(2.0 * rng.Uniform() - 1.0);
+    const double amp = std::pow(period / 2.0, 0.2);
+    for (int y = 0; y < n; ++y) {
+      const double gy = static_cast<double>(y) / period;
+      const int iy = static_cast<int>(gy);
+      double fy = gy - iy;
+      fy = fy * fy * (3.0 - 2.0 * fy);
+      const int y0 = iy % cells;
+      const int y1 = (iy + 1) % cells;
+      for (int x = 0; x < n; ++x) {
+        const double gx = static_cast<double>(x) / period;
+        const int ix = static_cast<int>(gx);
+        double fx = gx - ix;
+        fx = fx * fx * (3.0 - 2.0 * fx);
+        const int x0 = ix % cells;
+        const int x1 = (ix + 1) % cells;
+        const double a = lattice[y0 * cells + x0] + fx * (lattice[y0 * cells + x1] -
+                                                          lattice[y0 * cells + x0]);
+        const double b = lattice[y1 * cells + x0] + fx * (lattice[y1 * cells + x1] -
+                                                          lattice[y1 * cells + x0]);
+        lum[static_cast<size_t>(y) * n + x] += static_cast<float>(amp * (a + fy * (b - a)));
+      }
+    }
+  }
+  // Per-texel grain.
+  const double grain = 0.6;
+  for (auto& l : lum) l += static_cast<float>(grain * rng.Gaussian());
+  // Normalize to the requested relative std (measured, not estimated).
+  double mean = 0.0;
+  for (float l : lum) mean += l;
+  mean /= static_cast<double>(lum.size());
+  double sq = 0.0;
+  for (float& l : lum) {
+    l = static_cast<float>(l - mean);
+    sq += static_cast<double>(l) * l;
+  }
+  const double scale = contrast / std::max(1e-12, std::sqrt(sq / static_cast<double>(lum.size())));
+
+  GroundTexture tex;
+  tex.m_lo = std::max(0.0, 1.0 - 3.5 * contrast);
+  tex.m_hi = 1.0 + 3.5 * contrast;
+  tex.palette.resize(256);
+  std::vector<Eigen::Vector3d> pal(256);
+  for (int i = 0; i < kRampSize; ++i) {
+    const double m = tex.m_lo + (tex.m_hi - tex.m_lo) * i / (kRampSize - 1.0);
+    pal[i] = albedo * m;
+  }
+  for (int i = kRampSize; i < kSkyEntry; ++i) {
+    // Pebble colours: own brightness, slight tint.
+    const double bright = std::max(0.2, 1.0 + 0.8 * contrast * rng.Gaussian());
+    const Eigen::Vector3d tint(1.0 + 0.15 * contrast * rng.Gaussian(), 1.0,
+                               1.0 + 0.15 * contrast * rng.Gaussian());
+    pal[i] = albedo.cwiseProduct(tint) * bright;
+  }
+  for (int i = 0; i < 256; ++i) tex.palette[i] = PackRgb(pal[i].x(), pal[i].y(), pal[i].z());
+
+  std::vector<uint8_t> level0(lum.size());
+  for (size_t i = 0; i < lum.size(); ++i) {
+    level0[i] = static_cast<uint8_t>(tex.RampIndex(1.0 + scale * lum[i]));
+  }
+  // Pebbles: small round patches of one pebble colour.
+  const int pebbles = contrast > 0.0 ? n * n / 400 : 0;
+  for (int p = 0; p < pebbles; ++p) {
+    const double px = rng.Uniform() * n;
+    const double py = rng.Uniform() * n;
+    const double radius = 0.7 + 1.8 * rng.Uniform();
+    const auto entry = static_cast<uint8_t>(kRampSize + rng.Next() % (kSkyEntry - kRampSize));
+    const int r = static_cast<int>(std::ceil(radius));
+    for (int dy = -r; dy <= r; ++dy) {
+      for (int dx = -r; dx <= r; ++dx) {
+        const int x = static_cast<int>(px) + dx;
+        const int y = static_cast<int>(py) + dy;
+        const double ddx = x + 0.5 - px;
+        const double ddy = y + 0.5 - py;
+        if (ddx * ddx + ddy * ddy > radius * radius) continue;
+        level0[static_cast<size_t>((y % n + n) % n) * n + (x % n + n) % n] = entry;
+      }
+    }
+  }
+  tex.levels.push_back(std::move(level0));
+  // Mip levels: 2x2 average of the palette colours, mapped back onto the luminance ramp.
+  const double albedo_sum = std::max(1e-9, albedo.sum());
+  for (int l = 1; l < num_levels; ++l) {
+    const int src_n = n >> (l - 1);
+    const int m = src_n / 2;
+    const std::vector<uint8_t>& src = tex.levels.back();
+    std::vector<uint8_t> dst(static_cast<size_t>(m) * m);
+    for (int y = 0; y < m; ++y) {
+      for (int x = 0; x < m; ++x) {
+        const Eigen::Vector3d c = pal[src[(2 * y) * src_n + 2 * x]] +
+                                  pal[src[(2 * y) * src_n + 2 * x + 1]] +
+                                  pal[src[(2 * y + 1) * src_n + 2 * x]] +
+                                  pal[src[(2 * y + 1) * src_n + 2 * x + 1]];
+        dst[static_cast<size_t>(y) * m + x] =
+            static_cast<uint8_t>(tex.RampIndex(0.25 * c.sum() / albedo_sum));
+      }
+    }
+    tex.levels.push_back(std::move(dst));
+  }
+  return tex;
+}
+
+// ---- Geometry helpers -------------------------------------------------------------------------
+// Nearest positive hit of the ray t * dir (origin at the camera) with a finite solid cylinder
+// from a to b of radius r, including its end caps; sets *t_hit and the outward *normal.
+bool RayHitCylinder(const Eigen::Vector3d& dir, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                    double r, double* t_hit, Eigen::Vector3d* normal) {
+  const Eigen::Vector3d axis_full = b - a;
+  const double len = axis_full.norm();
+  if (len <= 0.0) return false;
+  const Eigen::Vector3d axis = axis_full / len;
+  double best = std::numeric_limits<double>::infinity();
+  // Lateral surface: |(t d - a) x axis| = r.
+  const Eigen::Vector3d d_perp = dir - dir.dot(axis) * axis;
+  const Eigen::Vector3d a_perp = -a - (-a).dot(axis) * axis;
+  const double qa = d_perp.squaredNorm();
+  const double qb = 2.0 * d_perp.dot(a_perp);
+  const double qc = a_perp.squaredNorm() - r * r;
+  if (qa > 1e-18) {
+    const double disc = qb * qb - 4.0 * qa * qc;
+    if (disc >= 0.0) {
+      const double sq = std::sqrt(disc);
+      for (double t : {(-qb - sq) / (2.0 * qa), (-qb + sq) / (2.0 * qa)}) {
+        if (t <= 0.0 || t >= best) continue;
+        const double h = (t * dir - a).dot(axis);
+        if (h >= 0.0 && h <= len) {
+          best = t;
+          const Eigen::Vector3d p = t * dir - a;
+          *normal = (p - p.dot(axis) * axis).normalized();
+        }
+      }
+    }
+  }
+  // End caps.
+  const double dn = dir.dot(axis);
+  if (std::abs(dn) > 1e-12) {
+    for (int cap = 0; cap < 2; ++cap) {
+      const Eigen::Vector3d& c = cap == 0 ? a : b;
+      const double t = c.dot(axis) / dn;
+      if (t <= 0.0 || t >= best) continue;
+      if ((t * dir - c).squaredNorm() <= r * r) {
+        best = t;
+        *normal = cap == 0 ? -axis : axis;
+      }
+    }
+  }
+  if (!std::isfinite(best)) return false;
+  *t_hit = best;
+  return true;
+}
+
+struct PixelBox {
+  int u0 = 0, v0 = 0, u1 = -1, v1 = -1;  // inclusive
+  bool Empty() const { return u1 < u0 || v1 < v0; }
+};
+
+// Bounding box (clipped to the image, with margin) of projected sample points; the full image
+// when some point cannot be projected but others can; empty when none can.
+PixelBox BoxOfPoints(const CameraModel& cam, const std::vector<Eigen::Vector3d>& pts_C,
+                     int margin) {
+  double umin = std::numeric_limits<double>::infinity();
+  double vmin = umin;
+  double umax = -umin;
+  double vmax = -umin;
+  int ok = 0;
+  for (const auto& p : pts_C) {
+    const auto uv = cam.Project(p);
+    if (!uv) continue;
+    ++ok;
+    umin = std::min(umin, uv->x());
+    umax = std::max(umax, uv->x());
+    vmin = std::min(vmin, uv->y());
+    vmax = std::max(vmax, uv->y());
+  }
+  PixelBox box;
+  if (ok == 0) return box;
+  if (ok < static_cast<int>(pts_C.size())) {
+    box.u1 = cam.width - 1;
+    box.v1 = cam.height - 1;
+    return box;
+  }
+  box.u0 = static_cast<int>(std::max(0.0, std::floor(umin) - margin));
+  box.v0 = static_cast<int>(std::max(0.0, std::floor(vmin) - margin));
+  box.u1 = static_cast<int>(std::min(cam.width - 1.0, std::ceil(umax) + margin));
+  box.v1 = static_cast<int>(std::min(cam.height - 1.0, std::ceil(vmax) + margin));
+  return box;
+}
+
+bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+
+}  // namespace
+
+// ---- Public helpers ---------------------------------------------------------------------------
+const std::vector<NamedColor>& ColorTable() { return kColorTable; }
+
+bool LookupColor(const std::string& name, Eigen::Vector3d* rgb) {
+  for (const auto& c : kColorTable) {
+    if (name == c.name) {
+      *rgb = Eigen::Vector3d(c.r, c.g, c.b);
+      return true;
+    }
+  }
+  return false;
+}
+
+Distractor Distractor::Stripe(const Eigen::Vector3d& center_W, double length_m, double width_m,
+                              double yaw_rad, const std::string& color) {
+  Distractor d;
+  d.kind = kStripe;
+  d.center_W = center_W;
+  d.size_m = length_m;
+  d.aspect = length_m > 0.0 ? width_m / length_m : 0.0;
+  d.yaw_rad = yaw_rad;
+  d.color = color;
+  return d;
+}
+
+namespace {
+
+std::string ValidateDisc(const Disc& disc, size_t i) {
+  std::ostringstream msg;
+  Eigen::Vector3d rgb;
+  if (!Finite(disc.center_W)) {
+    msg << "discs[" << i << "].center_W is not finite";
+  } else if (!std::isfinite(disc.diameter_m) || disc.diameter_m < 0.001 ||
+             disc.diameter_m > 10.0) {
+    msg << "discs[" << i << "].diameter_m = " << disc.diameter_m << ", expected 0.001..10 m";
+  } else if (!Finite(disc.normal_W) || disc.normal_W.norm() < 1e-9) {
+    msg << "discs[" << i << "].normal_W must be finite and non-zero";
+  } else if (!LookupColor(disc.color, &rgb)) {
+    msg << "discs[" << i << "].color = \"" << disc.color << "\" is not in the colour table";
+  }
+  return msg.str();
+}
+
+std::string ValidateDistractor(const Distractor& d, size_t i) {
+  std::ostringstream msg;
+  Eigen::Vector3d rgb;
+  if (d.kind < Distractor::kSquare || d.kind > Distractor::kStripe) {
+    msg << "distractors[" << i << "].kind = " << static_cast<int>(d.kind)
+        << ", expected kSquare, kRectangle, kTriangle or kStripe";
+  } else if (!Finite(d.center_W)) {
+    msg << "distractors[" << i << "].center_W is not finite";
+  } else if (!std::isfinite(d.size_m) || d.size_m < 0.001 || d.size_m > 100.0) {
+    msg << "distractors[" << i << "].size_m = " << d.size_m << ", expected 0.001..100 m";
+  } else if ((d.kind == Distractor::kRectangle || d.kind == Distractor::kStripe) &&
+             (!std::isfinite(d.aspect) || d.aspect < 0.001 || d.aspect > 1.0)) {
+    msg << "distractors[" << i << "].aspect = " << d.aspect << ", expected 0.001..1";
+  } else if (!std::isfinite(d.yaw_rad)) {
+    msg << "distractors[" << i << "].yaw_rad is not finite";
+  } else if (!LookupColor(d.color, &rgb)) {
+    msg << "distractors[" << i << "].color = \"" << d.color << "\" is not in the colour table";
+  }
+  return msg.str();
+}
+
+}  // namespace
+
+std::string ValidateScene(const Scene& scene) {
+  for (size_t i = 0; i < scene.discs.size(); ++i) {
+    std::string e = ValidateDisc(scene.discs[i], i);
+    if (!e.empty()) return e;
+  }
+  for (size_t i = 0; i < scene.distractors.size(); ++i) {
+    std::string e = ValidateDistractor(scene.distractors[i], i);
+    if (!e.empty()) return e;
+  }
+  return "";
+}
+
+std::string RenderOptions::Validate() const {
+  std::ostringstream msg;
+  Eigen::Vector3d rgb;
+  auto bad = [&msg](const char* field, double value, const char* range) {
+    msg << "RenderOptions." << field << " = " << value << ", expected " << range;
+  };
+  if (!(vignetting_strength >= 0.0 && vignetting_strength <= 0.95)) {
+    bad("vignetting_strength", vignetting_strength, "0..0.95");
+  } else if (!(noise_sigma >= 0.0 && noise_sigma <= 40.0)) {
+    bad("noise_sigma", noise_sigma, "0..40 (8-bit levels)");
+  } else if (!(exposure_gain >= 0.05 && exposure_gain <= 8.0)) {
+    bad("exposure_gain", exposure_gain, "0.05..8");
+  } else if (!(ground_texel_m >= 0.0005 && ground_texel_m <= 1.0)) {
+    bad("ground_texel_m", ground_texel_m, "0.0005..1 m");
+  } else if (!(ground_contrast >= 0.0 && ground_contrast <= 1.0)) {
+    bad("ground_contrast", ground_contrast, "0..1");
+  } else if (!LookupColor(ground_color, &rgb)) {
+    msg << "RenderOptions.ground_color = \"" << ground_color << "\" is not in the colour table";
+  } else if (!LookupColor(sky_color, &rgb)) {
+    msg << "RenderOptions.sky_color = \"" << sky_color << "\" is not in the colour table";
+  } else if (gripper_visible) {
+    const GripperGeometry& g = gripper;
+    if (!Finite(g.shaft_top_C) || !Finite(g.shaft_bottom_C) ||
+        (g.shaft_bottom_C - g.shaft_top_C).norm() < 1e-4) {
+      msg << "RenderOptions.gripper.shaft_top_C/shaft_bottom_C must be finite and >= 0.1 mm "
+             "apart";
+    } else if (!(g.shaft_radius_m >= 0.001 && g.shaft_radius_m <= 0.5)) {
+      bad("gripper.shaft_radius_m", g.shaft_radius_m, "0.001..0.5 m");
+    } else if (!(g.magnet_radius_m >= 0.001 && g.magnet_radius_m <= 0.5)) {
+      bad("gripper.magnet_radius_m", g.magnet_radius_m, "0.001..0.5 m");
+    } else if (!(g.magnet_height_m >= 0.001 && g.magnet_height_m <= 0.5)) {
+      bad("gripper.magnet_height_m", g.magnet_height_m, "0.001..0.5 m");
+    } else if (!LookupColor(g.shaft_color, &rgb)) {
+      msg << "RenderOptions.gripper.shaft_color = \"" << g.shaft_color
+          << "\" is not in the colour table";
+    } else if (!LookupColor(g.magnet_color, &rgb)) {
+      msg << "RenderOptions.gripper.magnet_color = \"" << g.magnet_color
+          << "\" is not in the colour table";
+    }
+  }
+  return msg.str();
+}
+
+// ---- Renderer implementation ------------------------------------------------------------------
+struct Renderer::Impl {
+  static constexpr int kNoisePoolSize = 1 << 17;
+  static constexpr int kLevels = 9;  // 1024 .. 4 texels
+
+  std::shared_ptr<const RayMap> rays;
+  // Ground node grid: pixel coordinates of the nodes and their exact undistorted rays.
+  std::vector<int> node_u, node_v;
+  std::vector<Eigen::Vector2d> node_ray;  // node_v.size() x node_u.size()
+  // Mip pyramid of the ground texture (level L has kTextureSize >> L texels per side).
+  GroundTexture tex;
+  std::vector<uint8_t> tex_all;  // all mip levels back to back, then the sky and mean entries
+  size_t level_offset[kLevels] = {};
+  size_t sky_pos = 0;
+  size_t mean_pos = 0;
+  // Vignetting and exposure as a 8.8 fixed-point gain g = max(0, row_gain[v] - col_gain3[3u+c]).
+  std::vector<int32_t> row_gain;
+  std::vector<uint16_t> col_gain3;
+  // Noise pool (int8, std noise_sigma) and the per-row offsets of the current frame.
+  std::vector<int16_t> noise;
+  std::vector<int> row_noise_offset;
+  // Gripper coverage, precomputed: pixel index, coverage and 255 * shaded reflectance.
+  struct GripperPixel {
+    int u, v;
+    float coverage;
+    float rgb[3];
+  };
+  std::vector<GripperPixel> gripper;
+  // Scratch.
+  std::vector<uint8_t> row_rgb;
+  std::vector<uint32_t> row_idx;  // per pixel of a row: offset into tex_all
+  std::vector<float> sd;
+  // Per-frame ground nodes in world (x, y) and validity.
+  std::vector<Eigen::Vector2d> node_world;
+  std::vector<Eigen::Vector2d> node_tex;  // node_world / ground_texel_m
+  std::vector<double> inv_span_u;         // 1 / (node_u[k + 1] - node_u[k])
+  std::vector<Eigen::Vector2d> row_nodes;  // node columns interpolated to the current row
+  std::vector<uint8_t> node_ok;
+  std::vector<uint8_t> cell_level;
+
+  int Gain(int u, int v) const { return std::max(0, row_gain[v] - col_gain3[3 * u]); }
+};
+
+Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
+    : camera_(camera), options_(options), impl_(std::make_unique<Impl>()) {
+  std::string err = camera.Validate();
+  if (err.empty()) err = options.Validate();
+  if (!err.empty()) throw std::invalid_argument(err);
+  Impl& im = *impl_;
+  const int w = camera.width;
+  const int h = camera.height;
+  im.rays = GetRayMap(camera);
+
+  // Node grid every kBlockPx pixels, the last node on the last pixel.
+  for (int u = 0;; u += kBlockPx) {
+    im.node_u.push_back(std::min(u, w - 1));
+    if (u >= w - 1) break;
+  }
+  for (int v = 0;; v += kBlockPx) {
+    im.node_v.push_back(std::min(v, h - 1));
+    if (v >= h - 1) break;
+  }
+  for (int v : im.node_v) {
+    for (int u : im.node_u) {
+      const Eigen::Vector3d r = camera.Unproject(Eigen::Vector2d(u, v));
+      im.node_ray.emplace_back(r.x(), r.y());
+    }
+  }
+  im.node_world.resize(im.node_ray.size());
+  im.node_tex.resize(im.node_ray.size());
+  for (size_t k = 0; k + 1 < im.node_u.size(); ++k) {
+    im.inv_span_u.push_back(1.0 / (im.node_u[k + 1] - im.node_u[k]));
+  }
+  im.node_ok.resize(im.node_ray.size());
+  im.cell_level.resize(im.node_ray.size());
+
+  // Texture pyramid.
+  Eigen::Vector3d albedo;
+  LookupColor(options.ground_color, &albedo);
+  im.tex = MakeGroundTexture(RenderOptions::kTextureSize, Impl::kLevels, albedo,
+                             options.ground_contrast, options.ground_seed);
+  {
+    const std::vector<uint8_t>& last = im.tex.levels.back();
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (uint8_t i : last) {
+      const uint32_t c = im.tex.palette[i];
+      mean += Eigen::Vector3d(c & 255u, (c >> 8) & 255u, (c >> 16) & 255u);
+    }
+    mean /= 255.0 * last.size();
+    im.tex.palette[kMeanEntry] = PackRgb(mean.x(), mean.y(), mean.z());
+    Eigen::Vector3d sky;
+    LookupColor(options.sky_color, &sky);
+    im.tex.palette[kSkyEntry] = PackRgb(sky.x(), sky.y(), sky.z());
+    for (int l = 0; l < Impl::kLevels; ++l) {
+      im.level_offset[l] = im.tex_all.size();
+      im.tex_all.insert(im.tex_all.end(), im.tex.levels[l].begin(), im.tex.levels[l].end());
+    }
+    im.sky_pos = im.tex_all.size();
+    im.tex_all.push_back(static_cast<uint8_t>(kSkyEntry));
+    im.mean_pos = im.tex_all.size();
+    im.tex_all.push_back(static_cast<uint8_t>(kMeanEntry));
+    im.tex.levels.clear();
+  }
+
+  // Vignetting V = 1 - s rho^2, rho = distance to the principal point / farthest corner distance;
+  // separable in u and v, so g(u, v) = row_gain[v] - col_gain[u] in 8.8 fixed point.
+  double corner2 = 0.0;
+  for (double cu : {-0.5, w - 0.5}) {
+    for (double cv : {-0.5, h - 0.5}) {
+      corner2 = std::max(corner2, (cu - camera.cx) * (cu - camera.cx) +
+                                      (cv - camera.cy) * (cv - camera.cy));
+    }
+  }
+  const double g256 = 256.0 * options.exposure_gain;
+  const double s = options.vignetting_strength / corner2;
+  im.row_gain.resize(h);
+  for (int v = 0; v < h; ++v) {
+    im.row_gain[v] = static_cast<int32_t>(
+        std::lround(g256 * (1.0 - s * (v - camera.cy) * (v - camera.cy))));
+  }
+  im.col_gain3.resize(3ull * w);
+  for (int u = 0; u < w; ++u) {
+    const auto c = static_cast<uint16_t>(std::lround(g256 * s * (u - camera.cx) * (u - camera.cx)));
+    im.col_gain3[3 * u] = im.col_gain3[3 * u + 1] = im.col_gain3[3 * u + 2] = c;
+  }
+
+  // Noise pool.
+  im.noise.resize(Impl::kNoisePoolSize);
+  Rng rng(0xC0FFEEull);
+  for (auto& n : im.noise) {
+    n = static_cast<int16_t>(
+        std::clamp(std::lround(options.noise_sigma * rng.Gaussian()), -255l, 255l));
+  }
+  im.row_noise_offset.resize(h);
+  im.row_rgb.resize(3ull * w + 8);
+  im.row_idx.resize(w + 8);
+
+  // Gripper: 4x4 supersampled coverage over the bounding box of its projection.
+  if (options.gripper_visible) {
+    const GripperGeometry& g = options.gripper;
+    const Eigen::Vector3d axis = (g.shaft_bottom_C - g.shaft_top_C).normalized();
+    const Eigen::Vector3d mag_a = g.shaft_bottom_C;
+    const Eigen::Vector3d mag_b = g.shaft_bottom_C + g.magnet_height_m * axis;
+    Eigen::Vector3d e1 = axis.unitOrthogonal();
+    Eigen::Vector3d e2 = axis.cross(e1);
+    std::vector<Eigen::Vector3d> pts;
+    auto ring = [&](const Eigen::Vector3d& c, double r) {
+      for (int k = 0; k < 64; ++k) {
+        const double a = 2.0 * M_PI * k / 64.0;
+        pts.push_back(c + r * (std::cos(a) * e1 + std::sin(a) * e2));
+      }
+    };
+    ring(g.shaft_top_C, g.shaft_radius_m);
+    ring(g.shaft_bottom_C, g.shaft_radius_m);
+    ring(mag_a, g.magnet_radius_m);
+    ring(mag_b, g.magnet_radius_m);
+    // Points behind the camera cannot be projected; clip the geometry at 1 mm depth for the box.
+    std::vector<Eigen::Vector3d> front;
+    for (const auto& p : pts) {
+      if (p.z() > 1e-3) front.push_back(p);
+    }
+    const PixelBox box = BoxOfPoints(camera, front, 2);
+    Eigen::Vector3d shaft_rgb;
+    Eigen::Vector3d magnet_rgb;
+    LookupColor(g.shaft_color, &shaft_rgb);
+    LookupColor(g.magnet_color, &magnet_rgb);
+    const float* xy = im.rays->xy.data();
+    auto ray_at = [&](double u, double v) {
+      // Bilinear interpolation of the ray map (rays are smooth at the sub-pixel scale).
+      const double uc = std::clamp(u, 0.0, w - 1.0);
+      const double vc = std::clamp(v, 0.0, h - 1.0);
+      const int u0 = std::min(static_cast<int>(uc), w - 2);
+      const int v0 = std::min(static_cast<int>(vc), h - 2);
+      const double fu = uc - u0;
+      const double fv = vc - v0;
+      Eigen::Vector3d r(0.0, 0.0, 1.0);
+      for (int c = 0; c < 2; ++c) {
+        const double a = xy[2 * (v0 * w + u0) + c];
+        const double b = xy[2 * (v0 * w + u0 + 1) + c];
+        const double cc = xy[2 * ((v0 + 1) * w + u0) + c];
+        const double dd = xy[2 * ((v0 + 1) * w + u0 + 1) + c];
+        r[c] = (1 - fv) * ((1 - fu) * a + fu * b) + fv * ((1 - fu) * cc + fu * dd);
+      }
+      return r;
+    };
+    for (int v = box.v0; v <= box.v1 && !box.Empty(); ++v) {
+      for (int u = box.u0; u <= box.u1; ++u) {
+        int hits = 0;
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        for (int sy = 0; sy < 4; ++sy) {
+          for (int sx = 0; sx < 4; ++sx) {
+            const Eigen::Vector3d dir = ray_at(u + (sx + 0.5) / 4.0 - 0.5, v + (sy + 0.5) / 4.0 - 0.5);
+            double t_shaft = 0.0;
+            double t_mag = 0.0;
+            Eigen::Vector3d n_shaft;
+            Eigen::Vector3d n_mag;
+            const bool hs = RayHitCylinder(dir, g.shaft_top_C, g.shaft_bottom_C,
+                                           g.shaft_radius_m, &t_shaft, &n_shaft);
+            const bool hm = RayHitCylinder(dir, mag_a, mag_b, g.magnet_radius_m, &t_mag, &n_mag);
+            if (!hs && !hm) continue;
+            const bool shaft = hs && (!hm || t_shaft < t_mag);
+            const Eigen::Vector3d& n = shaft ? n_shaft : n_mag;
+            // Simple shading: surfaces facing the camera are brighter.
+            const double shade = 0.45 + 0.55 * std::abs(n.dot(dir.normalized()));
+            sum += shade * (shaft ? shaft_rgb : magnet_rgb);
+            ++hits;
+          }
+        }
+        if (hits == 0) continue;
+        Impl::GripperPixel px;
+        px.u = u;
+        px.v = v;
+        px.coverage = hits / 16.0f;
+        for (int c = 0; c < 3; ++c) px.rgb[c] = static_cast<float>(255.0 * sum[c] / hits);
+        im.gripper.push_back(px);
+      }
+    }
+  }
+}
+
+Renderer::~Renderer() = default;
+
+namespace {
+
+// World (x, y) where the camera ray r_C = (x, y, 1) meets z = 0; false when it misses.
+inline bool IntersectGround(const Eigen::Matrix3d& R_WC, const Eigen::Vector3d& p_WC, double x,
+                            double y, Eigen::Vector2d* out) {
+  const Eigen::Vector3d d = R_WC * Eigen::Vector3d(x, y, 1.0);
+  if (d.z() > -1e-9) return false;
+  const double t = -p_WC.z() / d.z();
+  if (t > 1e5) return false;  // beyond 100 km: treat as horizon
+  *out = Eigen::Vector2d(p_WC.x() + t * d.x(), p_WC.y() + t * d.y());
+  return true;
+}
+
+// One output row: dst[i] = sat(mulhi(src[i] << 8, max(0, a - b[i])) + noise[i]), i < n.
+void ShadeRow(const uint8_t* src, const uint16_t* b, int a, const int16_t* noise, int n,
+              uint8_t* dst) {
+  int i = 0;
+#if defined(__SSE2__)
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i va = _mm_set1_epi16(static_cast<int16_t>(std::clamp(a, 0, 32767)));
+  for (; i + 16 <= n; i += 16) {
+    const __m128i s = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i));
+    const __m128i n_lo = _mm_loadu_si128(reinterpret_cast<const __m128i*>(noise + i));
+    const __m128i n_hi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(noise + i + 8));
+    const __m128i b_lo = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i));
+    const __m128i b_hi = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i + 8));
+    const __m128i p_lo = _mm_mulhi_epu16(_mm_unpacklo_epi8(zero, s), _mm_subs_epu16(va, b_lo));
+    const __m128i p_hi = _mm_mulhi_epu16(_mm_unpackhi_epi8(zero, s), _mm_subs_epu16(va, b_hi));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i),
+                     _mm_packus_epi16(_mm_adds_epi16(p_lo, n_lo), _mm_adds_epi16(p_hi, n_hi)));
+  }
+#endif
+  for (; i < n; ++i) {
+    const int g = std::max(0, a - b[i]);
+    const int p = (src[i] * 256 * g) >> 16;
+    dst[i] = static_cast<uint8_t>(std::clamp(p + noise[i], 0, 255));
+  }
+}
+
+// Texture offsets of one block of `count` pixels: base + ((y >> 16) & m) * n + ((x >> 16) & m)
+// for the 16.16 fixed-point walk x = x0 + q dx, y = y0 + q dy (modulo 2^32: only the bits that
+// survive the mask matter, so coordinates wrap for free). Writes up to 3 entries past count.
+inline void BlockOffsets(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, int log2n,
+                         uint32_t base, int count, uint32_t* out) {
+  const uint32_t m = (1u << log2n) - 1u;
+#if defined(__SSE2__)
+  __m128i vx = _mm_setr_epi32(static_cast<int>(x0), static_cast<int>(x0 + dx),
+                              static_cast<int>(x0 + 2 * dx), static_cast<int>(x0 + 3 * dx));
+  __m128i vy = _mm_setr_epi32(static_cast<int>(y0), static_cast<int>(y0 + dy),
+                              static_cast<int>(y0 + 2 * dy), static_cast<int>(y0 + 3 * dy));
+  const __m128i sx = _mm_set1_epi32(static_cast<int>(4 * dx));
+  const __m128i sy = _mm_set1_epi32(static_cast<int>(4 * dy));
+  const __m128i mx = _mm_set1_epi32(static_cast<int>(m));
+  const __m128i my = _mm_set1_epi32(static_cast<int>(m << log2n));
+  const __m128i vb = _mm_set1_epi32(static_cast<int>(base));
+  const __m128i shift_y = _mm_cvtsi32_si128(16 - log2n);
+  for (int q = 0; q < count; q += 4) {
+    const __m128i ix = _mm_and_si128(_mm_srli_epi32(vx, 16), mx);
+    const __m128i iy = _mm_and_si128(_mm_srl_epi32(vy, shift_y), my);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + q),
+                     _mm_add_epi32(vb, _mm_or_si128(ix, iy)));
+    vx = _mm_add_epi32(vx, sx);
+    vy = _mm_add_epi32(vy, sy);
+  }
+#else
+  for (int q = 0; q < count; ++q) {
+    out[q] = base + ((((y0 >> 16) & m) << log2n) | ((x0 >> 16) & m));
+    x0 += dx;
+    y0 += dy;
+  }
+#endif
+}
+
+}  // namespace
+
+bool Renderer::GroundPointAtPixel(const Eigen::Isometry3d& T_WC, double u, double v,
+                                  bool interpolated, Eigen::Vector2d* p_W) const {
+  const Eigen::Matrix3d R_WC = T_WC.linear();
+  const Eigen::Vector3d p_WC = T_WC.translation();
+  if (!interpolated) {
+    const Eigen::Vector3d r = camera_.Unproject(Eigen::Vector2d(u, v));
+    return IntersectGround(R_WC, p_WC, r.x(), r.y(), p_W);
+  }
+  const Impl& im = *impl_;
+  const int nu = static_cast<int>(im.node_u.size());
+  const int nv = static_cast<int>(im.node_v.size());
+  const int k = std::clamp(static_cast<int>(u) / kBlockPx, 0, nu - 2);
+  const int j = std::clamp(static_cast<int>(v) / kBlockPx, 0, nv - 2);
+  Eigen::Vector2d n[4];
+  const int idx[4] = {j * nu + k, j * nu + k + 1, (j + 1) * nu + k, (j + 1) * nu + k + 1};
+  for (int i = 0; i < 4; ++i) {
+    if (!IntersectGround(R_WC, p_WC, im.node_ray[idx[i]].x(), im.node_ray[idx[i]].y(), &n[i])) {
+      return false;
+    }
+  }
+  const double fu = (u - im.node_u[k]) / (im.node_u[k + 1] - im.node_u[k]);
+  const double fv = (v - im.node_v[j]) / (im.node_v[j + 1] - im.node_v[j]);
+  const Eigen::Vector2d left = n[0] + fv * (n[2] - n[0]);
+  const Eigen::Vector2d right = n[1] + fv * (n[3] - n[1]);
+  *p_W = left + fu * (right - left);
+  return true;
+}
+
+bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_t frame_seed,
+                      cv::Mat* rgb) {
+  if (rgb == nullptr) {
+    ++counters_.frames_rejected;
+    return false;
+  }
+  Impl& im = *impl_;
+  const int w = camera_.width;
+  const int h = camera_.height;
+  rgb->create(h, w, CV_8UC3);
+  const Eigen::Matrix3d R_WC = T_WC.linear();
+  const Eigen::Vector3d p_WC = T_WC.translation();
+  if (!R_WC.allFinite() || !p_WC.allFinite() || p_WC.z() <= 1e-6 ||
+      std::abs(R_WC.determinant() - 1.0) > 1e-6) {
+    rgb->setTo(cv::Scalar::all(0));
+    ++counters_.frames_rejected;
+    return false;
+  }
+
+  // Per-row noise offsets from the frame seed.
+  const int row_len = 3 * w;
+  const uint64_t seed_hash = SplitMix64(frame_seed ^ 0x6E6F697365ull);
+  for (int v = 0; v < h; ++v) {
+    im.row_noise_offset[v] =
+        static_cast<int>(SplitMix64(seed_hash + static_cast<uint64_t>(v)) %
+                         static_cast<uint64_t>(Impl::kNoisePoolSize - row_len));
+  }
+
+  // ---- Ground: exact ground points at the node grid, then per cell a mip level. ----
+  const int nu = static_cast<int>(im.node_u.size());
+  const int nv = static_cast<int>(im.node_v.size());
+  for (size_t i = 0; i < im.node_ray.size(); ++i) {
+    im.node_ok[i] = IntersectGround(R_WC, p_WC, im.node_ray[i].x(), im.node_ray[i].y(),
+                                    &im.node_world[i]);
+  }
+  const double texel0 = options_.ground_texel_m;
+  // Ground nodes in level-0 texel units for the walk below.
+  for (size_t i = 0; i < im.node_ray.size(); ++i) im.node_tex[i] = im.node_world[i] / texel0;
+  double level_scale[Impl::kLevels];
+  for (int l = 0; l < Impl::kLevels; ++l) level_scale[l] = 1.0 / (1 << l);
+  for (int j = 0; j + 1 < nv; ++j) {
+    for (int k = 0; k + 1 < nu; ++k) {
+      const int i = j * nu + k;
+      if (!(im.node_ok[i] && im.node_ok[i + 1] && im.node_ok[i + nu] && im.node_ok[i + nu + 1])) {
+        im.cell_level[i] = 255;  // some ray misses: exact per-pixel path
+        continue;
+      }
+      const double span_u = im.node_u[k + 1] - im.node_u[k];
+      const double span_v = im.node_v[j + 1] - im.node_v[j];
+      const double fp = std::max((im.node_world[i + 1] - im.node_world[i]).norm() / span_u,
+                                 (im.node_world[i + nu] - im.node_world[i]).norm() / span_v);
+      const double level = std::floor(std::log2(std::max(fp / texel0, 1e-9)) + 0.5);
+      im.cell_level[i] = static_cast<uint8_t>(std::clamp(level, 0.0, Impl::kLevels - 1.0));
+    }
+  }
+
+  const float* rays = im.rays->xy.data();
+  uint8_t* row_rgb = im.row_rgb.data();
+  uint32_t* row_idx = im.row_idx.data();
+  const uint8_t* tex_all = im.tex_all.data();
+  const uint32_t* palette = im.tex.palette.data();
+  std::vector<Eigen::Vector2d>& col = im.row_nodes;
+  col.resize(nu);
+  for (int j = 0; j + 1 < nv; ++j) {
+    const int v_begin = im.node_v[j];
+    const int v_end = (j + 2 == nv) ? im.node_v[j + 1] + 1 : im.node_v[j + 1];
+    const double span_v = im.node_v[j + 1] - im.node_v[j];
+    const Eigen::Vector2d* top = im.node_tex.data() + j * nu;
+    const Eigen::Vector2d* bottom = top + nu;
+    for (int v = v_begin; v < v_end; ++v) {
+      // The node columns' ground points on this row (texel-0 units).
+      const double fv = (v - v_begin) / span_v;
+      for (int k = 0; k < nu; ++k) col[k] = top[k] + fv * (bottom[k] - top[k]);
+      for (int k = 0; k + 1 < nu; ++k) {
+        const int u_begin = im.node_u[k];
+        const int u_end = (k + 2 == nu) ? im.node_u[k + 1] + 1 : im.node_u[k + 1];
+        const int level = im.cell_level[j * nu + k];
+        if (level == 255) {
+          // Exact per pixel: some ray of this cell misses the ground (horizon in view).
+          const int n_l = RenderOptions::kTextureSize >> (Impl::kLevels - 1);
+          const double inv_s = 1.0 / (texel0 * (1 << (Impl::kLevels - 1)));
+          for (int u = u_begin; u < u_end; ++u) {
+            const size_t p = 2ull * (static_cast<size_t>(v) * w + u);
+            Eigen::Vector2d g;
+            uint32_t off = static_cast<uint32_t>(im.sky_pos);
+            if (IntersectGround(R_WC, p_WC, rays[p], rays[p + 1], &g)) {
+              const auto tx = static_cast<int64_t>(std::floor(g.x() * inv_s));
+              const auto ty = static_cast<int64_t>(std::floor(g.y() * inv_s));
+              off = static_cast<uint32_t>(im.level_offset[Impl::kLevels - 1] +
+                                          (ty & (n_l - 1)) * n_l + (tx & (n_l - 1)));
+            }
+            row_idx[u] = off;
+          }
+          continue;
+        }
+        // 16.16 fixed-point walk from this block's left node column to the next (the world
+        // scale of mip level L is 2^-L texels per level-0 texel).
+        const double scale = 65536.0 * level_scale[level];
+        const double x0 = col[k].x() * scale;
+        const double y0 = col[k].y() * scale;
+        const double dx = (col[k + 1].x() - col[k].x()) * scale * im.inv_span_u[k];
+        const double dy = (col[k + 1].y() - col[k].y()) * scale * im.inv_span_u[k];
+        const int count = u_end - u_begin;
+        if (!(std::abs(dx) < 1e9 && std::abs(dy) < 1e9 && std::abs(x0) < 9e18 &&
+              std::abs(y0) < 9e18)) {
+          for (int u = u_begin; u < u_end; ++u) row_idx[u] = static_cast<uint32_t>(im.mean_pos);
+          continue;
+        }
+        BlockOffsets(static_cast<uint32_t>(static_cast<int64_t>(x0)),
+                     static_cast<uint32_t>(static_cast<int64_t>(y0)),
+                     static_cast<uint32_t>(static_cast<int32_t>(dx)),
+                     static_cast<uint32_t>(static_cast<int32_t>(dy)), 10 - level,
+                     static_cast<uint32_t>(im.level_offset[level]), count, row_idx + u_begin);
+      }
+      // Fetch: one palette-indexed texel per pixel, stored as 4 bytes (one spare, overwritten).
+      for (int u = 0; u < w; ++u) {
+        const uint32_t texel = palette[tex_all[row_idx[u]]];
+        std::memcpy(row_rgb + 3 * u, &texel, 4);
+      }
+      ShadeRow(row_rgb, im.col_gain3.data(), im.row_gain[v],
+               im.noise.data() + im.row_noise_offset[v], row_len, rgb->ptr<uint8_t>(v));
+    }
+  }
+
+  // ---- Discs and distractors, far to near, with analytic anti-aliased coverage. ----
+  const Eigen::Matrix3d R_CW = R_WC.transpose();
+  const Eigen::Vector3d p_CW = -R_CW * p_WC;
+  struct Item {
+    double depth;
+    int index;  // >= 0 disc, < 0 distractor -(index + 1)
+  };
+  std::vector<Item> items;
+  items.reserve(scene.discs.size() + scene.distractors.size());
+  for (size_t i = 0; i < scene.discs.size(); ++i) {
+    if (!ValidateDisc(scene.discs[i], i).empty()) {
+      ++counters_.objects_rejected;
+      continue;
+    }
+    items.push_back({(R_CW * scene.discs[i].center_W + p_CW).norm(), static_cast<int>(i)});
+  }
+  for (size_t i = 0; i < scene.distractors.size(); ++i) {
+    if (!ValidateDistractor(scene.distractors[i], i).empty()) {
+      ++counters_.objects_rejected;
+      continue;
+    }
+    items.push_back(
+        {(R_CW * scene.distractors[i].center_W + p_CW).norm(), -static_cast<int>(i) - 1});
+  }
+  std::sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
+    return a.depth != b.depth ? a.depth > b.depth : a.index < b.index;
+  });
+
+  // Blends an object of 255 * reflectance obj[] with coverage a into pixel (u, v), using the
+  // same gain and noise sample as the ground pass so a full-coverage pixel is exactly what the
+  // ground pass would give for that reflectance.
+  auto blend = [&](int u, int v, float a, const float obj[3]) {
+    uint8_t* px = rgb->ptr<uint8_t>(v) + 3 * u;
+    const int16_t* nz = im.noise.data() + im.row_noise_offset[v] + 3 * u;
+    const float g = static_cast<float>(im.Gain(u, v)) * (1.0f / 256.0f);
+    for (int c = 0; c < 3; ++c) {
+      const float n = nz[c];
+      const float under = px[c] - n;  // the ground's pre-noise value
+      const float value = (1.0f - a) * under + a * obj[c] * g + n;
+      px[c] = static_cast<uint8_t>(std::clamp(value, 0.0f, 255.0f) + 0.5f);
+    }
+  };
+
+  for (const Item& item : items) {
+    Eigen::Vector3d c_C;
+    Eigen::Vector3d n_C;
+    Eigen::Vector3d e1_C;
+    Eigen::Vector3d e2_C;
+    Eigen::Vector3d refl;
+    std::vector<Eigen::Vector3d> outline;  // local (a, b) outline points
+    int kind = -1;                         // -1 disc, else Distractor::Kind
+    double radius = 0.0;
+    double half_l = 0.0;
+    double half_w = 0.0;
+    if (item.index >= 0) {
+      const Disc& disc = scene.discs[item.index];
+      LookupColor(disc.color, &refl);
+      c_C = R_CW * disc.center_W + p_CW;
+      n_C = R_CW * disc.normal_W.normalized();
+      e1_C = n_C.unitOrthogonal();
+      e2_C = n_C.cross(e1_C);
+      radius = 0.5 * disc.diameter_m;
+      for (int k = 0; k < 48; ++k) {
+        const double a = 2.0 * M_PI * k / 48.0;
+        // Circumscribed polygon so the box contains the whole rim.
+        const double r = radius / std::cos(M_PI / 48.0);
+        outline.emplace_back(r * std::cos(a), r * std::sin(a), 0.0);
+      }
+    } else {
+      const Distractor& d = scene.distractors[-item.index - 1];
+      LookupColor(d.color, &refl);
+      kind = d.kind;
+      c_C = R_CW * d.center_W + p_CW;
+      n_C = R_CW.col(2);
+      e1_C = R_CW * Eigen::Vector3d(std::cos(d.yaw_rad), std::sin(d.yaw_rad), 0.0);
+      e2_C = R_CW * Eigen::Vector3d(-std::sin(d.yaw_rad), std::cos(d.yaw_rad), 0.0);
+      std::vector<Eigen::Vector2d> corners;
+      if (d.kind == Distractor::kTriangle) {
+        radius = d.size_m / (2.0 * std::sqrt(3.0));  // inradius
+        for (int k = 0; k < 3; ++k) {
+          const double a = 2.0 * M_PI * k / 3.0;
+          corners.emplace_back(2.0 * radius * std::cos(a), 2.0 * radius * std::sin(a));
+        }
+      } else {
+        half_l = 0.5 * d.size_m;
+        half_w = d.kind == Distractor::kSquare ? half_l : 0.5 * d.size_m * d.aspect;
+        corners = {{half_l, half_w}, {-half_l, half_w}, {-half_l, -half_w}, {half_l, -half_w}};
+      }
+      // Edges sampled densely: distortion bends straight edges slightly.
+      for (size_t k = 0; k < corners.size(); ++k) {
+        const Eigen::Vector2d& p0 = corners[k];
+        const Eigen::Vector2d& p1 = corners[(k + 1) % corners.size()];
+        for (int s = 0; s < 8; ++s) {
+          const Eigen::Vector2d p = p0 + (p1 - p0) * (s / 8.0);
+          outline.emplace_back(p.x(), p.y(), 0.0);
+        }
+      }
+    }
+    std::vector<Eigen::Vector3d> pts;
+    pts.reserve(outline.size());
+    for (const auto& o : outline) pts.push_back(c_C + o.x() * e1_C + o.y() * e2_C);
+    const PixelBox box = BoxOfPoints(camera_, pts, 2);
+    if (box.Empty()) continue;
+    const int bw = box.u1 - box.u0 + 1;
+    const int bh = box.v1 - box.v0 + 1;
+    im.sd.resize(static_cast<size_t>(bw) * bh);
+    // Signed distance to the outline in the object's plane [m], positive inside.
+    constexpr float kMiss = -1e6f;
+    const double nc = n_C.dot(c_C);
+    const double cos60 = 0.5;
+    const double sin60 = std::sqrt(3.0) / 2.0;
+    for (int v = box.v0; v <= box.v1; ++v) {
+      float* sd_row = im.sd.data() + static_cast<size_t>(v - box.v0) * bw;
+      for (int u = box.u0; u <= box.u1; ++u) {
+        const size_t p = 2ull * (static_cast<size_t>(v) * w + u);
+        const Eigen::Vector3d r(rays[p], rays[p + 1], 1.0);
+        const double denom = n_C.dot(r);
+        float sd = kMiss;
+        if (std::abs(denom) > 1e-12) {
+          const double t = nc / denom;
+          if (t > 0.0) {
+            const Eigen::Vector3d q = t * r - c_C;
+            const double a = e1_C.dot(q);
+            const double b = e2_C.dot(q);
+            double dist;
+            if (kind < 0) {
+              dist = radius - std::sqrt(a * a + b * b);
+            } else if (kind == Distractor::kTriangle) {
+              // Equilateral triangle, vertex along +a: outward edge normals at 180 and +-60 deg.
+              dist = std::min({radius + a, radius - (cos60 * a + sin60 * b),
+                               radius - (cos60 * a - sin60 * b)});
+            } else {
+              dist = std::min(half_l - std::abs(a), half_w - std::abs(b));
+            }
+            sd = static_cast<float>(dist);
+          }
+        }
+        sd_row[u - box.u0] = sd;
+      }
+    }
+    const float obj[3] = {static_cast<float>(255.0 * refl.x()), static_cast<float>(255.0 * refl.y()),
+                          static_cast<float>(255.0 * refl.z())};
+    // Coverage = clamp(0.5 + sd / |grad sd|): the signed distance in pixels, the gradient by
+    // central differences (one-sided at the box border). Unbiased for area and centroid.
+    for (int y = 0; y < bh; ++y) {
+      const float* row = im.sd.data() + static_cast<size_t>(y) * bw;
+      const float* up = im.sd.data() + static_cast<size_t>(std::max(y - 1, 0)) * bw;
+      const float* dn = im.sd.data() + static_cast<size_t>(std::min(y + 1, bh - 1)) * bw;
+      const float dy_scale = (y > 0 && y < bh - 1) ? 0.5f : 1.0f;
+      for (int x = 0; x < bw; ++x) {
+        const float s = row[x];
+        if (s == kMiss) continue;
+        const int xl = std::max(x - 1, 0);
+        const int xr = std::min(x + 1, bw - 1);
+        const float gx = (row[xr] - row[xl]) / static_cast<float>(std::max(xr - xl, 1));
+        const float gy = (dn[x] - up[x]) * dy_scale;
+        const float g = std::sqrt(gx * gx + gy * gy);
+        float a;
+        if (g > 0.0f && std::isfinite(g) && g < 1e5f) {
+          a = std::clamp(0.5f + s / g, 0.0f, 1.0f);
+        } else {
+          a = s > 0.0f ? 1.0f : 0.0f;
+        }
+        if (a <= 0.0f) continue;
+        blend(box.u0 + x, box.v0 + y, a, obj);
+      }
+    }
+  }
+
+  // ---- Gripper (nearest, fixed in the camera frame). ----
+  for (const auto& px : im.gripper) blend(px.u, px.v, px.coverage, px.rgb);
+
+  ++counters_.frames_rendered;
+  return true;
+}
+
+}  // namespace sim
+}  // namespace magpie

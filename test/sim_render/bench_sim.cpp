@@ -1,0 +1,181 @@
+// magpie_bench_sim: cost of one downward-camera frame (one core), beside the naive baseline
+// (texture + cv::warpPerspective + cv::circle discs) that the design brief measured.
+//
+//   magpie_bench_sim [--benchmark_filter=...]
+//
+// After the runs it prints the naive / fast ratio per resolution.
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "magpie/sim/camera_model.hpp"
+#include "magpie/sim/renderer.hpp"
+
+namespace {
+
+using magpie::sim::CameraModel;
+using magpie::sim::Disc;
+using magpie::sim::Distractor;
+using magpie::sim::Renderer;
+using magpie::sim::RenderOptions;
+using magpie::sim::Scene;
+
+Eigen::Isometry3d Pose(double t) {
+  Eigen::Matrix3d R_WC;
+  R_WC << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.3 + 0.01 * t, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+               R_WC * Eigen::AngleAxisd(0.08, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(10.0 + 0.01 * t, 20.0, 5.0);
+  return T;
+}
+
+// Six discs, four distractors in view, the gripper on: a typical search frame.
+Scene MakeScene() {
+  Scene scene;
+  const char* colors[] = {"red", "green", "blue", "yellow", "orange", "red"};
+  for (int i = 0; i < 6; ++i) {
+    Disc d;
+    d.center_W = Eigen::Vector3d(8.0 + 0.8 * i, 19.0 + 0.4 * (i % 3), 0.0);
+    d.color = colors[i];
+    scene.discs.push_back(d);
+  }
+  for (int i = 0; i < 4; ++i) {
+    Distractor d;
+    d.kind = static_cast<Distractor::Kind>(i);
+    d.center_W = Eigen::Vector3d(8.5 + 1.1 * i, 21.5, 0.0);
+    d.size_m = 0.3;
+    d.aspect = i == Distractor::kStripe ? 0.08 : 0.5;
+    d.color = "white";
+    scene.distractors.push_back(d);
+  }
+  return scene;
+}
+
+void BM_RenderFast(benchmark::State& state) {
+  const CameraModel cam = CameraModel::Default(static_cast<int>(state.range(0)),
+                                               static_cast<int>(state.range(1)));
+  Renderer renderer(cam, RenderOptions{});
+  const Scene scene = MakeScene();
+  cv::Mat rgb;
+  uint64_t seed = 0;
+  for (auto _ : state) {
+    renderer.Render(Pose(static_cast<double>(seed % 100)), scene, seed, &rgb);
+    ++seed;
+    benchmark::DoNotOptimize(rgb.data);
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_RenderFast)->Args({1024, 768})->Args({2048, 1536})->Unit(benchmark::kMillisecond);
+
+// The baseline: a pre-made ground texture image warped by the ground homography, then the discs
+// drawn with cv::circle (anti-aliased), ignoring distortion, vignetting and noise.
+void BM_NaiveWarp(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const int interp = static_cast<int>(state.range(2));
+  const CameraModel cam = CameraModel::Default(w, h);
+  // 12 m x 12 m of ground at 5 mm per texel.
+  const int n = 2400;
+  cv::Mat texture(n, n, CV_8UC3);
+  cv::randu(texture, cv::Scalar(150, 130, 90), cv::Scalar(210, 180, 130));
+  cv::GaussianBlur(texture, texture, cv::Size(5, 5), 1.2);
+  const double texel = 0.005;
+  const Scene scene = MakeScene();
+  cv::Mat rgb(h, w, CV_8UC3);
+  uint64_t t = 0;
+  for (auto _ : state) {
+    const Eigen::Isometry3d T_WC = Pose(static_cast<double>(t % 100));
+    const Eigen::Isometry3d T_CW = T_WC.inverse();
+    // Texture pixel (i, j) -> world (x0 + i texel, y0 + j texel, 0) -> image (pinhole K).
+    const double x0 = T_WC.translation().x() - 6.0;
+    const double y0 = T_WC.translation().y() - 6.0;
+    Eigen::Matrix3d K;
+    K << cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1;
+    Eigen::Matrix3d A;
+    A.col(0) = T_CW.linear().col(0) * texel;
+    A.col(1) = T_CW.linear().col(1) * texel;
+    A.col(2) = T_CW * Eigen::Vector3d(x0, y0, 0.0);
+    const Eigen::Matrix3d H = K * A;
+    cv::Matx33d Hcv;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) Hcv(r, c) = H(r, c);
+    }
+    cv::warpPerspective(texture, rgb, Hcv, rgb.size(), interp);
+    for (const Disc& d : scene.discs) {
+      const Eigen::Vector3d p = K * (T_CW * d.center_W);
+      const double radius = cam.fx * 0.5 * d.diameter_m / p.z();
+      constexpr int kShift = 4;
+      cv::circle(rgb,
+                 cv::Point(static_cast<int>(p.x() / p.z() * (1 << kShift)),
+                           static_cast<int>(p.y() / p.z() * (1 << kShift))),
+                 static_cast<int>(radius * (1 << kShift)), cv::Scalar(200, 30, 30), cv::FILLED,
+                 cv::LINE_AA, kShift);
+    }
+    ++t;
+    benchmark::DoNotOptimize(rgb.data);
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_NaiveWarp)
+    ->Args({1024, 768, cv::INTER_LINEAR})
+    ->Args({1024, 768, cv::INTER_NEAREST})
+    ->Args({2048, 1536, cv::INTER_LINEAR})
+    ->Args({2048, 1536, cv::INTER_NEAREST})
+    ->Unit(benchmark::kMillisecond);
+
+void BM_RendererConstruction(benchmark::State& state) {
+  // A new camera model each time would hit the ray map cache; vary nothing and measure the
+  // texture + gripper precompute (the ray map is built once, on the first iteration).
+  const CameraModel cam = CameraModel::Default(static_cast<int>(state.range(0)),
+                                               static_cast<int>(state.range(1)));
+  for (auto _ : state) {
+    Renderer renderer(cam, RenderOptions{});
+    benchmark::DoNotOptimize(&renderer);
+  }
+}
+BENCHMARK(BM_RendererConstruction)->Args({1024, 768})->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// Console output plus a record of each run's real time, for the ratio table.
+class RatioReporter : public benchmark::ConsoleReporter {
+public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& run : runs) {
+      if (run.run_type == Run::RT_Iteration) {
+        times_ms[run.benchmark_name()] = run.GetAdjustedRealTime();
+      }
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+  std::map<std::string, double> times_ms;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  RatioReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  const char* sizes[][2] = {{"1024", "768"}, {"2048", "1536"}};
+  for (const auto& s : sizes) {
+    const std::string fast = std::string("BM_RenderFast/") + s[0] + "/" + s[1];
+    for (int interp : {cv::INTER_LINEAR, cv::INTER_NEAREST}) {
+      const std::string naive = std::string("BM_NaiveWarp/") + s[0] + "/" + s[1] + "/" +
+                                std::to_string(interp);
+      if (reporter.times_ms.count(fast) && reporter.times_ms.count(naive)) {
+        std::printf("%sx%s: fast %.3f ms, naive warpPerspective (%s) %.3f ms, ratio %.1fx\n",
+                    s[0], s[1], reporter.times_ms[fast], interp == cv::INTER_LINEAR ? "linear" : "nearest",
+                    reporter.times_ms[naive], reporter.times_ms[naive] / reporter.times_ms[fast]);
+      }
+    }
+  }
+  benchmark::Shutdown();
+  return 0;
+}
