@@ -59,6 +59,24 @@ double DistanceToBoundary(const Polygon2d& polygon, const Eigen::Vector2d& p) {
   return d;
 }
 
+Eigen::Vector2d ClosestBoundaryPoint(const Polygon2d& polygon, const Eigen::Vector2d& p) {
+  Eigen::Vector2d best = p;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < polygon.size(); ++i) {
+    const Eigen::Vector2d& a = polygon[i];
+    const Eigen::Vector2d ab = polygon[(i + 1) % polygon.size()] - a;
+    const double len2 = ab.squaredNorm();
+    const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    const Eigen::Vector2d q = a + t * ab;
+    const double d = (q - p).norm();
+    if (d < best_d) {
+      best_d = d;
+      best = q;
+    }
+  }
+  return best;
+}
+
 bool IsSimple(const Polygon2d& polygon) {
   const size_t n = polygon.size();
   if (n < 3) return false;

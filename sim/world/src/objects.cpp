@@ -68,12 +68,15 @@ void StepMovingObject(const MovingObjectOptions& options, const Polygon2d& arena
   const Eigen::Vector2d p = object->p_W.head<2>();
   const Eigen::Vector2d dir(std::cos(object->heading_rad), std::sin(object->heading_rad));
   const Eigen::Vector2d ahead = p + dir * speed * options.lookahead_s;
-  if (!InsideWithClearance(arena, ahead, clearance)) {
-    // Steer towards the interior: turn at the limit towards the centroid direction.
-    const Eigen::Vector2d to_center = Centroid(arena) - p;
-    const double desired = std::atan2(to_center.y(), to_center.x());
+  if (!InsideWithClearance(arena, ahead, clearance) ||
+      !InsideWithClearance(arena, p, clearance)) {
+    // Steer inwards: away from the nearest boundary point (works for non-convex arenas too).
+    const Eigen::Vector2d inward = p - ClosestBoundaryPoint(arena, p);
+    const Eigen::Vector2d to = inward.norm() > 1e-9 ? inward : Centroid(arena) - p;
+    const double desired = std::atan2(to.y(), to.x());
     const double error = std::remainder(desired - object->heading_rad, 2.0 * kPi);
-    object->turn_rate_radps = std::copysign(options.max_turn_rate_radps, error);
+    object->turn_rate_radps =
+        std::copysign(std::min(options.max_turn_rate_radps, std::abs(error) / dt_s), error);
   }
   object->turn_rate_radps =
       std::clamp(object->turn_rate_radps, -options.max_turn_rate_radps,
@@ -82,14 +85,11 @@ void StepMovingObject(const MovingObjectOptions& options, const Polygon2d& arena
       std::remainder(object->heading_rad + object->turn_rate_radps * dt_s, 2.0 * kPi);
   const Eigen::Vector2d new_dir(std::cos(object->heading_rad), std::sin(object->heading_rad));
   const Eigen::Vector2d next = p + new_dir * speed * dt_s;
-  // Hard guarantee: never step out of the inset arena (it waits and turns instead).
-  if (InsideWithClearance(arena, next, clearance) || !InsideWithClearance(arena, p, clearance)) {
-    if (InsideWithClearance(arena, next, clearance) ||
-        DistanceToBoundary(arena, next) >= DistanceToBoundary(arena, p)) {
-      object->p_W.head<2>() = next;
-      object->v_W = Eigen::Vector3d(new_dir.x() * speed, new_dir.y() * speed, 0.0);
-      return;
-    }
+  // Hard guarantee: the disc never overlaps the boundary (it waits and turns instead).
+  if (InsideWithClearance(arena, next, 0.5 * object->spec.diameter_m)) {
+    object->p_W.head<2>() = next;
+    object->v_W = Eigen::Vector3d(new_dir.x() * speed, new_dir.y() * speed, 0.0);
+    return;
   }
   object->v_W.setZero();
 }

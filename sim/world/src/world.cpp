@@ -107,6 +107,8 @@ World::World(const Scenario& scenario, uint64_t seed)
   for (auto& a : agents_) a->crash_recorded = a->vehicle.state().crashed;
 }
 
+World::~World() = default;
+
 void World::SetAttitudeThrust(int agent, const AttitudeThrustInput& input) {
   if (agent >= 0 && agent < num_agents()) agents_[agent]->input = input;
 }
@@ -244,6 +246,8 @@ void World::UpdateContacts() {
     if (hit && !a.in_obstacle_contact) {
       score_.collisions.push_back({t, static_cast<int>(i), -1, "obstacle"});
       a.vehicle.Crash("collision with an obstacle");
+      // Inelastic impact: the obstacle stops the horizontal motion; the wreck falls.
+      a.vehicle.SetVelocity(Eigen::Vector3d(0.0, 0.0, si.v_WB_W.z()));
     }
     a.in_obstacle_contact = hit;
     for (size_t j = i + 1; j < agents_.size(); ++j) {
@@ -397,7 +401,6 @@ void World::SampleSensors() {
 }
 
 void World::StepOnce() {
-  ApplyEvents();
   wind_.Step(dt_s_);
   const Eigen::Vector3d wind = wind_.wind_W_mps();
   for (auto& ap : agents_) {
@@ -421,6 +424,7 @@ void World::StepOnce() {
     }
   }
   if (score_.deliveries.empty()) score_.mission_time_s = now_s();
+  ApplyEvents();  // faults scheduled at t affect the samples taken at t
   SampleSensors();
 }
 

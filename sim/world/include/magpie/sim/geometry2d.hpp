@@ -15,6 +15,8 @@ double SignedArea(const Polygon2d& polygon);
 bool Contains(const Polygon2d& polygon, const Eigen::Vector2d& p);
 // Distance from p to the polygon's boundary (>= 0, inside or out).
 double DistanceToBoundary(const Polygon2d& polygon, const Eigen::Vector2d& p);
+// The point of the polygon's boundary nearest to p.
+Eigen::Vector2d ClosestBoundaryPoint(const Polygon2d& polygon, const Eigen::Vector2d& p);
 // True if no two non-adjacent edges intersect.
 bool IsSimple(const Polygon2d& polygon);
 Eigen::Vector2d Centroid(const Polygon2d& polygon);

@@ -2,12 +2,12 @@
 // scoring, built from a validated Scenario and a seed and advanced deterministically.
 //
 // Per physics step (1 / scenario.physics_rate_hz):
-//   1. scenario events due are applied (GPS mode, multipath jump, VIO outage);
-//   2. wind advances; each vehicle integrates its held AttitudeThrustInput (motors cut when the
-//      battery is depleted) with its payload; batteries drain; grippers switch;
-//   3. obstacle and vehicle-vehicle contacts are detected (both crash; counted once);
-//   4. objects move / ride / fall; attachment and release are decided;
-//   5. time advances; every sensor samples if due at the new time.
+//   1. wind advances; each vehicle integrates its held AttitudeThrustInput (motors cut when the
+//      battery is depleted) with its payload; batteries drain;
+//   2. obstacle and vehicle-vehicle contacts are detected (crash; counted once per contact);
+//   3. grippers switch; attachment and release are decided; objects move / ride / fall;
+//   4. time advances; scenario events due by the new time are applied (GPS mode, multipath
+//      jump, VIO outage); every sensor samples if due at the new time.
 // Same scenario + seed + inputs => the same truth trajectory, bit for bit.
 #pragma once
 
@@ -98,6 +98,9 @@ class World {
   // from the scenario seed when it was loaded.
   World(const Scenario& scenario, uint64_t seed);
   explicit World(const Scenario& scenario) : World(scenario, scenario.seed) {}
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
 
   // Commands, held until replaced. Non-finite inputs are rejected by the vehicle and counted.
   void SetAttitudeThrust(int agent, const AttitudeThrustInput& input);
