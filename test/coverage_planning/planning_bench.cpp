@@ -3,6 +3,8 @@
 #include <benchmark/benchmark.h>
 #include <octomap/OcTree.h>
 
+#include <algorithm>
+
 #include "magpie/planning/obstacle_map.hpp"
 #include "magpie/planning/region_split.hpp"
 #include "magpie/planning/sweep_planner.hpp"
@@ -57,6 +59,28 @@ void BM_CoveredFraction(benchmark::State& state) {
   state.counters["covered_fraction"] = f;
 }
 BENCHMARK(BM_CoveredFraction)->Arg(5)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// Worst covered fraction over the 3 regions of three arenas (0: 90x60 rectangle, 1: irregular
+// pentagon, 2: L-shape), 5 cm raster, delta = 0.2.
+void BM_CoveredFractionArenas(benchmark::State& state) {
+  const std::vector<Polygon2> arenas{
+      kArena,
+      {{0, 0}, {70, -10}, {100, 30}, {60, 70}, {-10, 40}},
+      {{0, 0}, {90, 0}, {90, 30}, {50, 30}, {50, 60}, {0, 60}}};
+  const Polygon2& arena = arenas[static_cast<size_t>(state.range(0))];
+  double worst = 1.0;
+  for (auto _ : state) {
+    worst = 1.0;
+    const RegionSplitResult split = SplitArena(arena, 3, {});
+    for (const auto& region : split.regions) {
+      const SweepPlan plan = PlanSweep(region, {45, -6}, Sweep());
+      worst = std::min(worst, CoveredFraction(plan, 0.05));
+    }
+    benchmark::DoNotOptimize(worst);
+  }
+  state.counters["worst_covered_fraction"] = worst;
+}
+BENCHMARK(BM_CoveredFractionArenas)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 void BM_AStarAroundPole(benchmark::State& state) {
   octomap::OcTree tree(0.1);

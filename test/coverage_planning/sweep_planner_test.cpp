@@ -104,11 +104,23 @@ TEST(SweepPlanner, CoversIrregularConvexAndNonConvexRegions) {
     for (const auto& region : split.regions) {
       const SweepPlan plan = PlanSweep(region, {0, 0}, Options());
       ASSERT_TRUE(plan.ok) << plan.error;
-      // Slanted edges leave slivers the footprint cannot reach with turns inside the cell.
-      EXPECT_GE(CoveredFraction(plan, 0.05), 0.99);
+      EXPECT_GE(CoveredFraction(plan, 0.05), 0.999);
       for (const auto& wp : plan.waypoints) {
         EXPECT_TRUE(Contains(region.cells[wp.cell], wp.p_W.head<2>()));
       }
+    }
+  }
+}
+
+TEST(SweepPlanner, CoversAtEveryOverlapAndAltitude) {
+  for (double overlap : {0.0, 0.1, 0.3, 0.5}) {
+    for (double altitude : {5.0, 10.0, 15.0}) {
+      SweepOptions o = Options();
+      o.overlap = overlap;
+      o.altitude_m = altitude;
+      const SweepPlan plan = PlanSweep(RectRegion(0, 0, 30, 60), {0, 0}, o);
+      ASSERT_TRUE(plan.ok);
+      EXPECT_GE(CoveredFraction(plan, 0.05), 0.999) << overlap << " " << altitude;
     }
   }
 }

@@ -5,6 +5,7 @@
 #include "magpie/mission/mission_logic.hpp"
 
 #include <gtest/gtest.h>
+#include <octomap/OcTree.h>
 
 #include <cmath>
 #include <iterator>
@@ -708,6 +709,44 @@ void PickMoving(double speed_mps) {
 
 TEST(MissionLogic, InterceptsObjectMovingAt1kmh) { PickMoving(1.0 / 3.6); }
 TEST(MissionLogic, InterceptsObjectMovingAt5kmh) { PickMoving(5.0 / 3.6); }
+
+// ---- Obstacles ----------------------------------------------------------------------------------
+
+TEST(MissionLogic, DeliveryTransitKeepsClearanceFromPole) {
+  // A 12 m pole right on the straight line from the pick-up (4, 8) to the drop box (10, -5).
+  const Eigen::Vector2d pole(7.0, 1.5);
+  octomap::OcTree tree(0.1);
+  for (double z = 0.05; z < 12.0; z += 0.1) {
+    for (double x = -0.3; x <= 0.3; x += 0.05) {
+      for (double y = -0.3; y <= 0.3; y += 0.05) {
+        if (x * x + y * y <= 0.09) {
+          tree.updateNode(octomap::point3d(static_cast<float>(pole.x() + x),
+                                           static_cast<float>(pole.y() + y),
+                                           static_cast<float>(z)),
+                          true);
+        }
+      }
+    }
+  }
+  planning::ObstacleMapOptions mo;
+  mo.clearance_m = 1.5;
+  mo.voxel_size_m = 0.25;
+  mo.min_W = Eigen::Vector3d(-5, -10, 0.5);
+  mo.max_W = Eigen::Vector3d(25, 25, 14);
+  const planning::ObstacleMap map(tree, mo);
+  ASSERT_TRUE(map.error().empty());
+  ASSERT_FALSE(map.SegmentFree({4, 8, 10}, {10, -5, 10}));
+  Sim sim(Defaults(), SmallPlan(), &map);
+  sim.Reach(Mode::kDeliver);
+  double closest = 1e9;
+  while (sim.mode() == Mode::kDeliver) {
+    sim.Step();
+    closest = std::min(closest, (sim.p.head<2>() - pole).norm() - 0.3);
+  }
+  EXPECT_EQ(sim.mode(), Mode::kRelease);
+  // The vehicle lags the carrot a little on corners: allow 0.3 m of the 1.5 m clearance.
+  EXPECT_GE(closest, 1.2);
+}
 
 // ---- Status, inputs, options --------------------------------------------------------------------
 
