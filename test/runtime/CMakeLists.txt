@@ -6,3 +6,6 @@ magpie_add_gtest(magpie_test_runtime
 # The process tests run bin/magpie_container and load the example plugins.
 add_dependencies(magpie_test_runtime magpie_container magpie_example_talker
                  magpie_example_listener)
+
+magpie_add_benchmark(magpie_bench_runtime SOURCES bench_runtime.cpp LIBS magpie_runtime)
+target_compile_definitions(magpie_bench_runtime PRIVATE MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}")

@@ -110,6 +110,8 @@ std::optional<int64_t> Executor::NextDeadlineNs() const {
 void Executor::Spin() {
   while (!IsShutdown()) {
     SpinSome();
+    // A callback may have asked to stop: do not sleep on it.
+    if (IsShutdown()) break;
     std::unique_lock<std::mutex> lock(wake_mutex_);
     if (wake_pending_) {
       wake_pending_ = false;
@@ -123,7 +125,7 @@ void Executor::Spin() {
         if (dt <= 0) continue;
       }
     }
-    wake_cv_.wait_for(lock, sleep, [this] { return wake_pending_; });
+    wake_cv_.wait_for(lock, sleep, [this] { return wake_pending_ || IsShutdown(); });
     wake_pending_ = false;
   }
 }
