@@ -15,3 +15,8 @@ magpie_add_library(magpie_sim_world
   PUBLIC_LIBS magpie_common Eigen3::Eigen
   PRIVATE_LIBS yaml-cpp ${OCTOMAP_LIBRARIES})
 target_include_directories(magpie_sim_world SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+
+magpie_add_benchmark(magpie_bench_sim_world
+  SOURCES bench/bench_sim_world.cpp
+  LIBS magpie_sim_world)
+target_compile_definitions(magpie_bench_sim_world PRIVATE MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}")
