@@ -106,7 +106,11 @@ TEST(SweepPlanner, CoversIrregularConvexAndNonConvexRegions) {
       ASSERT_TRUE(plan.ok) << plan.error;
       EXPECT_GE(CoveredFraction(plan, 0.05), 0.999);
       for (const auto& wp : plan.waypoints) {
-        EXPECT_TRUE(Contains(region.cells[wp.cell], wp.p_W.head<2>()));
+        const Polygon2& cell = region.cells[wp.cell];
+        // Transit points sit on the edge shared by two cells.
+        EXPECT_TRUE(Contains(cell, wp.p_W.head<2>()) ||
+                    (wp.kind == WaypointKind::kTransit &&
+                     DistanceToBoundary(cell, wp.p_W.head<2>()) < 1e-6));
       }
     }
   }
@@ -123,6 +127,39 @@ TEST(SweepPlanner, CoversAtEveryOverlapAndAltitude) {
       EXPECT_GE(CoveredFraction(plan, 0.05), 0.999) << overlap << " " << altitude;
     }
   }
+}
+
+// Every straight segment of the plan stays inside the (non-convex) arena.
+void ExpectPathInside(const Polygon2& arena, const SweepPlan& plan) {
+  for (size_t i = 1; i < plan.waypoints.size(); ++i) {
+    const Eigen::Vector2d a = plan.waypoints[i - 1].p_W.head<2>();
+    const Eigen::Vector2d b = plan.waypoints[i].p_W.head<2>();
+    for (int k = 0; k <= 50; ++k) {
+      const Eigen::Vector2d p = a + (b - a) * (k / 50.0);
+      EXPECT_TRUE(Contains(arena, p) || DistanceToBoundary(arena, p) < 1e-6)
+          << "segment " << i << " leaves the arena at " << p.transpose();
+    }
+  }
+}
+
+TEST(SweepPlanner, MultiCellRegionsTransitThroughSharedEdges) {
+  const Polygon2 l_shape{{0, 0}, {90, 0}, {90, 30}, {50, 30}, {50, 60}, {0, 60}};
+  const Polygon2 u_shape{{0, 0},   {90, 0},  {90, 60}, {60, 60},
+                         {60, 20}, {30, 20}, {30, 60}, {0, 60}};
+  int transits = 0;
+  for (const auto& arena : {l_shape, u_shape}) {
+    for (int n : {1, 2, 3}) {
+      const RegionSplitResult split = SplitArena(arena, n, {});
+      ASSERT_TRUE(split.ok) << split.error;
+      for (const auto& region : split.regions) {
+        const SweepPlan plan = PlanSweep(region, {0, 0}, Options());
+        ASSERT_TRUE(plan.ok);
+        ExpectPathInside(arena, plan);
+        for (const auto& wp : plan.waypoints) transits += wp.kind == WaypointKind::kTransit;
+      }
+    }
+  }
+  EXPECT_GT(transits, 0);
 }
 
 TEST(SweepPlanner, CoverageDropsWithoutOverlapMargin) {

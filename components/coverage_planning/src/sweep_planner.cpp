@@ -107,6 +107,37 @@ std::vector<Eigen::Vector2d> Ordered(const std::vector<Line>& lines, const Frame
   return pts;
 }
 
+// Midpoint of the longest common stretch of an edge of `a` and an edge of `b` (adjacent convex
+// cells share a boundary segment). False when they share none.
+bool SharedEdgeMidpoint(const Polygon2& a, const Polygon2& b, Eigen::Vector2d* mid) {
+  double best = 1e-6;
+  bool found = false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const Eigen::Vector2d p0 = a[i];
+    const Eigen::Vector2d p1 = a[(i + 1) % a.size()];
+    const double len = (p1 - p0).norm();
+    if (len < 1e-9) continue;
+    const Eigen::Vector2d dir = (p1 - p0) / len;
+    for (size_t j = 0; j < b.size(); ++j) {
+      const Eigen::Vector2d q0 = b[j];
+      const Eigen::Vector2d q1 = b[(j + 1) % b.size()];
+      auto off_line = [&](const Eigen::Vector2d& q) {
+        const Eigen::Vector2d d = q - p0;
+        return std::abs(dir.x() * d.y() - dir.y() * d.x());
+      };
+      if (off_line(q0) > 1e-6 || off_line(q1) > 1e-6) continue;
+      const double t0 = std::max(0.0, std::min((q0 - p0).dot(dir), (q1 - p0).dot(dir)));
+      const double t1 = std::min(len, std::max((q0 - p0).dot(dir), (q1 - p0).dot(dir)));
+      if (t1 - t0 > best) {
+        best = t1 - t0;
+        *mid = p0 + 0.5 * (t0 + t1) * dir;
+        found = true;
+      }
+    }
+  }
+  return found;
+}
+
 }  // namespace
 
 std::string SweepOptions::Validate() const {
@@ -180,6 +211,21 @@ SweepPlan PlanSweep(const Region& region, const Eigen::Vector2d& start_W,
     lines[c] = CellLines(region.cells[c], frames[c], options);
   }
 
+  // Adjacency of the cells (a shared boundary stretch) and the middle of each shared stretch.
+  const size_t n_cells = region.cells.size();
+  std::vector<std::vector<bool>> adjacent(n_cells, std::vector<bool>(n_cells, false));
+  std::vector<std::vector<Eigen::Vector2d>> doors(
+      n_cells, std::vector<Eigen::Vector2d>(n_cells, Eigen::Vector2d::Zero()));
+  for (size_t a = 0; a < n_cells; ++a) {
+    for (size_t b = a + 1; b < n_cells; ++b) {
+      Eigen::Vector2d mid;
+      if (SharedEdgeMidpoint(region.cells[a], region.cells[b], &mid)) {
+        adjacent[a][b] = adjacent[b][a] = true;
+        doors[a][b] = doors[b][a] = mid;
+      }
+    }
+  }
+  int current = -1;
   std::vector<bool> done(region.cells.size(), false);
   Eigen::Vector2d at = start_W;
   int leg_index = 0;
@@ -188,8 +234,14 @@ SweepPlan PlanSweep(const Region& region, const Eigen::Vector2d& start_W,
     double best = std::numeric_limits<double>::infinity();
     size_t best_cell = 0;
     int best_order = 0;
+    // Prefer cells adjacent to the current one (the path then stays inside the region).
+    bool any_adjacent = false;
+    for (size_t c = 0; c < region.cells.size() && current >= 0; ++c) {
+      any_adjacent = any_adjacent || (!done[c] && !lines[c].empty() && adjacent[current][c]);
+    }
     for (size_t c = 0; c < region.cells.size(); ++c) {
       if (done[c] || lines[c].empty()) continue;
+      if (any_adjacent && !adjacent[current][c]) continue;
       for (int order = 0; order < 4; ++order) {
         const auto pts = Ordered(lines[c], frames[c], order & 1, order & 2);
         const double dist = (pts.front() - at).norm();
@@ -205,6 +257,40 @@ SweepPlan PlanSweep(const Region& region, const Eigen::Vector2d& start_W,
     const Frame& f = frames[best_cell];
     const auto pts = Ordered(lines[best_cell], f, best_order & 1, best_order & 2);
     const double yaw = std::atan2(f.u.y(), f.u.x());
+    if (current >= 0) {
+      // Through the shared edges of the cells between (breadth-first over adjacency); a straight
+      // hop when the cells are not connected.
+      const int n = static_cast<int>(region.cells.size());
+      std::vector<int> from(static_cast<size_t>(n), -2);
+      std::vector<int> queue{current};
+      from[static_cast<size_t>(current)] = -1;
+      for (size_t q = 0; q < queue.size(); ++q) {
+        for (int c = 0; c < n; ++c) {
+          if (from[static_cast<size_t>(c)] == -2 && adjacent[queue[q]][c]) {
+            from[static_cast<size_t>(c)] = queue[q];
+            queue.push_back(c);
+          }
+        }
+      }
+      std::vector<int> chain;
+      for (int c = static_cast<int>(best_cell); c >= 0 && from[static_cast<size_t>(c)] != -2;
+           c = from[static_cast<size_t>(c)]) {
+        chain.push_back(c);
+      }
+      if (!chain.empty() && chain.back() == current) {
+        for (size_t k = chain.size() - 1; k > 0; --k) {
+          const Eigen::Vector2d door = doors[chain[k]][chain[k - 1]];
+          Waypoint wp;
+          wp.p_W = Eigen::Vector3d(door.x(), door.y(), options.altitude_m);
+          wp.yaw_rad = yaw;
+          wp.kind = WaypointKind::kTransit;
+          wp.cell = chain[k - 1];
+          wp.leg = leg_index;
+          plan.waypoints.push_back(wp);
+        }
+      }
+    }
+    current = static_cast<int>(best_cell);
     for (size_t i = 0; i + 1 < pts.size(); i += 2) {
       for (int k = 0; k < 2; ++k) {
         Waypoint wp;

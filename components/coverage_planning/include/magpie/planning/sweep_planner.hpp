@@ -15,7 +15,10 @@
 // (1 - delta) * footprint_along / 2 since the footprint reaches beyond the MAV, and clipped to stay
 // `inset_m` inside the cell: all turns lie inside the (convex) cell. Of the four possible orders
 // (first/last line, either end) the one starting nearest the previous position is taken; cells of
-// a multi-cell region are visited nearest first.
+// a multi-cell region are visited nearest first, passing through the middle of the shared edge
+// when two consecutive cells are adjacent (so the path stays inside the region); the hop between
+// non-adjacent cells (e.g. the two arms of a U-shaped arena) is a straight line, to be routed by
+// the caller if it must avoid something.
 #pragma once
 
 #include <string>
@@ -52,6 +55,7 @@ enum class WaypointKind {
   kLegStart,  // start of a sweep leg (camera footprint sweeps from here ...)
   kLegEnd,    // ... to here
   kDetour,    // inserted around an obstacle (see ObstacleMap::RouteAroundObstacles)
+  kTransit,   // between two cells of a multi-cell region: the middle of their shared edge
 };
 
 struct Waypoint {
