@@ -217,6 +217,10 @@ TEST(ScenarioErrors, ObstacleWithoutShape) {
               "obstacles[0].sphere", "one of: box, cylinder");
 }
 
+TEST(ScenarioErrors, DuplicateKey) {
+  ExpectError(Load(std::string(kBase) + "seed: 1\nseed: 2\n"), "seed", "each key once");
+}
+
 TEST(ScenarioErrors, YamlSyntaxErrorHasLine) {
   const auto r = Load("name: t\narena: {boundary: [[0, 0]\n");
   ASSERT_FALSE(r.ok());

@@ -1,5 +1,7 @@
 #include "magpie/sim/world.hpp"
 
+#include "magpie/sim/hover_controller.hpp"
+
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -404,6 +406,73 @@ TEST(World, BatteryDrainsWithFlight) {
   EXPECT_FALSE(w.vehicle_state(0).on_ground);
   EXPECT_GT(w.battery(0).current_a(), idle_current + 10.0);
   EXPECT_LT(w.battery(0).soc(), 1.0);
+}
+
+
+TEST(World, StepKeepsExactTime) {
+  const auto r = LoadScenarioFile(kDir + "single_static.yaml");
+  ASSERT_TRUE(r.ok());
+  World w(*r.scenario);
+  for (int i = 0; i < 1000; ++i) w.Step(0.001);
+  EXPECT_EQ(w.now_ns(), 1'000'000'000);
+  w.Step(0.0035);  // one step now, the remainder carried over
+  EXPECT_EQ(w.now_ns(), 1'002'500'000);
+  w.Step(0.0015);
+  EXPECT_EQ(w.now_ns(), 1'005'000'000);
+  w.StepTo(2'000'000'000);
+  EXPECT_EQ(w.now_ns(), 2'000'000'000);
+  w.Step(std::nan(""));
+  EXPECT_EQ(w.now_ns(), 2'000'000'000);
+}
+
+TEST(World, HoverControllerHoldsThreeMavsInGustyWind) {
+  const auto r = LoadScenarioFile(kDir + "mbzirc2017.yaml");
+  ASSERT_TRUE(r.ok());
+  World w(*r.scenario);
+  std::vector<HoverController> controllers(w.num_agents());
+  std::vector<Eigen::Vector3d> refs;
+  for (int i = 0; i < w.num_agents(); ++i) {
+    refs.push_back(w.vehicle_state(i).p_WB + Eigen::Vector3d(0, 0, 5));
+  }
+  double max_error_after_20s = 0.0;
+  while (w.now_s() < 60.0) {
+    for (int i = 0; i < w.num_agents(); ++i) {
+      w.SetAttitudeThrust(i, controllers[i].Compute(w.vehicle_state(i),
+                                                    w.vehicle(i).params().mass_kg, refs[i],
+                                                    1.5708, 0.01));
+    }
+    w.Step(0.01);
+    if (w.now_s() > 20.0) {
+      for (int i = 0; i < w.num_agents(); ++i) {
+        max_error_after_20s =
+            std::max(max_error_after_20s, (w.vehicle_state(i).p_WB - refs[i]).norm());
+      }
+    }
+  }
+  EXPECT_LT(max_error_after_20s, 0.5);  // 2 m/s mean wind with 0.5 m/s gusts
+  EXPECT_TRUE(w.score().crashes.empty());
+  EXPECT_TRUE(w.score().collisions.empty());
+  EXPECT_GT(w.score().min_separation_airborne_m, 5.0);
+  EXPECT_LT(w.battery(0).soc(), 0.95);
+}
+
+TEST(World, ShaftRetractsSoTheCarriedDiscNeverGoesBelowTheGround) {
+  World w(LoadOrDie(GripScenario(0.0, "[2, 2]")));
+  w.SetAttitudeThrust(0, Hover(w, 0));
+  w.SetGripper(0, GripperCommand{true});
+  w.Step(0.5);
+  ASSERT_EQ(w.gripper(0).held_object(), 0);
+  AttitudeThrustInput sink = Hover(w, 0, 0.1);
+  sink.thrust_n *= 0.95;  // settle onto the ground carrying the disc
+  w.SetAttitudeThrust(0, sink);
+  w.Step(3.0);
+  EXPECT_TRUE(w.vehicle_state(0).on_ground);
+  EXPECT_FALSE(w.vehicle_state(0).crashed);
+  const ObjectState& o = w.objects()[0];
+  EXPECT_EQ(o.status, ObjectStatus::kCarried);
+  EXPECT_GE(o.p_W.z(), o.spec.thickness_m - 1e-12);
+  const double nominal_face_z = w.vehicle_state(0).p_WB.z() + GripperOptions().p_BG_m.z();
+  EXPECT_LT(nominal_face_z, 0.0);  // the extended shaft would reach below the ground
 }
 
 }  // namespace

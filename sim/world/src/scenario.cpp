@@ -65,8 +65,13 @@ class Reader {
       return false;
     }
     bool ok = true;
+    std::set<std::string> seen;
     for (auto it = node.begin(); it != node.end(); ++it) {
       const std::string key = it->first.Scalar();
+      if (!seen.insert(key).second) {
+        Error(it->first, Child(path, key), "duplicate key, expected each key once per map");
+        ok = false;
+      }
       if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
         Error(it->first, Child(path, key), "unknown key, expected one of: " + Join(allowed));
         ok = false;

@@ -154,7 +154,26 @@ Eigen::Isometry3d World::T_WC(int agent) const {
 Eigen::Vector3d World::p_WG(int agent) const {
   const auto& a = *agents_.at(agent);
   const auto& s = a.vehicle.state();
-  return s.p_WB + s.q_WB * a.gripper.options().p_BG_m;
+  const Eigen::Matrix3d r_wb = s.q_WB.toRotationMatrix();
+  const Eigen::Vector3d nominal = s.p_WB + r_wb * a.gripper.options().p_BG_m;
+  double surface = 0.0;  // the ground
+  const int held = a.gripper.held_object();
+  if (held >= 0) {
+    surface = objects_[held].spec.thickness_m;  // the held disc's bottom rests on the ground
+  } else {
+    for (const auto& o : objects_) {
+      if (o.status != ObjectStatus::kOnGround) continue;
+      if ((o.p_W.head<2>() - nominal.head<2>()).norm() <= 0.5 * o.spec.diameter_m) {
+        surface = std::max(surface, o.p_W.z());
+      }
+    }
+  }
+  const Eigen::Vector3d up_b = r_wb.col(2);
+  double retraction = 0.0;
+  if (nominal.z() < surface && up_b.z() > 0.1) {
+    retraction = std::min(a.gripper.options().shaft_travel_m, (surface - nominal.z()) / up_b.z());
+  }
+  return nominal + retraction * up_b;
 }
 
 std::vector<RenderDisc> World::RenderDiscs() const {
@@ -199,9 +218,14 @@ void World::TakeSensorSamples(int agent, SensorSamples* out) {
 }
 
 void World::Step(double dt_s) {
-  if (!std::isfinite(dt_s) || dt_s <= 0.0) return;
-  const int64_t n = std::max<int64_t>(1, std::llround(dt_s / dt_s_));
-  for (int64_t i = 0; i < n; ++i) StepOnce();
+  if (!std::isfinite(dt_s) || dt_s <= 0.0 || dt_s > 1e6) return;
+  requested_ns_ = std::max(requested_ns_, now_ns_) + std::llround(dt_s * 1e9);
+  StepTo(requested_ns_);
+}
+
+void World::StepTo(int64_t t_ns) {
+  requested_ns_ = std::max(requested_ns_, t_ns);
+  while (now_ns_ + step_ns_ <= t_ns) StepOnce();
 }
 
 void World::ApplyEvents() {

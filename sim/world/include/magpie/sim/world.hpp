@@ -106,8 +106,12 @@ class World {
   void SetAttitudeThrust(int agent, const AttitudeThrustInput& input);
   void SetGripper(int agent, const GripperCommand& command);
 
-  // Advances by dt_s, rounded to a whole number (>= 1) of physics steps.
+  // Advances the requested time by dt_s and runs every physics step that fits: now_ns() trails
+  // the requested time by less than one physics step, so any sequence of Step() calls keeps
+  // exact time (e.g. 1000 x Step(0.001) = 400 steps of 2.5 ms = 1 s).
   void Step(double dt_s);
+  // Runs physics steps while now_ns() + physics_step_ns() <= t_ns (lockstep executors).
+  void StepTo(int64_t t_ns);
   // One physics step.
   void StepOnce();
 
@@ -146,7 +150,9 @@ class World {
   // For the renderer: camera pose T_WC (optical frame) and magnet face position per agent, and
   // every disc not yet delivered.
   Eigen::Isometry3d T_WC(int agent) const;
-  Eigen::Vector3d p_WG(int agent) const;  // magnet face (shaft extended) in W
+  // Magnet face in W: shaft extended, or pushed up (by at most shaft_travel_m) where the face
+  // would be below the ground, the disc under it, or (when holding a disc) the disc's bottom.
+  Eigen::Vector3d p_WG(int agent) const;
   std::vector<RenderDisc> RenderDiscs() const;
 
   const Score& score() const { return score_; }
@@ -172,6 +178,7 @@ class World {
   std::vector<ObjectState> objects_;
   common::Rng object_rng_;
   int64_t now_ns_ = 0;
+  int64_t requested_ns_ = 0;
   int64_t step_ns_;
   double dt_s_;
   size_t next_event_ = 0;
