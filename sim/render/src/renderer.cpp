@@ -506,7 +506,7 @@ struct Renderer::Impl {
     float coverage;
     float rgb[3];
   };
-  std::vector<GripperPixel> gripper;
+  std::vector<GripperPixel> gripper;  // partially covered gripper pixels, blended last
   // Scratch.
   std::vector<uint8_t> row_rgb;
   std::vector<uint32_t> row_idx;  // per pixel of a row: offset into tex_all
@@ -515,7 +515,24 @@ struct Renderer::Impl {
   std::vector<Eigen::Vector2d> node_world;
   std::vector<Eigen::Vector2d> node_tex;  // node_world / ground_texel_m
   std::vector<double> inv_span_u;         // 1 / (node_u[k + 1] - node_u[k])
-  std::vector<Eigen::Vector2d> row_nodes;  // node columns interpolated to the current row
+  // Ground walk state of one cell along the current row (see Render()).
+  struct CellWalk {
+    int64_t x, y, dx, dy, sx, sy, dsx, dsy;
+    uint32_t base;
+    int log2n;
+    int mode;  // 0 walk, 1 exact per pixel, 2 mean colour
+  };
+  std::vector<CellWalk> walk;
+  // Fully covered gripper pixels as row spans of precomputed 8-bit reflectance (drawn with the
+  // ground, before shading) and a mask of them (objects are hidden behind the gripper).
+  struct GripperSpan {
+    int u0, u1;
+    size_t rgb_offset;
+  };
+  std::vector<GripperSpan> gripper_spans;
+  std::vector<int> gripper_row_begin;  // h + 1 entries into gripper_spans
+  std::vector<uint8_t> gripper_rgb;
+  std::vector<uint8_t> gripper_mask;   // w * h, 1 where the gripper covers the pixel fully
   std::vector<uint8_t> node_ok;
   std::vector<uint8_t> cell_level;
 
@@ -697,6 +714,39 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
       }
     }
   }
+  // Split the gripper into full pixels (row spans, drawn with the ground) and edge pixels.
+  im.gripper_mask.assign(static_cast<size_t>(w) * h, 0);
+  im.gripper_row_begin.assign(h + 1, 0);
+  {
+    std::vector<Impl::GripperPixel> edges;
+    size_t i = 0;
+    for (int v = 0; v < h; ++v) {
+      im.gripper_row_begin[v] = static_cast<int>(im.gripper_spans.size());
+      while (i < im.gripper.size() && im.gripper[i].v == v) {
+        const Impl::GripperPixel& px = im.gripper[i];
+        if (px.coverage < 1.0f) {
+          edges.push_back(px);
+          ++i;
+          continue;
+        }
+        const bool extend = !im.gripper_spans.empty() &&
+                            im.gripper_row_begin[v] < static_cast<int>(im.gripper_spans.size()) &&
+                            im.gripper_spans.back().u1 == px.u;
+        if (extend) {
+          ++im.gripper_spans.back().u1;
+        } else {
+          im.gripper_spans.push_back({px.u, px.u + 1, im.gripper_rgb.size()});
+        }
+        for (int c = 0; c < 3; ++c) {
+          im.gripper_rgb.push_back(static_cast<uint8_t>(std::clamp(px.rgb[c], 0.0f, 255.0f) + 0.5f));
+        }
+        im.gripper_mask[static_cast<size_t>(v) * w + px.u] = 1;
+        ++i;
+      }
+    }
+    im.gripper_row_begin[h] = static_cast<int>(im.gripper_spans.size());
+    im.gripper.swap(edges);
+  }
 }
 
 Renderer::~Renderer() = default;
@@ -747,12 +797,18 @@ inline void BlockOffsets(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, int
                          uint32_t base, int count, uint32_t* out) {
   const uint32_t m = (1u << log2n) - 1u;
 #if defined(__SSE2__)
-  __m128i vx = _mm_setr_epi32(static_cast<int>(x0), static_cast<int>(x0 + dx),
-                              static_cast<int>(x0 + 2 * dx), static_cast<int>(x0 + 3 * dx));
-  __m128i vy = _mm_setr_epi32(static_cast<int>(y0), static_cast<int>(y0 + dy),
-                              static_cast<int>(y0 + 2 * dy), static_cast<int>(y0 + 3 * dy));
-  const __m128i sx = _mm_set1_epi32(static_cast<int>(4 * dx));
-  const __m128i sy = _mm_set1_epi32(static_cast<int>(4 * dy));
+  // Lanes x0 + (0, 1, 2, 3) dx built with vector ops: (0, d, 0, d) + (0, 0, 2d, 2d).
+  const __m128i odd = _mm_setr_epi32(0, -1, 0, -1);
+  const __m128i vdx = _mm_set1_epi32(static_cast<int>(dx));
+  const __m128i vdy = _mm_set1_epi32(static_cast<int>(dy));
+  const __m128i dx2 = _mm_add_epi32(vdx, vdx);
+  const __m128i dy2 = _mm_add_epi32(vdy, vdy);
+  __m128i vx = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(x0)),
+                             _mm_add_epi32(_mm_and_si128(vdx, odd), _mm_slli_si128(dx2, 8)));
+  __m128i vy = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(y0)),
+                             _mm_add_epi32(_mm_and_si128(vdy, odd), _mm_slli_si128(dy2, 8)));
+  const __m128i sx = _mm_add_epi32(dx2, dx2);
+  const __m128i sy = _mm_add_epi32(dy2, dy2);
   const __m128i mx = _mm_set1_epi32(static_cast<int>(m));
   const __m128i my = _mm_set1_epi32(static_cast<int>(m << log2n));
   const __m128i vb = _mm_set1_epi32(static_cast<int>(base));
@@ -865,23 +921,69 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   uint32_t* row_idx = im.row_idx.data();
   const uint8_t* tex_all = im.tex_all.data();
   const uint32_t* palette = im.tex.palette.data();
-  std::vector<Eigen::Vector2d>& col = im.row_nodes;
-  col.resize(nu);
+  std::vector<Impl::CellWalk>& walk = im.walk;
+  walk.resize(nu - 1);
   for (int j = 0; j + 1 < nv; ++j) {
     const int v_begin = im.node_v[j];
     const int v_end = (j + 2 == nv) ? im.node_v[j + 1] + 1 : im.node_v[j + 1];
-    const double span_v = im.node_v[j + 1] - im.node_v[j];
+    const double inv_span_v = 1.0 / (im.node_v[j + 1] - im.node_v[j]);
     const Eigen::Vector2d* top = im.node_tex.data() + j * nu;
-    const Eigen::Vector2d* bottom = top + nu;
+    const Eigen::Vector2d* bot = top + nu;
+    // Per cell of this cell row: the 16.16 fixed-point walk of its first row and the per-row
+    // increments, kept with 16 more fractional bits (x 2^32 per texel) so that adding them row
+    // by row is exact enough; the world scale of mip level L is 2^-L texels per level-0 texel.
+    for (int k = 0; k + 1 < nu; ++k) {
+      Impl::CellWalk& c = walk[k];
+      const int level = im.cell_level[j * nu + k];
+      c.mode = level == 255 ? 1 : 0;
+      if (c.mode != 0) continue;
+      const double scale = 4294967296.0 * level_scale[level];
+      const double su = scale * im.inv_span_u[k];
+      const double x0 = top[k].x() * scale;
+      const double y0 = top[k].y() * scale;
+      const double dx0 = (bot[k].x() - top[k].x()) * scale * inv_span_v;
+      const double dy0 = (bot[k].y() - top[k].y()) * scale * inv_span_v;
+      const double sx_top = (top[k + 1].x() - top[k].x()) * su;
+      const double sy_top = (top[k + 1].y() - top[k].y()) * su;
+      const double sx_bot = (bot[k + 1].x() - bot[k].x()) * su;
+      const double sy_bot = (bot[k + 1].y() - bot[k].y()) * su;
+      // Far blocks (steps beyond the 16.16 range, coordinates beyond int64): the mean colour.
+      constexpr double kMaxStep = 1.0e9 * 65536.0;
+      constexpr double kMaxCoord = 4.0e18;
+      if (!(std::abs(sx_top) < kMaxStep && std::abs(sy_top) < kMaxStep &&
+            std::abs(sx_bot) < kMaxStep && std::abs(sy_bot) < kMaxStep &&
+            std::abs(x0) < kMaxCoord && std::abs(y0) < kMaxCoord &&
+            std::abs(bot[k].x() * scale) < kMaxCoord && std::abs(bot[k].y() * scale) < kMaxCoord)) {
+        c.mode = 2;
+        continue;
+      }
+      c.x = static_cast<int64_t>(x0);
+      c.y = static_cast<int64_t>(y0);
+      c.dx = static_cast<int64_t>(dx0);
+      c.dy = static_cast<int64_t>(dy0);
+      c.sx = static_cast<int64_t>(sx_top);
+      c.sy = static_cast<int64_t>(sy_top);
+      c.dsx = static_cast<int64_t>((sx_bot - sx_top) * inv_span_v);
+      c.dsy = static_cast<int64_t>((sy_bot - sy_top) * inv_span_v);
+      c.log2n = 10 - level;
+      c.base = static_cast<uint32_t>(im.level_offset[level]);
+    }
     for (int v = v_begin; v < v_end; ++v) {
-      // The node columns' ground points on this row (texel-0 units).
-      const double fv = (v - v_begin) / span_v;
-      for (int k = 0; k < nu; ++k) col[k] = top[k] + fv * (bottom[k] - top[k]);
       for (int k = 0; k + 1 < nu; ++k) {
         const int u_begin = im.node_u[k];
         const int u_end = (k + 2 == nu) ? im.node_u[k + 1] + 1 : im.node_u[k + 1];
-        const int level = im.cell_level[j * nu + k];
-        if (level == 255) {
+        Impl::CellWalk& c = walk[k];
+        if (c.mode == 0) {
+          BlockOffsets(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
+                       static_cast<uint32_t>(c.sx >> 16), static_cast<uint32_t>(c.sy >> 16),
+                       c.log2n, c.base, u_end - u_begin, row_idx + u_begin);
+          c.x += c.dx;
+          c.y += c.dy;
+          c.sx += c.dsx;
+          c.sy += c.dsy;
+        } else if (c.mode == 2) {
+          for (int u = u_begin; u < u_end; ++u) row_idx[u] = static_cast<uint32_t>(im.mean_pos);
+        } else {
           // Exact per pixel: some ray of this cell misses the ground (horizon in view).
           const int n_l = RenderOptions::kTextureSize >> (Impl::kLevels - 1);
           const double inv_s = 1.0 / (texel0 * (1 << (Impl::kLevels - 1)));
@@ -897,31 +999,32 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
             }
             row_idx[u] = off;
           }
-          continue;
         }
-        // 16.16 fixed-point walk from this block's left node column to the next (the world
-        // scale of mip level L is 2^-L texels per level-0 texel).
-        const double scale = 65536.0 * level_scale[level];
-        const double x0 = col[k].x() * scale;
-        const double y0 = col[k].y() * scale;
-        const double dx = (col[k + 1].x() - col[k].x()) * scale * im.inv_span_u[k];
-        const double dy = (col[k + 1].y() - col[k].y()) * scale * im.inv_span_u[k];
-        const int count = u_end - u_begin;
-        if (!(std::abs(dx) < 1e9 && std::abs(dy) < 1e9 && std::abs(x0) < 9e18 &&
-              std::abs(y0) < 9e18)) {
-          for (int u = u_begin; u < u_end; ++u) row_idx[u] = static_cast<uint32_t>(im.mean_pos);
-          continue;
-        }
-        BlockOffsets(static_cast<uint32_t>(static_cast<int64_t>(x0)),
-                     static_cast<uint32_t>(static_cast<int64_t>(y0)),
-                     static_cast<uint32_t>(static_cast<int32_t>(dx)),
-                     static_cast<uint32_t>(static_cast<int32_t>(dy)), 10 - level,
-                     static_cast<uint32_t>(im.level_offset[level]), count, row_idx + u_begin);
       }
       // Fetch: one palette-indexed texel per pixel, stored as 4 bytes (one spare, overwritten).
-      for (int u = 0; u < w; ++u) {
-        const uint32_t texel = palette[tex_all[row_idx[u]]];
-        std::memcpy(row_rgb + 3 * u, &texel, 4);
+      {
+        int u = 0;
+        for (; u + 4 <= w; u += 4) {
+          // Four texels packed into 12 bytes with two stores.
+          const uint64_t t0 = palette[tex_all[row_idx[u]]];
+          const uint64_t t1 = palette[tex_all[row_idx[u + 1]]];
+          const uint64_t t2 = palette[tex_all[row_idx[u + 2]]];
+          const uint32_t t3 = palette[tex_all[row_idx[u + 3]]];
+          const uint64_t lo = t0 | (t1 << 24) | (t2 << 48);
+          const uint32_t hi = static_cast<uint32_t>(t2 >> 16) | (t3 << 8);
+          std::memcpy(row_rgb + 3 * u, &lo, 8);
+          std::memcpy(row_rgb + 3 * u + 8, &hi, 4);
+        }
+        for (; u < w; ++u) {
+          const uint32_t texel = palette[tex_all[row_idx[u]]];
+          std::memcpy(row_rgb + 3 * u, &texel, 4);
+        }
+      }
+      // The gripper's fully covered pixels replace the ground before shading.
+      for (int sp = im.gripper_row_begin[v]; sp < im.gripper_row_begin[v + 1]; ++sp) {
+        const Impl::GripperSpan& span = im.gripper_spans[sp];
+        std::memcpy(row_rgb + 3 * span.u0, im.gripper_rgb.data() + span.rgb_offset,
+                    3ull * (span.u1 - span.u0));
       }
       ShadeRow(row_rgb, im.col_gain3.data(), im.row_gain[v],
                im.noise.data() + im.row_noise_offset[v], row_len, rgb->ptr<uint8_t>(v));
@@ -959,6 +1062,7 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   // Blends an object of 255 * reflectance obj[] with coverage a into pixel (u, v), using the
   // same gain and noise sample as the ground pass so a full-coverage pixel is exactly what the
   // ground pass would give for that reflectance.
+  const uint8_t* gripper_mask = im.gripper_mask.data();
   auto blend = [&](int u, int v, float a, const float obj[3]) {
     uint8_t* px = rgb->ptr<uint8_t>(v) + 3 * u;
     const int16_t* nz = im.noise.data() + im.row_noise_offset[v] + 3 * u;
@@ -1092,6 +1196,7 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
           a = s > 0.0f ? 1.0f : 0.0f;
         }
         if (a <= 0.0f) continue;
+        if (gripper_mask[static_cast<size_t>(box.v0 + y) * w + box.u0 + x]) continue;
         blend(box.u0 + x, box.v0 + y, a, obj);
       }
     }
