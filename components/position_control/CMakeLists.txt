@@ -1,0 +1,12 @@
+# Position control: NMPC + disturbance observer + reactive avoidance (pure library, Eigen only).
+magpie_add_library(magpie_position_control
+  SOURCES
+    src/model.cpp
+    src/nmpc.cpp
+    src/disturbance_observer.cpp
+    src/agent_filter.cpp
+    src/position_controller.cpp
+  PUBLIC_LIBS Eigen3::Eigen)
+
+# Evaluation tool (closed loops on the simulator's vehicle model when available).
+add_subdirectory(tools)

@@ -1,0 +1,115 @@
+// Top-level position controller (the library behind the position_control component): NMPC +
+// EKF disturbance observer + reactive avoidance of other agents + fallbacks. Call the setters
+// whenever data arrives and Compute() at 100 Hz; everything runs on the caller's thread and
+// clock (stamps in ns), no allocation-free guarantee but no system calls either.
+//
+// Priority rule (same-goal conflicts): every agent keeps at least min_distance_m +
+// safety_margin_m to every other agent. An agent that is outranked by another one (the other has
+// the larger priority, or the same priority and the smaller id) keeps yield_margin_m more. Two
+// agents going for the same spot therefore settle with the winner on the spot and the loser
+// holding at min_distance_m + safety_margin_m + yield_margin_m from it; the winner's own
+// constraint is then inactive, so it is never pushed off its goal.
+//
+// Fallbacks (ControllerStatus::mode):
+//   - NMPC failure or non-finite output: kHoldLastCommand (the last good command) for up to
+//     hold_last_command_s, then kHoverFallback (level attitude, hover thrust including the
+//     estimated external force) until the solver succeeds again;
+//   - odometry older than odometry_timeout_s: kOdometryLostHover (level attitude, hover thrust)
+//     for odometry_hover_s, then kOdometryLostDescend: open-loop descent (thrust lowered by
+//     descend_accel_mps2 * mass until descend_speed_mps would be reached, then hover thrust).
+//     Fresh odometry returns to kNominal with a cold NMPC start.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "magpie/position_control/agent_filter.hpp"
+#include "magpie/position_control/disturbance_observer.hpp"
+#include "magpie/position_control/model.hpp"
+#include "magpie/position_control/nmpc.hpp"
+#include "magpie/position_control/types.hpp"
+
+namespace magpie::control {
+
+struct PositionControllerOptions {
+  uint32_t own_id = 0;              // this agent's id (its own broadcast is ignored)
+  int32_t own_priority = 0;         // see the priority rule above
+  ModelParams model;
+  NmpcOptions nmpc;
+  DisturbanceObserverOptions observer;
+  AgentFilterOptions agents;
+  bool enable_disturbance_observer = true;  // off: F_ext = 0 (for tests / negative controls)
+  bool enable_avoidance = true;             // off: agents ignored (negative control only!)
+  double min_distance_m = 1.0;      // separation to keep to every agent, (0, 20] m
+  double safety_margin_m = 0.1;     // added to the constraint for transients/noise, [0, 5] m
+  double yield_margin_m = 0.3;      // extra distance an outranked agent keeps, [0, 5] m
+  double avoidance_range_m = 8.0;   // agents further away are ignored, (0, 1000] m
+  int max_obstacles = 5;            // closest agents used as constraints, [0, 16]
+  double yaw_gain_ps = 1.5;         // yaw rate per yaw error, (0, 20] 1/s
+  double max_yaw_rate_radps = 1.0;  // (0, 10] rad/s
+  double reference_extrapolation_s = 2.0;  // p_W + v_W * t for t up to this, [0, 60] s
+  double hold_last_command_s = 0.1;  // solver failure: repeat last good command, [0, 5] s
+  double odometry_timeout_s = 0.1;   // odometry older than this is lost, (0, 5] s
+  double odometry_hover_s = 1.0;     // level hover before descending, [0, 60] s
+  double descend_speed_mps = 0.5;    // open-loop descent speed, (0, 5] m/s
+  double descend_accel_mps2 = 0.5;   // acceleration used to reach it, (0, 5] m/s^2
+
+  std::string Validate() const;
+  bool IsValid() const { return Validate().empty(); }
+};
+
+struct ControlOutput {
+  AttitudeThrustCommand command;
+  ControllerStatus status;
+};
+
+class PositionController {
+ public:
+  // Options must be valid (Validate() empty); throws std::invalid_argument otherwise.
+  explicit PositionController(const PositionControllerOptions& options);
+
+  // Each returns false (and counts) when the input is rejected.
+  bool SetOdometry(const Odometry& odometry);
+  bool SetReference(const PositionReference& reference);
+  // The latest broadcast of any number of agents (own id ignored); validated at Compute().
+  void SetAgentStates(const std::vector<AgentObstacle>& agents);
+
+  ControlOutput Compute(int64_t stamp_ns);
+
+  const PositionControllerOptions& options() const { return options_; }
+  const Nmpc& nmpc() const { return nmpc_; }
+  const DisturbanceObserver& observer() const { return observer_; }
+  // Fault injection (tests, PX4 SYS_FAILURE style): the next `ticks` solves fail.
+  void InjectSolverFailures(int ticks) { nmpc_.InjectFailures(ticks); }
+
+ private:
+  AttitudeThrustCommand Hover(int64_t stamp_ns) const;
+  AttitudeThrustCommand Clamp(AttitudeThrustCommand c) const;
+  void BuildReferences(int64_t stamp_ns);
+  double HoverThrustN() const;
+
+  PositionControllerOptions options_;
+  Nmpc nmpc_;
+  DisturbanceObserver observer_;
+  AgentFilter agent_filter_;
+
+  std::optional<Odometry> odometry_;
+  bool odometry_fused_ = false;
+  std::optional<PositionReference> reference_;
+  std::vector<AgentObstacle> pending_agents_;
+  std::vector<AgentObstacle> valid_agents_;
+  std::vector<NmpcObstacle> obstacles_;
+  Eigen::Matrix3Xd p_ref_, v_ref_;
+
+  AttitudeThrustCommand last_command_;   // applied (any mode)
+  AttitudeThrustCommand last_good_;      // last NMPC output
+  int64_t last_good_stamp_ns_ = 0;
+  bool have_good_ = false;
+  int64_t last_solve_stamp_ns_ = 0;
+  bool solved_before_ = false;
+  ControllerStatus status_;
+};
+
+}  // namespace magpie::control

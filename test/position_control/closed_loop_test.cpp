@@ -1,0 +1,92 @@
+// Closed loops on the simulator's vehicle model (sim::Multicopter: rigid body, its own attitude
+// controller, body drag on the air-relative velocity, rotor saturation): the model mismatch is
+// intended.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "scenarios.hpp"
+
+namespace magpie::control {
+namespace {
+
+TEST(ClosedLoop, HoverIsStable) {
+  ClosedLoop loop(ClosedLoopOptions{});
+  LoopAgent& a = loop.AddAgent(1, 0, Eigen::Vector3d(1, 2, 3), DefaultControllerOptions());
+  double max_err = 0.0;
+  loop.Run(5.0, [&](double) {
+    max_err = std::max(max_err, (a.vehicle->state().p_WB - Eigen::Vector3d(1, 2, 3)).norm());
+    ASSERT_EQ(a.last.status.mode, ControlMode::kNominal);
+  });
+  EXPECT_LT(max_err, 0.02);
+  EXPECT_LT(a.vehicle->state().v_WB_W.norm(), 0.01);
+  EXPECT_FALSE(a.vehicle->state().crashed);
+}
+
+TEST(ClosedLoop, StepResponseWithinBoundsAndInputsNeverExceeded) {
+  const PositionControllerOptions o = DefaultControllerOptions();
+  const StepResult r = RunStep(o, 2.0);
+  EXPECT_LE(r.overshoot_pct, 10.0);
+  EXPECT_LE(r.settle_s, 4.0);
+  EXPECT_LT(r.final_error_m, 0.02);
+  EXPECT_LE(r.max_pitch_cmd_rad, o.nmpc.max_tilt_rad);
+  EXPECT_LE(r.max_roll_cmd_rad, o.nmpc.max_tilt_rad);
+  EXPECT_GE(r.min_thrust_cmd_n, o.nmpc.min_thrust_n);
+  EXPECT_LE(r.max_thrust_cmd_n, o.nmpc.max_thrust_n);
+  EXPECT_GT(r.max_pitch_cmd_rad, 0.2);  // the step really excites the vehicle
+}
+
+TEST(ClosedLoop, OffsetFreeWithObserverUnderWindAndPayload) {
+  const OffsetResult r = RunOffset(DefaultControllerOptions(), 0.3, Eigen::Vector3d(3, 0, 0));
+  EXPECT_LE(r.offset_error_m, 0.05);
+  // The observer sees the extra weight (0.3 * 3.6 kg) and the wind drag along +x.
+  EXPECT_NEAR(r.f_ext_n.z(), -0.3 * 3.6 * 9.80665, 0.5);
+  EXPECT_GT(r.f_ext_n.x(), 0.5);
+}
+
+TEST(ClosedLoop, NotOffsetFreeWithoutObserver) {
+  PositionControllerOptions o = DefaultControllerOptions();
+  o.enable_disturbance_observer = false;
+  const OffsetResult r = RunOffset(o, 0.3, Eigen::Vector3d(3, 0, 0));
+  EXPECT_GT(r.offset_error_m, 0.2);
+}
+
+TEST(ClosedLoop, SameGoalLowerPriorityHoldsTheDistance) {
+  const SameGoalResult r = RunSameGoal(DefaultControllerOptions(), true);
+  EXPECT_GE(r.min_separation_m, 1.0);
+  EXPECT_LT(r.winner_goal_error_m, 0.1);  // the prioritised MAV reaches the spot
+  EXPECT_NEAR(r.loser_final_distance_m, 1.4, 0.05);  // 1.0 + 0.1 safety + 0.3 yield
+}
+
+TEST(ClosedLoop, SameGoalWithoutAvoidanceCollides) {
+  // Negative control: proves the scenario can fail.
+  const SameGoalResult r = RunSameGoal(DefaultControllerOptions(), false);
+  EXPECT_LT(r.min_separation_m, 1.0);
+}
+
+TEST(ClosedLoop, FourMavsSwapCornersKeepingDistance) {
+  const CrossingResult r = RunCrossing(DefaultControllerOptions(), true);
+  EXPECT_GE(r.min_separation_m, 1.0);
+  EXPECT_LT(r.max_goal_error_m, 0.1);  // and nobody deadlocks
+  const CrossingResult neg = RunCrossing(DefaultControllerOptions(), false);
+  EXPECT_LT(neg.min_separation_m, 1.0);
+}
+
+TEST(ClosedLoop, NoisyOdometryHoverStaysBounded) {
+  ClosedLoopOptions lo;
+  lo.odometry_position_noise_m = 0.02;
+  lo.odometry_velocity_noise_mps = 0.05;
+  lo.seed = 42;
+  ClosedLoop loop(lo);
+  LoopAgent& a = loop.AddAgent(1, 0, Eigen::Vector3d(0, 0, 2), DefaultControllerOptions());
+  double max_err = 0.0;
+  loop.Run(10.0, [&](double t) {
+    if (t > 2.0) {
+      max_err = std::max(max_err, (a.vehicle->state().p_WB - Eigen::Vector3d(0, 0, 2)).norm());
+    }
+  });
+  EXPECT_LT(max_err, 0.15);
+}
+
+}  // namespace
+}  // namespace magpie::control
