@@ -5,5 +5,5 @@ target_include_directories(magpie_test_coverage_planning SYSTEM PRIVATE ${OCTOMA
 
 magpie_add_benchmark(magpie_bench_planning
   SOURCES planning_bench.cpp
-  LIBS magpie_coverage_planning ${OCTOMAP_LIBRARIES})
+  LIBS magpie_coverage_planning magpie_mission_logic ${OCTOMAP_LIBRARIES})
 target_include_directories(magpie_bench_planning SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 
+#include "magpie/mission/mission_logic.hpp"
 #include "magpie/planning/obstacle_map.hpp"
 #include "magpie/planning/region_split.hpp"
 #include "magpie/planning/sweep_planner.hpp"
@@ -141,6 +142,56 @@ void BM_BuildMapFromOctree(benchmark::State& state) {
   state.counters["blocked_voxels"] = static_cast<double>(blocked);
 }
 BENCHMARK(BM_BuildMapFromOctree)->Unit(benchmark::kMillisecond);
+
+// One mission tick while servoing: 10 tracks (the target and 9 others), 2 peers with claims.
+void BM_MissionTickServo(benchmark::State& state) {
+  const RegionSplitResult split = SplitArena(kArena, 3, {});
+  mission::MissionOptions o;
+  o.timeouts.servo_s = 1e5;
+  std::string error;
+  auto logic = mission::MissionLogic::Create(o, PlanSweep(split.regions[0], {40, -6}, Sweep()),
+                                             nullptr, &error);
+  mission::MissionInputs in;
+  in.has_vehicle = in.has_battery = in.has_gripper = true;
+  in.battery.voltage_v = 24.0;
+  int64_t t = 1'000'000'000;
+  in.stamp_ns = in.vehicle.stamp_ns = t;
+  in.vehicle.p_WB = Eigen::Vector3d(10, 10, 10);
+  in.command = mission::Command::kStart;
+  logic->Tick(in);
+  in.command = mission::Command::kNone;
+  for (int i = 0; i < 9; ++i) {
+    mission::TrackedObject tr;
+    tr.track_id = static_cast<uint32_t>(i + 2);
+    tr.p_WO = Eigen::Vector3d(12 + 3 * i, 30, 0.1);
+    tr.color = "blue";
+    in.tracks.push_back(tr);
+  }
+  mission::TrackedObject target;
+  target.track_id = 1;
+  target.p_WO = Eigen::Vector3d(11, 11, 0.1);
+  target.color = "red";
+  in.tracks.push_back(target);
+  for (const char* id : {"mav2", "mav3"}) {
+    mission::PeerState peer;
+    peer.agent_id = id;
+    peer.claim.active = true;
+    peer.claim.color = "green";
+    peer.claim.p_WO = Eigen::Vector3d(60, 30, 0);
+    peer.claim.priority = 3.0;
+    in.peers.push_back(peer);
+  }
+  for (auto _ : state) {
+    t += 50'000'000;
+    in.stamp_ns = in.vehicle.stamp_ns = t;
+    for (auto& tr : in.tracks) tr.stamp_ns = t;
+    for (auto& peer : in.peers) peer.stamp_ns = t;
+    const mission::MissionOutput out = logic->Tick(in);
+    benchmark::DoNotOptimize(out.reference.p_W.data());
+  }
+  state.counters["servo"] = logic->mode() == mission::Mode::kServo ? 1 : 0;
+}
+BENCHMARK(BM_MissionTickServo)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace magpie::planning

@@ -710,6 +710,30 @@ void PickMoving(double speed_mps) {
 TEST(MissionLogic, InterceptsObjectMovingAt1kmh) { PickMoving(1.0 / 3.6); }
 TEST(MissionLogic, InterceptsObjectMovingAt5kmh) { PickMoving(5.0 / 3.6); }
 
+// ---- A whole (small) mission ---------------------------------------------------------------------
+
+TEST(MissionLogic, DeliversEveryObjectInTheRegionThenLands) {
+  Sim sim;
+  sim.objects = {FakeObject{Eigen::Vector3d(4, 8, 0.1)}, FakeObject{Eigen::Vector3d(15, 3, 0.1)},
+                 FakeObject{Eigen::Vector3d(12, 17, 0.1)}};
+  sim.objects[1].color = "green";
+  sim.objects[2].color = "blue";
+  FakeObject moving{Eigen::Vector3d(2, 16, 0.1)};
+  moving.v = Eigen::Vector3d(1.0 / 3.6, 0, 0);  // 1 km/h
+  moving.color = "yellow";
+  sim.objects.push_back(moving);
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 900));
+  EXPECT_EQ(sim.logic->status().objects_delivered, 4);
+  for (const auto& o : sim.objects) EXPECT_TRUE(o.delivered) << o.color;
+  EXPECT_EQ(sim.logic->status().grasp_failures, 0);
+  // The last transitions: region done, landed.
+  const auto& log = sim.logic->status().recent_transitions;
+  ASSERT_GE(log.size(), 2u);
+  EXPECT_EQ(log[log.size() - 2].reason, "region done, no known objects");
+  EXPECT_EQ(log.back().reason, "touchdown");
+}
+
 // ---- Obstacles ----------------------------------------------------------------------------------
 
 TEST(MissionLogic, DeliveryTransitKeepsClearanceFromPole) {
