@@ -69,8 +69,7 @@ TEST(Geodesy, EnuAxesPointEastNorthUp) {
 TEST(Geodesy, ValidateNamesTheField) {
   EXPECT_TRUE(GeodeticPoint({1.0, 2.0, 3.0}).Validate().empty());
   EXPECT_NE(GeodeticPoint({91.0, 2.0, 3.0}).Validate().find("latitude_deg"), std::string::npos);
-  EXPECT_NE(GeodeticPoint({1.0, -190.0, 3.0}).Validate().find("longitude_deg"),
-            std::string::npos);
+  EXPECT_NE(GeodeticPoint({1.0, -190.0, 3.0}).Validate().find("longitude_deg"), std::string::npos);
   EXPECT_NE(GeodeticPoint({1.0, 2.0, std::nan("")}).Validate().find("altitude_m"),
             std::string::npos);
 }

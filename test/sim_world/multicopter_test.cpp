@@ -16,7 +16,7 @@ MulticopterState Airborne(double z) {
 }
 
 void RunFor(Multicopter& mc, double seconds, const AttitudeThrustInput& u,
-         const Eigen::Vector3d& wind = Eigen::Vector3d::Zero(), double payload = 0.0) {
+            const Eigen::Vector3d& wind = Eigen::Vector3d::Zero(), double payload = 0.0) {
   const int n = static_cast<int>(std::lround(seconds / kDt));
   for (int i = 0; i < n; ++i) mc.Step(kDt, u, wind, payload);
 }
@@ -90,9 +90,9 @@ TEST(Multicopter, PitchStepMatchesFirstOrderTau) {
   }
   const double tau = RiseTime(pitch, 0.1, 1.0 - std::exp(-1.0));
   EXPECT_NEAR(tau, params.roll_pitch_tau_s, 0.01);
-  EXPECT_NEAR(pitch.back(), 0.1, 2e-4);      // gain 1 after 7.7 tau
-  EXPECT_LT(max_error_vs_model, 0.0075);     // whole curve within 7.5 % of the step
-  EXPECT_GT(mc.state().v_WB_W.x(), 0.5);     // positive pitch accelerates forward (+x)
+  EXPECT_NEAR(pitch.back(), 0.1, 2e-4);   // gain 1 after 7.7 tau
+  EXPECT_LT(max_error_vs_model, 0.0075);  // whole curve within 7.5 % of the step
+  EXPECT_GT(mc.state().v_WB_W.x(), 0.5);  // positive pitch accelerates forward (+x)
   EXPECT_LT(std::abs(mc.state().v_WB_W.y()), 1e-6);
 }
 
@@ -122,8 +122,8 @@ TEST(Multicopter, YawRateTracksCommand) {
   const double yaw_rate_w = (mc.state().q_WB * mc.state().w_B).z();
   EXPECT_NEAR(yaw_rate_w, 0.5, 1e-3);
   // Integral of a first-order rate response: 0.5 (t - tau (1 - e^{-t/tau})).
-  const double expected_yaw = 0.5 * (2.0 - params.yaw_rate_tau_s *
-                                               (1.0 - std::exp(-2.0 / params.yaw_rate_tau_s)));
+  const double expected_yaw =
+      0.5 * (2.0 - params.yaw_rate_tau_s * (1.0 - std::exp(-2.0 / params.yaw_rate_tau_s)));
   EXPECT_NEAR(RollPitchYawOf(mc.state().q_WB).z(), expected_yaw, 0.01);
 }
 

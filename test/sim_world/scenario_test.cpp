@@ -36,8 +36,7 @@ void ExpectError(const ScenarioLoadResult& r, const std::string& path, const std
       found = true;
     }
   }
-  EXPECT_TRUE(found) << "wanted path '" << path << "' and '" << what << "' in:\n"
-                     << r.ErrorText();
+  EXPECT_TRUE(found) << "wanted path '" << path << "' and '" << what << "' in:\n" << r.ErrorText();
 }
 
 TEST(Scenario, ShippedMbzircScenarioLoads) {
@@ -104,23 +103,23 @@ TEST(ScenarioErrors, UnknownTopLevelKey) {
 }
 
 TEST(ScenarioErrors, UnknownNestedKey) {
-  ExpectError(Load(Replace(kBase, "diameter_m: 0.2", "diametre_m: 0.2")),
-              "objects[0].diametre_m", "one of: kind, color, diameter_m");
+  ExpectError(Load(Replace(kBase, "diameter_m: 0.2", "diametre_m: 0.2")), "objects[0].diametre_m",
+              "one of: kind, color, diameter_m");
 }
 
 TEST(ScenarioErrors, MissingRequiredKey) {
-  ExpectError(Load(Replace(kBase, "drop_zone: {center: [2, 2], size: [2, 2]}\n", "")),
-              "drop_zone", "missing required key");
+  ExpectError(Load(Replace(kBase, "drop_zone: {center: [2, 2], size: [2, 2]}\n", "")), "drop_zone",
+              "missing required key");
 }
 
 TEST(ScenarioErrors, WrongTypeNumberExpected) {
-  ExpectError(Load(Replace(kBase, "diameter_m: 0.2", "diameter_m: big")),
-              "objects[0].diameter_m", "a number");
+  ExpectError(Load(Replace(kBase, "diameter_m: 0.2", "diameter_m: big")), "objects[0].diameter_m",
+              "a number");
 }
 
 TEST(ScenarioErrors, NumberOutOfRange) {
-  ExpectError(Load(Replace(kBase, "diameter_m: 0.2", "diameter_m: -0.2")),
-              "objects[0].diameter_m", "a number in [0.02, 3]");
+  ExpectError(Load(Replace(kBase, "diameter_m: 0.2", "diameter_m: -0.2")), "objects[0].diameter_m",
+              "a number in [0.02, 3]");
 }
 
 TEST(ScenarioErrors, WrongVectorLength) {
@@ -159,9 +158,10 @@ TEST(ScenarioErrors, DuplicateAgentId) {
 }
 
 TEST(ScenarioErrors, AgentsStartInContact) {
-  ExpectError(Load(Replace(kBase, "agents: [{id: mav1, start: [5, 2, 0]}]",
-                           "agents: [{id: mav1, start: [5, 2, 0]}, {id: mav2, start: [5.5, 2, 0]}]")),
-              "agents[1].start", "at least 1 m");
+  ExpectError(
+      Load(Replace(kBase, "agents: [{id: mav1, start: [5, 2, 0]}]",
+                   "agents: [{id: mav1, start: [5, 2, 0]}, {id: mav2, start: [5.5, 2, 0]}]")),
+      "agents[1].start", "at least 1 m");
 }
 
 TEST(ScenarioErrors, MovingObjectWithoutSpeed) {
@@ -177,8 +177,9 @@ TEST(ScenarioErrors, SpeedOnStaticObject) {
 TEST(ScenarioErrors, OptionOverrideOutOfRange) {
   ExpectError(Load(std::string(kBase) + "sensors: {gps: {rate_hz: 0}}\n"), "sensors.gps.rate_hz",
               "a number in [0.5, 100]");
-  ExpectError(Load(Replace(kBase, "start: [5, 2, 0]}", "start: [5, 2, 0], vehicle: {mass_kg: -3}}")),
-              "agents[0].vehicle.mass_kg", "(0, 50]");
+  ExpectError(
+      Load(Replace(kBase, "start: [5, 2, 0]}", "start: [5, 2, 0], vehicle: {mass_kg: -3}}")),
+      "agents[0].vehicle.mass_kg", "(0, 50]");
 }
 
 TEST(ScenarioErrors, UnknownOptionField) {

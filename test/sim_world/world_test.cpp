@@ -24,11 +24,18 @@ std::string GripScenario(double paint_failure, const std::string& drop_center = 
                              "[{kind: static, color: red, diameter_m: 0.2, position: [10, 10]}]",
                          const std::string& start = "[10, 10, 0.33]") {
   return "name: grip\nseed: 5\narena: {boundary: [[0, 0], [20, 0], [20, 20], [0, 20]]}\n"
-         "drop_zone: {center: " + drop_center + ", size: [2, 2]}\n"
-         "agents: [{id: mav1, start: " + start + "}]\n"
-         "objects: " + objects + "\n"
+         "drop_zone: {center: " +
+         drop_center +
+         ", size: [2, 2]}\n"
+         "agents: [{id: mav1, start: " +
+         start +
+         "}]\n"
+         "objects: " +
+         objects +
+         "\n"
          "moving_objects: {turn_rate_std_radps: 0.0}\n"
-         "gripper: {paint_failure_probability: " + std::to_string(paint_failure) + "}\n";
+         "gripper: {paint_failure_probability: " +
+         std::to_string(paint_failure) + "}\n";
 }
 
 AttitudeThrustInput Hover(const World& w, int agent, double extra_mass = 0.0) {
@@ -348,7 +355,8 @@ TEST(World, SameSeedSameTruthDifferentSeedDifferentNoise) {
   ASSERT_EQ(a.size(), b.size());
   EXPECT_EQ(a, b);  // bit for bit
   ASSERT_EQ(sa.imu.size(), sb.imu.size());
-  for (size_t i = 0; i < sa.imu.size(); ++i) ASSERT_EQ(sa.imu[i].accel_B_mps2, sb.imu[i].accel_B_mps2);
+  for (size_t i = 0; i < sa.imu.size(); ++i)
+    ASSERT_EQ(sa.imu[i].accel_B_mps2, sb.imu[i].accel_B_mps2);
   EXPECT_NE(a, c);  // different wind and moving-object paths
   EXPECT_NE(sa.imu[10].accel_B_mps2, sc.imu[10].accel_B_mps2);
 }
@@ -408,7 +416,6 @@ TEST(World, BatteryDrainsWithFlight) {
   EXPECT_LT(w.battery(0).soc(), 1.0);
 }
 
-
 TEST(World, StepKeepsExactTime) {
   const auto r = LoadScenarioFile(kDir + "single_static.yaml");
   ASSERT_TRUE(r.ok());
@@ -437,9 +444,9 @@ TEST(World, HoverControllerHoldsThreeMavsInGustyWind) {
   double max_error_after_20s = 0.0;
   while (w.now_s() < 60.0) {
     for (int i = 0; i < w.num_agents(); ++i) {
-      w.SetAttitudeThrust(i, controllers[i].Compute(w.vehicle_state(i),
-                                                    w.vehicle(i).params().mass_kg, refs[i],
-                                                    1.5708, 0.01));
+      w.SetAttitudeThrust(
+          i, controllers[i].Compute(w.vehicle_state(i), w.vehicle(i).params().mass_kg, refs[i],
+                                    1.5708, 0.01));
     }
     w.Step(0.01);
     if (w.now_s() > 20.0) {

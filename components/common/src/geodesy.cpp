@@ -65,8 +65,8 @@ GeodeticPoint EcefToGeodetic(const Eigen::Vector3d& p_ecef) {
   const double k = s + 1.0 + 1.0 / s;
   const double pp = f / (3.0 * k * k * g * g);
   const double q = std::sqrt(1.0 + 2.0 * e2 * e2 * pp);
-  const double r0_sq = 0.5 * a2 * (1.0 + 1.0 / q) - pp * (1.0 - e2) * z * z / (q * (1.0 + q)) -
-                       0.5 * pp * p * p;
+  const double r0_sq =
+      0.5 * a2 * (1.0 + 1.0 / q) - pp * (1.0 - e2) * z * z / (q * (1.0 + q)) - 0.5 * pp * p * p;
   const double r0 = -(pp * e2 * p) / (1.0 + q) + std::sqrt(std::max(0.0, r0_sq));
   const double u = std::hypot(p - e2 * r0, z);
   const double v = std::sqrt((p - e2 * r0) * (p - e2 * r0) + (1.0 - e2) * z * z);
@@ -92,19 +92,17 @@ GeodeticPoint EcefToGeodetic(const Eigen::Vector3d& p_ecef) {
 }
 
 LocalEnuFrame::LocalEnuFrame(const GeodeticPoint& origin) : origin_(origin) {
-  origin_.latitude_deg = std::isfinite(origin.latitude_deg)
-                             ? std::clamp(origin.latitude_deg, -90.0, 90.0)
-                             : 0.0;
-  origin_.longitude_deg = std::isfinite(origin.longitude_deg)
-                              ? std::clamp(origin.longitude_deg, -180.0, 180.0)
-                              : 0.0;
+  origin_.latitude_deg =
+      std::isfinite(origin.latitude_deg) ? std::clamp(origin.latitude_deg, -90.0, 90.0) : 0.0;
+  origin_.longitude_deg =
+      std::isfinite(origin.longitude_deg) ? std::clamp(origin.longitude_deg, -180.0, 180.0) : 0.0;
   origin_.altitude_m = std::isfinite(origin.altitude_m) ? origin.altitude_m : 0.0;
   origin_ecef_ = GeodeticToEcef(origin_);
   const double lat = origin_.latitude_deg * kDegToRad;
   const double lon = origin_.longitude_deg * kDegToRad;
   const double sl = std::sin(lat), cl = std::cos(lat), so = std::sin(lon), co = std::cos(lon);
-  R_enu_ecef_ << -so, co, 0.0,   //
-      -sl * co, -sl * so, cl,    //
+  R_enu_ecef_ << -so, co, 0.0,  //
+      -sl * co, -sl * so, cl,   //
       cl * co, cl * so, sl;
 }
 

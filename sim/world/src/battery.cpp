@@ -60,8 +60,8 @@ bool Battery::low() const {
 void Battery::Step(double dt_s, double motor_power_w) {
   if (!std::isfinite(dt_s) || dt_s <= 0.0) return;
   if (!std::isfinite(motor_power_w) || motor_power_w < 0.0) motor_power_w = 0.0;
-  const double power = depleted_ ? options_.avionics_power_w
-                                 : motor_power_w + options_.avionics_power_w;
+  const double power =
+      depleted_ ? options_.avionics_power_w : motor_power_w + options_.avionics_power_w;
   const double e = open_circuit_voltage_v() - polarization_v_;
   const double r0 = options_.internal_resistance_ohm;
   double current;

@@ -11,7 +11,7 @@
 namespace magpie::sim::internal {
 
 class Checker {
- public:
+public:
   void Range(const char* name, double v, double lo, double hi) {
     if (!std::isfinite(v) || v < lo || v > hi) Fail(name, v, Interval(lo, hi));
   }
@@ -29,7 +29,7 @@ class Checker {
   }
   std::string str() const { return out_.str(); }
 
- private:
+private:
   static std::string Interval(double lo, double hi) {
     std::ostringstream s;
     s << "a number in [" << lo << ", " << hi << "]";

@@ -103,7 +103,8 @@ double Gripper::magnetization() const {
 
 std::array<double, 4> Gripper::HallReadings(const FerrousContact& contact) const {
   const double m = magnetization();
-  const double baseline = (1.0 - m) * options_.hall_baseline_off_t + m * options_.hall_baseline_on_t;
+  const double baseline =
+      (1.0 - m) * options_.hall_baseline_off_t + m * options_.hall_baseline_on_t;
   const double delta = (1.0 - m) * options_.hall_delta_off_t + m * options_.hall_delta_on_t;
   std::array<double, 4> out;
   const Eigen::Vector2d sensors[4] = {{options_.hall_radius_m, 0.0},

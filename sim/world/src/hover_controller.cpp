@@ -31,13 +31,12 @@ AttitudeThrustInput HoverController::Compute(const MulticopterState& state, doub
   const HoverControllerOptions& o = options_;
   const Eigen::Vector3d e = p_ref_W - state.p_WB;
   if (std::isfinite(dt_s) && dt_s > 0.0 && !state.on_ground) {
-    integral_ = (integral_ + e * dt_s)
-                    .cwiseMax(-o.integral_limit_m_s)
-                    .cwiseMin(o.integral_limit_m_s);
+    integral_ =
+        (integral_ + e * dt_s).cwiseMax(-o.integral_limit_m_s).cwiseMin(o.integral_limit_m_s);
   }
   Eigen::Vector3d a;
-  a.head<2>() = o.kp_xy * e.head<2>() + o.ki_xy * integral_.head<2>() -
-                o.kd_xy * state.v_WB_W.head<2>();
+  a.head<2>() =
+      o.kp_xy * e.head<2>() + o.ki_xy * integral_.head<2>() - o.kd_xy * state.v_WB_W.head<2>();
   a.z() = std::clamp(o.kp_z * e.z() + o.ki_z * integral_.z() - o.kd_z * state.v_WB_W.z(),
                      -o.max_accel_z_mps2, o.max_accel_z_mps2);
   // Limit the tilt by limiting the horizontal acceleration against the vertical one.

@@ -57,15 +57,15 @@ std::string MulticopterParams::Validate() const {
         "a number in [0.3, 2]");
   Check(o, pos(arm_length_m), "arm_length_m", arm_length_m, "a number > 0");
   Check(o, pos(rotor_max_thrust_n), "rotor_max_thrust_n", rotor_max_thrust_n, "a number > 0");
-  Check(o, std::isfinite(rotor_min_thrust_n) && rotor_min_thrust_n >= 0.0 &&
-               rotor_min_thrust_n < rotor_max_thrust_n,
+  Check(o,
+        std::isfinite(rotor_min_thrust_n) && rotor_min_thrust_n >= 0.0 &&
+            rotor_min_thrust_n < rotor_max_thrust_n,
         "rotor_min_thrust_n", rotor_min_thrust_n, "a number in [0, rotor_max_thrust_n)");
   Check(o, in(min_thrust_n, 0.0, kNumRotors * rotor_max_thrust_n), "min_thrust_n", min_thrust_n,
         "a number in [0, 6 * rotor_max_thrust_n]");
   Check(o, in(max_thrust_n, min_thrust_n, kNumRotors * rotor_max_thrust_n) && max_thrust_n > 0,
         "max_thrust_n", max_thrust_n, "a number in (min_thrust_n, 6 * rotor_max_thrust_n]");
-  Check(o, pos(rotor_moment_coeff_m), "rotor_moment_coeff_m", rotor_moment_coeff_m,
-        "a number > 0");
+  Check(o, pos(rotor_moment_coeff_m), "rotor_moment_coeff_m", rotor_moment_coeff_m, "a number > 0");
   Check(o, pos(rotor_diameter_m), "rotor_diameter_m", rotor_diameter_m, "a number > 0");
   Check(o, in(figure_of_merit, 1e-3, 1.0), "figure_of_merit", figure_of_merit,
         "a number in (0, 1]");
@@ -76,8 +76,7 @@ std::string MulticopterParams::Validate() const {
         "a number in [0, 5]");
   Check(o, in(collision_radius_m, 1e-3, 10.0), "collision_radius_m", collision_radius_m,
         "a number in (0, 10]");
-  Check(o, in(crash_tilt_rad, 1e-3, kPi), "crash_tilt_rad", crash_tilt_rad,
-        "a number in (0, pi]");
+  Check(o, in(crash_tilt_rad, 1e-3, kPi), "crash_tilt_rad", crash_tilt_rad, "a number in (0, pi]");
   Check(o, pos(crash_impact_speed_mps), "crash_impact_speed_mps", crash_impact_speed_mps,
         "a number > 0");
   Check(o, pos(crash_landing_tilt_rad), "crash_landing_tilt_rad", crash_landing_tilt_rad,
@@ -95,8 +94,7 @@ Eigen::Vector3d RollPitchYawOf(const Eigen::Quaterniond& q_WB) {
   return {roll, pitch, yaw};
 }
 
-Eigen::Quaterniond QuaternionFromRollPitchYaw(double roll_rad, double pitch_rad,
-                                              double yaw_rad) {
+Eigen::Quaterniond QuaternionFromRollPitchYaw(double roll_rad, double pitch_rad, double yaw_rad) {
   return Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()) *
                             Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitY()) *
                             Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()));
@@ -130,12 +128,11 @@ Multicopter::Multicopter(const MulticopterParams& params, const MulticopterState
     const double y = params_.arm_length_m * std::sin(azimuth);
     const double spin = (k % 2 == 0) ? 1.0 : -1.0;
     allocation_(0, k) = 1.0;
-    allocation_(1, k) = y;    // roll torque: thrust at +y rolls about +x
-    allocation_(2, k) = -x;   // pitch torque: thrust at +x pitches about -y
+    allocation_(1, k) = y;   // roll torque: thrust at +y rolls about +x
+    allocation_(2, k) = -x;  // pitch torque: thrust at +x pitches about -y
     allocation_(3, k) = spin * params_.rotor_moment_coeff_m;
   }
-  allocation_pinv_ = allocation_.transpose() *
-                     (allocation_ * allocation_.transpose()).inverse();
+  allocation_pinv_ = allocation_.transpose() * (allocation_ * allocation_.transpose()).inverse();
   Reset(initial);
 }
 
@@ -181,9 +178,9 @@ double Multicopter::total_thrust_n() const {
 
 double Multicopter::electrical_power_w() const {
   const double area = kPi * 0.25 * params_.rotor_diameter_m * params_.rotor_diameter_m;
-  const double k = 1.0 / (params_.figure_of_merit * std::sqrt(2.0 * params_.air_density_kgpm3 *
-                                                              area) *
-                          params_.motor_efficiency);
+  const double k =
+      1.0 / (params_.figure_of_merit * std::sqrt(2.0 * params_.air_density_kgpm3 * area) *
+             params_.motor_efficiency);
   double power = 0.0;
   for (const double f : rotor_thrusts_n_) power += k * std::pow(std::max(0.0, f), 1.5);
   return power;
@@ -219,8 +216,8 @@ Multicopter::X Multicopter::Derivative(const X& x, const AttitudeThrustInput& u,
       0.0, -sp, cp * ct;
   const double pd = eul_dot.x(), td = eul_dot.y();
   Eigen::Matrix3d w_mat_dot;
-  w_mat_dot << 0.0, 0.0, -ct * td,                    //
-      0.0, -sp * pd, cp * ct * pd - sp * st * td,    //
+  w_mat_dot << 0.0, 0.0, -ct * td,                 //
+      0.0, -sp * pd, cp * ct * pd - sp * st * td,  //
       0.0, -cp * pd, -sp * ct * pd - cp * st * td;
   const Eigen::Vector3d w_d = w_mat * eul_dot;
   const Eigen::Vector3d w_d_dot = w_mat * eul_ddot + w_mat_dot * eul_dot;
@@ -228,8 +225,8 @@ Multicopter::X Multicopter::Derivative(const X& x, const AttitudeThrustInput& u,
   // Geometric attitude control on SO(3) (Lee, Leok, McClamroch 2010).
   const Eigen::Quaterniond q(x.q(3), x.q(0), x.q(1), x.q(2));
   const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
-  const Eigen::Matrix3d r_d = QuaternionFromRollPitchYaw(x.ref(0), x.ref(1), x.ref(3))
-                                  .toRotationMatrix();
+  const Eigen::Matrix3d r_d =
+      QuaternionFromRollPitchYaw(x.ref(0), x.ref(1), x.ref(3)).toRotationMatrix();
   const Eigen::Matrix3d rt_rd = r.transpose() * r_d;
   const Eigen::Vector3d e_r = 0.5 * Vee(r_d.transpose() * r - rt_rd);
   const Eigen::Vector3d e_w = x.w - rt_rd * w_d;
@@ -237,9 +234,8 @@ Multicopter::X Multicopter::Derivative(const X& x, const AttitudeThrustInput& u,
   const double kp = pr.attitude_natural_freq_radps * pr.attitude_natural_freq_radps;
   const double kd = 2.0 * pr.attitude_damping * pr.attitude_natural_freq_radps;
   const Eigen::Vector3d jw = inertia.cwiseProduct(x.w);
-  const Eigen::Vector3d moment_cmd =
-      inertia.cwiseProduct(-kp * e_r - kd * e_w) + x.w.cross(jw) -
-      inertia.cwiseProduct(Hat(x.w) * rt_rd * w_d - rt_rd * w_d_dot);
+  const Eigen::Vector3d moment_cmd = inertia.cwiseProduct(-kp * e_r - kd * e_w) + x.w.cross(jw) -
+                                     inertia.cwiseProduct(Hat(x.w) * rt_rd * w_d - rt_rd * w_d_dot);
 
   // Mixer with attitude priority: keep the torque, give up collective thrust first, then scale
   // the torque down if even the full rotor range cannot produce it.
@@ -291,18 +287,18 @@ void Multicopter::Step(double dt_s, const AttitudeThrustInput& input,
   last_input_ = u;
   Eigen::Vector3d wind = wind_W_mps;
   if (!wind.allFinite()) wind.setZero();
-  const double mass = params_.mass_kg + (std::isfinite(payload_mass_kg)
-                                             ? std::max(0.0, payload_mass_kg)
-                                             : 0.0);
+  const double mass =
+      params_.mass_kg + (std::isfinite(payload_mass_kg) ? std::max(0.0, payload_mass_kg) : 0.0);
 
   X x{state_.p_WB, state_.v_WB_W, state_.q_WB.coeffs(), state_.w_B,
       Eigen::Vector4d(ref_roll_, ref_pitch_, ref_yaw_rate_, ref_yaw_)};
 
   if (state_.on_ground) {
-    const double thrust_c = state_.crashed ? 0.0
-                                           : std::min(std::clamp(u.thrust_n, params_.min_thrust_n,
-                                                                 params_.max_thrust_n),
-                                                      kNumRotors * params_.rotor_max_thrust_n);
+    const double thrust_c =
+        state_.crashed
+            ? 0.0
+            : std::min(std::clamp(u.thrust_n, params_.min_thrust_n, params_.max_thrust_n),
+                       kNumRotors * params_.rotor_max_thrust_n);
     if (state_.crashed || thrust_c <= mass * kGravity) {
       // Resting: the gear carries the weight. Only the FCU reference evolves; its yaw follows
       // the vehicle so nothing winds up while the vehicle cannot turn.

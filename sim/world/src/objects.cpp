@@ -63,13 +63,11 @@ void StepMovingObject(const MovingObjectOptions& options, const Polygon2d& arena
   // Smooth random turning (exact OU update).
   const double a = std::exp(-dt_s / options.turn_rate_tau_s);
   object->turn_rate_radps = a * object->turn_rate_radps +
-                            options.turn_rate_std_radps * std::sqrt(1.0 - a * a) *
-                                rng.Gaussian();
+                            options.turn_rate_std_radps * std::sqrt(1.0 - a * a) * rng.Gaussian();
   const Eigen::Vector2d p = object->p_W.head<2>();
   const Eigen::Vector2d dir(std::cos(object->heading_rad), std::sin(object->heading_rad));
   const Eigen::Vector2d ahead = p + dir * speed * options.lookahead_s;
-  if (!InsideWithClearance(arena, ahead, clearance) ||
-      !InsideWithClearance(arena, p, clearance)) {
+  if (!InsideWithClearance(arena, ahead, clearance) || !InsideWithClearance(arena, p, clearance)) {
     // Steer inwards: away from the nearest boundary point (works for non-convex arenas too).
     const Eigen::Vector2d inward = p - ClosestBoundaryPoint(arena, p);
     const Eigen::Vector2d to = inward.norm() > 1e-9 ? inward : Centroid(arena) - p;
@@ -78,9 +76,8 @@ void StepMovingObject(const MovingObjectOptions& options, const Polygon2d& arena
     object->turn_rate_radps =
         std::copysign(std::min(options.max_turn_rate_radps, std::abs(error) / dt_s), error);
   }
-  object->turn_rate_radps =
-      std::clamp(object->turn_rate_radps, -options.max_turn_rate_radps,
-                 options.max_turn_rate_radps);
+  object->turn_rate_radps = std::clamp(object->turn_rate_radps, -options.max_turn_rate_radps,
+                                       options.max_turn_rate_radps);
   object->heading_rad =
       std::remainder(object->heading_rad + object->turn_rate_radps * dt_s, 2.0 * kPi);
   const Eigen::Vector2d new_dir(std::cos(object->heading_rad), std::sin(object->heading_rad));

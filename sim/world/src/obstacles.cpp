@@ -41,8 +41,9 @@ bool Obstacles::ExportOctomap(const std::string& path, double resolution_m, std:
                               size_t* occupied_voxels, const Eigen::Vector2d& free_min_W,
                               const Eigen::Vector2d& free_max_W, double mark_free_up_to_m) const {
   if (!std::isfinite(resolution_m) || resolution_m < 0.01 || resolution_m > 5.0) {
-    if (error) *error = "resolution_m = " + std::to_string(resolution_m) +
-                        ", expected a number in [0.01, 5]";
+    if (error)
+      *error =
+          "resolution_m = " + std::to_string(resolution_m) + ", expected a number in [0.01, 5]";
     return false;
   }
   octomap::OcTree tree(resolution_m);
@@ -81,8 +82,7 @@ bool Obstacles::ExportOctomap(const std::string& path, double resolution_m, std:
     mark_aabb(b.center_m - ext, b.center_m + ext);
   }
   for (const auto& c : cylinders_) {
-    mark_aabb(Eigen::Vector3d(c.center_m.x() - c.radius_m, c.center_m.y() - c.radius_m,
-                              c.base_z_m),
+    mark_aabb(Eigen::Vector3d(c.center_m.x() - c.radius_m, c.center_m.y() - c.radius_m, c.base_z_m),
               Eigen::Vector3d(c.center_m.x() + c.radius_m, c.center_m.y() + c.radius_m,
                               c.base_z_m + c.height_m));
   }

@@ -44,7 +44,7 @@ std::string Num(double v) {
 
 // Collects errors "<file>:<line>: <path>: <problem>".
 class Reader {
- public:
+public:
   Reader(std::string file, std::vector<std::string>* errors)
       : file_(std::move(file)), errors_(errors) {}
 
@@ -58,8 +58,8 @@ class Reader {
   size_t error_count() const { return errors_->size(); }
 
   // `node` must be a map whose keys are all in `allowed`; `required` must be present.
-  bool Map(const YAML::Node& node, const std::string& path,
-           const std::vector<std::string>& allowed, const std::vector<std::string>& required = {}) {
+  bool Map(const YAML::Node& node, const std::string& path, const std::vector<std::string>& allowed,
+           const std::vector<std::string>& required = {}) {
     if (!node.IsMap()) {
       Error(node, path, "got " + Show(node) + ", expected a map with keys: " + Join(allowed));
       return false;
@@ -94,9 +94,9 @@ class Reader {
       return false;
     }
     if (!std::isfinite(v) || v < lo || v > hi) {
-      Error(n, path, "got " + Num(v) + ", expected " +
-                         (what ? std::string(what)
-                               : "a number in [" + Num(lo) + ", " + Num(hi) + "]"));
+      Error(n, path,
+            "got " + Num(v) + ", expected " +
+                (what ? std::string(what) : "a number in [" + Num(lo) + ", " + Num(hi) + "]"));
       return false;
     }
     *out = v;
@@ -118,8 +118,9 @@ class Reader {
       return false;
     }
     if (v < lo || v > hi) {
-      Error(n, path, "got " + std::to_string(v) + ", expected an integer in [" +
-                         std::to_string(lo) + ", " + std::to_string(hi) + "]");
+      Error(n, path,
+            "got " + std::to_string(v) + ", expected an integer in [" + std::to_string(lo) + ", " +
+                std::to_string(hi) + "]");
       return false;
     }
     *out = v;
@@ -149,8 +150,9 @@ class Reader {
   bool Vec(const YAML::Node& n, const std::string& path, Eigen::Matrix<double, N, 1>* out,
            double lo = -1e6, double hi = 1e6) {
     if (!n.IsSequence() || n.size() != N) {
-      Error(n, path, "got " + Show(n) + (n.IsSequence() ? " of " + std::to_string(n.size()) : "") +
-                         ", expected a list of " + std::to_string(N) + " numbers");
+      Error(n, path,
+            "got " + Show(n) + (n.IsSequence() ? " of " + std::to_string(n.size()) : "") +
+                ", expected a list of " + std::to_string(N) + " numbers");
       return false;
     }
     Eigen::Matrix<double, N, 1> v;
@@ -214,7 +216,7 @@ class Reader {
     return false;
   }
 
- private:
+private:
   static bool ParseDouble(const YAML::Node& n, double* v) {
     if (!n.IsScalar()) return false;
     try {
@@ -253,8 +255,7 @@ struct AgentDefaults {
   CameraMountOptions camera;
 };
 
-bool ReadSensors(Reader& r, const YAML::Node& n, const std::string& path,
-                 SensorSuiteOptions* s) {
+bool ReadSensors(Reader& r, const YAML::Node& n, const std::string& path, SensorSuiteOptions* s) {
   if (!r.Map(n, path, {"imu", "magnetometer", "vio", "gps", "battery"})) return false;
   bool ok = true;
   if (n["imu"]) ok &= r.Options(n["imu"], Child(path, "imu"), &s->imu);
@@ -267,8 +268,7 @@ bool ReadSensors(Reader& r, const YAML::Node& n, const std::string& path,
   return ok;
 }
 
-bool ReadAgentOptions(Reader& r, const YAML::Node& n, const std::string& path,
-                      AgentDefaults* d) {
+bool ReadAgentOptions(Reader& r, const YAML::Node& n, const std::string& path, AgentDefaults* d) {
   bool ok = true;
   if (n["vehicle"]) ok &= r.Options(n["vehicle"], Child(path, "vehicle"), &d->vehicle);
   if (n["battery"]) ok &= r.Options(n["battery"], Child(path, "battery"), &d->battery);
@@ -331,7 +331,7 @@ bool ReadObjectFields(Reader& r, const YAML::Node& n, const std::string& path, O
 }
 
 class Loader {
- public:
+public:
   Loader(const std::string& file, std::vector<std::string>* errors) : r_(file, errors) {}
 
   bool Load(const YAML::Node& root, std::optional<uint64_t> seed_override, Scenario* s) {
@@ -340,11 +340,10 @@ class Loader {
       return false;
     }
     r_.Map(root, "",
-                {"name", "seed", "time_limit_s", "physics_rate_hz", "geodetic_origin", "arena",
-                 "drop_zone", "agents", "objects", "moving_objects", "obstacles",
-                 "octomap_resolution_m", "environment", "vehicle", "battery", "sensors",
-                 "gripper", "camera", "events"},
-                {"name", "arena", "drop_zone", "agents", "objects"});
+           {"name", "seed", "time_limit_s", "physics_rate_hz", "geodetic_origin", "arena",
+            "drop_zone", "agents", "objects", "moving_objects", "obstacles", "octomap_resolution_m",
+            "environment", "vehicle", "battery", "sensors", "gripper", "camera", "events"},
+           {"name", "arena", "drop_zone", "agents", "objects"});
     if (root["name"]) r_.String(root["name"], "name", &s->name);
     if (root["seed"]) {
       int64_t seed = 0;
@@ -372,7 +371,8 @@ class Loader {
     }
     ReadObstacles(root["obstacles"], s);
     ReadEnvironment(root["environment"], s);
-    if (root["objects"]) ReadObjects(root["objects"], s);  // after the arena, agents and obstacles (placement)
+    if (root["objects"])
+      ReadObjects(root["objects"], s);  // after the arena, agents and obstacles (placement)
     ReadEvents(root["events"], s);
     if (!s->regions.empty() && s->regions.size() != s->agents.size()) {
       r_.Error(root["arena"]["regions"], "arena.regions",
@@ -382,7 +382,7 @@ class Loader {
     return r_.error_count() == 0;
   }
 
- private:
+private:
   void ReadOrigin(const YAML::Node& n, Scenario* s) {
     if (!n) return;
     if (!r_.Map(n, "geodetic_origin", {"latitude_deg", "longitude_deg", "altitude_m"},
@@ -412,8 +412,9 @@ class Loader {
       if (!r_.Polygon(regions[i], path, &poly)) continue;
       for (size_t k = 0; k < poly.size() && s->boundary.size() >= 3; ++k) {
         if (!Contains(s->boundary, poly[k]) && DistanceToBoundary(s->boundary, poly[k]) > 1e-6) {
-          r_.Error(regions[i][k], Index(path, k), "lies outside arena.boundary, expected a point "
-                                                  "inside or on the boundary");
+          r_.Error(regions[i][k], Index(path, k),
+                   "lies outside arena.boundary, expected a point "
+                   "inside or on the boundary");
           break;
         }
       }
@@ -474,8 +475,8 @@ class Loader {
     for (size_t i = 0; i < s->agents.size(); ++i) {
       for (size_t j = 0; j < i; ++j) {
         const double d = (s->agents[i].start - s->agents[j].start).norm();
-        const double min_d = s->agents[i].vehicle.collision_radius_m +
-                             s->agents[j].vehicle.collision_radius_m;
+        const double min_d =
+            s->agents[i].vehicle.collision_radius_m + s->agents[j].vehicle.collision_radius_m;
         if (d < min_d) {
           r_.Error(n[i]["start"], Index("agents", i) + ".start",
                    "is " + Num(d) + " m from " + s->agents[j].id + ", expected at least " +
@@ -488,8 +489,10 @@ class Loader {
   void ReadObstacles(const YAML::Node& n, Scenario* s) {
     if (!n) return;
     if (!n.IsSequence()) {
-      r_.Error(n, "obstacles", "got " + Show(n) + ", expected a list of {box: ...} or "
-                                                  "{cylinder: ...}");
+      r_.Error(n, "obstacles",
+               "got " + Show(n) +
+                   ", expected a list of {box: ...} or "
+                   "{cylinder: ...}");
       return;
     }
     for (size_t i = 0; i < n.size(); ++i) {
@@ -507,8 +510,8 @@ class Loader {
         BoxObstacle box;
         bool ok = r_.Vec<3>(b["center"], Child(bp, "center"), &box.center_m);
         ok &= r_.Vec<3>(b["size"], Child(bp, "size"), &box.size_m, 1e-3, 1000.0);
-        if (b["yaw_rad"]) ok &= r_.Double(b["yaw_rad"], Child(bp, "yaw_rad"), &box.yaw_rad, -kPi,
-                                          kPi);
+        if (b["yaw_rad"])
+          ok &= r_.Double(b["yaw_rad"], Child(bp, "yaw_rad"), &box.yaw_rad, -kPi, kPi);
         if (ok) s->boxes.push_back(box);
       } else {
         const std::string cp = Child(path, "cylinder");
@@ -569,8 +572,8 @@ class Loader {
         const std::string rp = Child(path, "random");
         const YAML::Node rn = o["random"];
         if (!r_.Map(rn, rp,
-                    {"count", "kind", "colors", "diameter_m", "thickness_m", "mass_kg",
-                     "speed_mps", "min_separation_m", "margin_m"},
+                    {"count", "kind", "colors", "diameter_m", "thickness_m", "mass_kg", "speed_mps",
+                     "min_separation_m", "margin_m"},
                     {"count", "colors"})) {
           continue;
         }
@@ -579,9 +582,9 @@ class Loader {
         ok &= ReadObjectFields(r_, rn, rp, &ro.base, false);
         const YAML::Node colors = rn["colors"];
         if (!colors.IsSequence() || colors.size() == 0) {
-          r_.Error(colors, Child(rp, "colors"),
-                   "got " + Show(colors) + ", expected a non-empty list of: " +
-                       Join(KnownColors()));
+          r_.Error(
+              colors, Child(rp, "colors"),
+              "got " + Show(colors) + ", expected a non-empty list of: " + Join(KnownColors()));
           ok = false;
         } else {
           for (size_t k = 0; k < colors.size(); ++k) {
@@ -604,8 +607,8 @@ class Loader {
         continue;
       }
       if (!r_.Map(o, path,
-                  {"kind", "color", "diameter_m", "thickness_m", "mass_kg", "position",
-                   "speed_mps", "heading_rad"},
+                  {"kind", "color", "diameter_m", "thickness_m", "mass_kg", "position", "speed_mps",
+                   "heading_rad"},
                   {"kind", "color", "position"})) {
         continue;
       }
@@ -659,8 +662,7 @@ class Loader {
     for (size_t i = 0; i < n.size(); ++i) {
       const std::string path = Index("events", i);
       const YAML::Node e = n[i];
-      if (!r_.Map(e, path, {"t_s", "agent", "gps_mode", "gps_jump_m", "vio_outage_s",
-                            "duration_s"},
+      if (!r_.Map(e, path, {"t_s", "agent", "gps_mode", "gps_jump_m", "vio_outage_s", "duration_s"},
                   {"t_s", "agent"})) {
         continue;
       }
@@ -679,12 +681,13 @@ class Loader {
       } else {
         ok = false;
       }
-      const int kinds = (e["gps_mode"] ? 1 : 0) + (e["gps_jump_m"] ? 1 : 0) +
-                        (e["vio_outage_s"] ? 1 : 0);
+      const int kinds =
+          (e["gps_mode"] ? 1 : 0) + (e["gps_jump_m"] ? 1 : 0) + (e["vio_outage_s"] ? 1 : 0);
       if (kinds != 1) {
-        r_.Error(e, path, "has " + std::to_string(kinds) +
-                              " fault keys, expected exactly one of: gps_mode, gps_jump_m, "
-                              "vio_outage_s");
+        r_.Error(e, path,
+                 "has " + std::to_string(kinds) +
+                     " fault keys, expected exactly one of: gps_mode, gps_jump_m, "
+                     "vio_outage_s");
         continue;
       }
       if (e["duration_s"]) {

@@ -85,9 +85,9 @@ void ImuModel::Update(const VehicleTruth& truth) {
   s.accel_B_mps2 = Clip(truth.specific_force_B + accel_bias_ +
                             rng_.Gaussian3(options_.accel_noise_density * sqrt_rate),
                         options_.accel_range_mps2);
-  s.gyro_B_radps = Clip(truth.w_B + gyro_bias_ +
-                            rng_.Gaussian3(options_.gyro_noise_density * sqrt_rate),
-                        options_.gyro_range_radps);
+  s.gyro_B_radps =
+      Clip(truth.w_B + gyro_bias_ + rng_.Gaussian3(options_.gyro_noise_density * sqrt_rate),
+           options_.gyro_range_radps);
   line_.Push(s);
 }
 
@@ -123,8 +123,8 @@ void MagnetometerModel::Update(const VehicleTruth& truth) {
   MagnetometerSample s;
   s.stamp_ns = truth.stamp_ns;
   s.deliver_ns = truth.stamp_ns + SecondsToNs(options_.latency_s);
-  s.field_B_t = truth.q_WB.conjugate() * field_W_ + hard_iron_B_ +
-                rng_.Gaussian3(options_.noise_std_t);
+  s.field_B_t =
+      truth.q_WB.conjugate() * field_W_ + hard_iron_B_ + rng_.Gaussian3(options_.noise_std_t);
   line_.Push(s);
 }
 
@@ -272,8 +272,8 @@ void GpsModel::Update(const VehicleTruth& truth) {
   if (mode_ == GpsFixMode::kNoFix) return;
   const Eigen::Vector3d std = ModeStd();
   const double fc = options_.correlated_fraction;
-  const Eigen::Vector3d error = std.cwiseProduct(std::sqrt(fc) * correlated_unit_ +
-                                                 std::sqrt(1.0 - fc) * white_unit);
+  const Eigen::Vector3d error =
+      std.cwiseProduct(std::sqrt(fc) * correlated_unit_ + std::sqrt(1.0 - fc) * white_unit);
   const Eigen::Vector3d p_antenna = truth.p_WB + truth.q_WB * options_.antenna_offset_B_m;
   GpsSample s;
   s.stamp_ns = truth.stamp_ns;
@@ -317,12 +317,11 @@ void BatterySensorModel::Update(int64_t stamp_ns, const Battery& battery) {
 }
 
 std::string SensorSuiteOptions::Validate() const {
-  const std::pair<const char*, std::string> checks[] = {
-      {"imu", imu.Validate()},
-      {"magnetometer", magnetometer.Validate()},
-      {"vio", vio.Validate()},
-      {"gps", gps.Validate()},
-      {"battery", battery.Validate()}};
+  const std::pair<const char*, std::string> checks[] = {{"imu", imu.Validate()},
+                                                        {"magnetometer", magnetometer.Validate()},
+                                                        {"vio", vio.Validate()},
+                                                        {"gps", gps.Validate()},
+                                                        {"battery", battery.Validate()}};
   for (const auto& [name, error] : checks) {
     if (!error.empty()) return std::string(name) + "." + error;
   }

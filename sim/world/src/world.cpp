@@ -81,8 +81,8 @@ World::World(const Scenario& scenario, uint64_t seed)
       obstacles_(scenario.boxes, scenario.cylinders),
       wind_(scenario.wind, common::DeriveSeed(seed, "wind")),
       object_rng_(common::DeriveSeed(seed, "objects")),
-      step_ns_(std::max<int64_t>(
-          1, static_cast<int64_t>(std::llround(1e9 / scenario.physics_rate_hz)))),
+      step_ns_(
+          std::max<int64_t>(1, static_cast<int64_t>(std::llround(1e9 / scenario.physics_rate_hz)))),
       dt_s_(step_ns_ * 1e-9) {
   for (const auto& spec : scenario_.agents) {
     agents_.push_back(std::make_unique<Agent>(spec, seed, enu_));
@@ -95,8 +95,8 @@ World::World(const Scenario& scenario, uint64_t seed)
     o.p_W = Eigen::Vector3d(o.spec.position.x(), o.spec.position.y(), o.spec.thickness_m);
     o.heading_rad = o.spec.heading_rad;
     if (o.spec.kind == ObjectKind::kMoving) {
-      o.v_W = Eigen::Vector3d(std::cos(o.heading_rad), std::sin(o.heading_rad), 0.0) *
-              o.spec.speed_mps;
+      o.v_W =
+          Eigen::Vector3d(std::cos(o.heading_rad), std::sin(o.heading_rad), 0.0) * o.spec.speed_mps;
     }
     objects_.push_back(o);
   }
@@ -139,9 +139,7 @@ const Battery& World::battery(int agent) const { return agents_.at(agent)->batte
 const Gripper& World::gripper(int agent) const { return agents_.at(agent)->gripper; }
 const VioModel& World::vio(int agent) const { return agents_.at(agent)->vio; }
 
-VehicleTruth World::truth(int agent) const {
-  return TruthOf(agents_.at(agent)->vehicle, now_ns_);
-}
+VehicleTruth World::truth(int agent) const { return TruthOf(agents_.at(agent)->vehicle, now_ns_); }
 
 Eigen::Isometry3d World::T_WC(int agent) const {
   const auto& s = agents_.at(agent)->vehicle.state();
@@ -315,18 +313,18 @@ FerrousContact World::NearestContact(int agent, int* object_id, bool* eligible) 
     const double radius = 0.5 * o.spec.diameter_m;
     const Eigen::Vector2d offset_W = o.p_W.head<2>() - face.head<2>();
     if (offset_W.norm() > radius + 0.05) continue;
-    const double gap = o.status == ObjectStatus::kCarried ? 0.0
-                                                          : std::max(0.0, face.z() - o.p_W.z());
+    const double gap =
+        o.status == ObjectStatus::kCarried ? 0.0 : std::max(0.0, face.z() - o.p_W.z());
     if (gap > 0.1 || gap >= best_gap) continue;
     best_gap = gap;
     best.present = true;
     best.gap_m = gap;
     best.radius_m = radius;
-    best.offset_B_m = (r_wb.transpose() * Eigen::Vector3d(offset_W.x(), offset_W.y(), 0.0))
-                          .head<2>();
+    best.offset_B_m =
+        (r_wb.transpose() * Eigen::Vector3d(offset_W.x(), offset_W.y(), 0.0)).head<2>();
     *object_id = o.id;
-    const bool touching = gap <= g.contact_tolerance_m &&
-                          offset_W.norm() <= g.attach_offset_fraction * radius;
+    const bool touching =
+        gap <= g.contact_tolerance_m && offset_W.norm() <= g.attach_offset_fraction * radius;
     const bool slow = (v_face - o.v_W).norm() <= g.max_attach_speed_mps;
     *eligible = o.status == ObjectStatus::kOnGround && touching && slow;
   }
@@ -353,8 +351,8 @@ void World::StepGrippers(double dt_s) {
     const bool can_attach = eligible && a.gripper.magnet() == MagnetState::kOn;
     if (can_attach && !a.gripper.attempt_active()) {
       a.gripper.set_attempt_active(true);
-      const bool failed = a.gripper.attempt_rng().Bernoulli(
-          a.gripper.options().paint_failure_probability);
+      const bool failed =
+          a.gripper.attempt_rng().Bernoulli(a.gripper.options().paint_failure_probability);
       a.gripper.CountAttempt(failed);
       ++score_.grasp_attempts;
       if (failed) {
@@ -393,8 +391,7 @@ void World::StepObjects(double dt_s) {
           o.v_W.setZero();
           if (scenario_.drop_zone.Contains(o.p_W.head<2>())) {
             o.status = ObjectStatus::kDelivered;
-            DeliveryRecord rec{o.id, o.spec.color, o.spec.kind, o.last_carrier,
-                               now_s() + dt_s};
+            DeliveryRecord rec{o.id, o.spec.color, o.spec.kind, o.last_carrier, now_s() + dt_s};
             score_.deliveries.push_back(rec);
             ++score_.delivered_by_color[o.spec.color];
             ++score_.delivered_by_kind[ObjectKindName(o.spec.kind)];

@@ -13,10 +13,10 @@
 namespace magpie::common {
 
 // WGS84 ellipsoid constants.
-constexpr double kWgs84A = 6378137.0;                    // semi-major axis [m]
-constexpr double kWgs84F = 1.0 / 298.257223563;          // flattening [-]
-constexpr double kWgs84B = kWgs84A * (1.0 - kWgs84F);    // semi-minor axis [m]
-constexpr double kWgs84E2 = kWgs84F * (2.0 - kWgs84F);   // first eccentricity squared [-]
+constexpr double kWgs84A = 6378137.0;                   // semi-major axis [m]
+constexpr double kWgs84F = 1.0 / 298.257223563;         // flattening [-]
+constexpr double kWgs84B = kWgs84A * (1.0 - kWgs84F);   // semi-minor axis [m]
+constexpr double kWgs84E2 = kWgs84F * (2.0 - kWgs84F);  // first eccentricity squared [-]
 
 struct GeodeticPoint {
   double latitude_deg = 0.0;   // [-90, 90], north positive
@@ -35,7 +35,7 @@ GeodeticPoint EcefToGeodetic(const Eigen::Vector3d& p_ecef);
 
 // A local East-North-Up tangent frame (our world frame W) anchored at a geodetic origin.
 class LocalEnuFrame {
- public:
+public:
   // `origin` must be valid (see GeodeticPoint::Validate); invalid values are clamped to range.
   explicit LocalEnuFrame(const GeodeticPoint& origin);
 
@@ -48,7 +48,7 @@ class LocalEnuFrame {
   Eigen::Vector3d GeodeticToEnu(const GeodeticPoint& point) const;
   GeodeticPoint EnuToGeodetic(const Eigen::Vector3d& p_enu) const;
 
- private:
+private:
   GeodeticPoint origin_;
   Eigen::Vector3d origin_ecef_;
   Eigen::Matrix3d R_enu_ecef_;

@@ -34,7 +34,7 @@ inline uint64_t DeriveSeed(uint64_t seed, std::string_view stream) {
 }
 
 class Rng {
- public:
+public:
   explicit Rng(uint64_t seed = 1) : engine_(seed) {}
 
   uint64_t NextU64() { return engine_(); }
@@ -73,7 +73,7 @@ class Rng {
     return {x, y, z};
   }
 
- private:
+private:
   std::mt19937_64 engine_;
   double spare_ = 0.0;
   bool has_spare_ = false;

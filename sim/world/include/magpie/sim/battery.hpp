@@ -15,15 +15,15 @@
 namespace magpie::sim {
 
 struct BatteryOptions {
-  int cells = 6;                           // series cells, [1, 14]
-  double capacity_ah = 5.0;                // [0.1, 100]
-  double initial_soc = 1.0;                // state of charge at start, [0, 1]
-  double internal_resistance_ohm = 0.03;   // pack ohmic resistance R0, [0, 1]
+  int cells = 6;                              // series cells, [1, 14]
+  double capacity_ah = 5.0;                   // [0.1, 100]
+  double initial_soc = 1.0;                   // state of charge at start, [0, 1]
+  double internal_resistance_ohm = 0.03;      // pack ohmic resistance R0, [0, 1]
   double polarization_resistance_ohm = 0.02;  // R_p, [0, 1]
-  double polarization_tau_s = 30.0;        // tau_p, [1, 1000]
-  double avionics_power_w = 40.0;          // computer, sensors, radio [W], [0, 1000]
-  double low_voltage_per_cell_v = 3.55;    // low() below cells * this [V], [3.0, 4.2]
-  double cutoff_voltage_per_cell_v = 3.2;  // depleted below cells * this [V], [2.5, low)
+  double polarization_tau_s = 30.0;           // tau_p, [1, 1000]
+  double avionics_power_w = 40.0;             // computer, sensors, radio [W], [0, 1000]
+  double low_voltage_per_cell_v = 3.55;       // low() below cells * this [V], [3.0, 4.2]
+  double cutoff_voltage_per_cell_v = 3.2;     // depleted below cells * this [V], [2.5, low)
 
   std::string Validate() const;
   template <class V>
@@ -44,21 +44,21 @@ struct BatteryOptions {
 double LipoCellOpenCircuitVoltage(double soc);
 
 class Battery {
- public:
+public:
   explicit Battery(const BatteryOptions& options);
   // Draws `motor_power_w` (>= 0; NaN counts as 0) plus the avionics for dt_s.
   void Step(double dt_s, double motor_power_w);
 
   double voltage_v() const { return voltage_v_; }  // terminal voltage
   double current_a() const { return current_a_; }
-  double soc() const { return soc_; }              // [0, 1]
+  double soc() const { return soc_; }  // [0, 1]
   double charge_ah() const { return soc_ * options_.capacity_ah; }
   double open_circuit_voltage_v() const;
   bool low() const;
   bool depleted() const { return depleted_; }
   const BatteryOptions& options() const { return options_; }
 
- private:
+private:
   BatteryOptions options_;
   double soc_;
   double polarization_v_ = 0.0;

@@ -33,22 +33,22 @@ const char* MagnetStateName(MagnetState state);
 
 struct GripperOptions {
   Eigen::Vector3d p_BG_m{0.0, 0.0, -0.32};  // magnet face, shaft extended, in B [m]
-  double shaft_travel_m = 0.15;            // passive retraction, [0, 1]
-  double transition_time_s = 0.3;          // EPM switching time, [0, 5]
-  double contact_tolerance_m = 0.01;       // gap counted as contact, [0, 0.1]
-  double attach_offset_fraction = 0.7;     // max face offset / disc radius, (0, 1]
-  double max_attach_speed_mps = 0.5;       // max relative speed at attachment, (0, 10]
-  double paint_failure_probability = 0.0;  // chance an attempt fails, [0, 1]
+  double shaft_travel_m = 0.15;             // passive retraction, [0, 1]
+  double transition_time_s = 0.3;           // EPM switching time, [0, 5]
+  double contact_tolerance_m = 0.01;        // gap counted as contact, [0, 0.1]
+  double attach_offset_fraction = 0.7;      // max face offset / disc radius, (0, 1]
+  double max_attach_speed_mps = 0.5;        // max relative speed at attachment, (0, 10]
+  double paint_failure_probability = 0.0;   // chance an attempt fails, [0, 1]
   // Hall sensors.
-  double hall_radius_m = 0.03;             // sensor distance from the magnet axis, (0, 0.2]
-  double hall_baseline_off_t = 0.5e-3;     // reading with magnet off, no object [T]
-  double hall_baseline_on_t = 12.0e-3;     // reading with magnet on, no object [T]
-  double hall_delta_off_t = 0.3e-3;        // change with a disc in contact, magnet off [T]
-  double hall_delta_on_t = -6.0e-3;        // change with a disc in contact, magnet on [T]
-  double hall_decay_m = 0.004;             // gap scale of the change [m], (0, 0.1]
-  double hall_noise_std_t = 0.1e-3;        // [T], [0, 0.01]
-  double rate_hz = 50.0;                   // gripper state report rate, [1, 1000]
-  double latency_s = 0.01;                 // [0, 1]
+  double hall_radius_m = 0.03;          // sensor distance from the magnet axis, (0, 0.2]
+  double hall_baseline_off_t = 0.5e-3;  // reading with magnet off, no object [T]
+  double hall_baseline_on_t = 12.0e-3;  // reading with magnet on, no object [T]
+  double hall_delta_off_t = 0.3e-3;     // change with a disc in contact, magnet off [T]
+  double hall_delta_on_t = -6.0e-3;     // change with a disc in contact, magnet on [T]
+  double hall_decay_m = 0.004;          // gap scale of the change [m], (0, 0.1]
+  double hall_noise_std_t = 0.1e-3;     // [T], [0, 0.01]
+  double rate_hz = 50.0;                // gripper state report rate, [1, 1000]
+  double latency_s = 0.01;              // [0, 1]
 
   std::string Validate() const;
   template <class V>
@@ -87,13 +87,13 @@ struct GripperSample {
 // Where a disc is relative to the magnet face, for the Hall model.
 struct FerrousContact {
   bool present = false;
-  double gap_m = 1.0;                        // face to disc top (>= 0)
+  double gap_m = 1.0;                                    // face to disc top (>= 0)
   Eigen::Vector2d offset_B_m = Eigen::Vector2d::Zero();  // disc centre - face centre, body x-y
   double radius_m = 0.1;
 };
 
 class Gripper {
- public:
+public:
   Gripper(const GripperOptions& options, uint64_t seed);
 
   void SetCommand(const GripperCommand& command) { command_ = command; }
@@ -125,7 +125,7 @@ class Gripper {
     if (failed) ++failed_attempts_;
   }
 
- private:
+private:
   GripperOptions options_;
   GripperCommand command_;
   MagnetState magnet_ = MagnetState::kOff;

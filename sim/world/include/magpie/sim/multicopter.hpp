@@ -47,10 +47,10 @@ struct MulticopterParams {
   double drag_coeff_y = 0.35;
   double drag_coeff_z = 0.60;
   // Flight-controller reference model.
-  double roll_pitch_tau_s = 0.26;  // first-order time constant of roll/pitch, [0.02, 2]
-  double roll_pitch_gain = 1.0;    // steady-state gain of roll/pitch, [0.5, 1.5]
-  double yaw_rate_tau_s = 0.10;    // first-order time constant of yaw rate, [0.01, 2]
-  double max_tilt_cmd_rad = 0.6;   // roll/pitch command clamp, (0, 1.2]
+  double roll_pitch_tau_s = 0.26;   // first-order time constant of roll/pitch, [0.02, 2]
+  double roll_pitch_gain = 1.0;     // steady-state gain of roll/pitch, [0.5, 1.5]
+  double yaw_rate_tau_s = 0.10;     // first-order time constant of yaw rate, [0.01, 2]
+  double max_tilt_cmd_rad = 0.6;    // roll/pitch command clamp, (0, 1.2]
   double max_yaw_rate_radps = 1.5;  // yaw rate command clamp, > 0
   // Attitude controller: natural frequency [rad/s] and damping of the error dynamics.
   double attitude_natural_freq_radps = 25.0;  // [5, 100]
@@ -60,22 +60,22 @@ struct MulticopterParams {
   double max_thrust_n = 66.0;
   // Rotors: six in a hexagon, rotor k at azimuth 30 + 60 k degrees from body x, alternating
   // spin: rotor k adds a yaw torque (-1)^k * rotor_moment_coeff_m * f_k about body z.
-  double arm_length_m = 0.30;          // centre to rotor axis, > 0
-  double rotor_max_thrust_n = 12.0;    // per rotor, > 0
-  double rotor_min_thrust_n = 0.0;     // per rotor, [0, rotor_max_thrust_n)
+  double arm_length_m = 0.30;           // centre to rotor axis, > 0
+  double rotor_max_thrust_n = 12.0;     // per rotor, > 0
+  double rotor_min_thrust_n = 0.0;      // per rotor, [0, rotor_max_thrust_n)
   double rotor_moment_coeff_m = 0.016;  // yaw reaction torque per newton of thrust [m], > 0
   // Power model (momentum theory): P = sum f^1.5 / (FM sqrt(2 rho A)) / eta_motor.
-  double rotor_diameter_m = 0.28;      // > 0
-  double figure_of_merit = 0.6;        // (0, 1]
-  double motor_efficiency = 0.8;       // (0, 1]
-  double air_density_kgpm3 = 1.2;      // > 0
+  double rotor_diameter_m = 0.28;  // > 0
+  double figure_of_merit = 0.6;    // (0, 1]
+  double motor_efficiency = 0.8;   // (0, 1]
+  double air_density_kgpm3 = 1.2;  // > 0
   // Geometry for contact.
-  double contact_height_m = 0.20;      // CoM height above the feet when resting, >= 0
-  double collision_radius_m = 0.50;    // sphere enclosing the props, > 0
+  double contact_height_m = 0.20;    // CoM height above the feet when resting, >= 0
+  double collision_radius_m = 0.50;  // sphere enclosing the props, > 0
   // Crash limits.
-  double crash_tilt_rad = 1.2;              // tilt of body z from world z, (0, pi]
-  double crash_impact_speed_mps = 2.5;      // vertical touchdown speed, > 0
-  double crash_landing_tilt_rad = 0.5;      // tilt at touchdown, > 0
+  double crash_tilt_rad = 1.2;                      // tilt of body z from world z, (0, pi]
+  double crash_impact_speed_mps = 2.5;              // vertical touchdown speed, > 0
+  double crash_landing_tilt_rad = 0.5;              // tilt at touchdown, > 0
   double crash_landing_horizontal_speed_mps = 3.0;  // horizontal touchdown speed, > 0
 
   // Empty if valid, else "field = value, expected ..." for the first bad field.
@@ -118,7 +118,7 @@ struct MulticopterState {
   Eigen::Vector3d p_WB = Eigen::Vector3d::Zero();    // CoM position in W [m]
   Eigen::Vector3d v_WB_W = Eigen::Vector3d::Zero();  // CoM velocity in W [m/s]
   Eigen::Quaterniond q_WB = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();     // body rate in B [rad/s]
+  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();  // body rate in B [rad/s]
   bool on_ground = false;
   bool crashed = false;
 };
@@ -137,7 +137,7 @@ Eigen::Quaterniond QuaternionFromRollPitchYaw(double roll_rad, double pitch_rad,
 double TiltOf(const Eigen::Quaterniond& q_WB);
 
 class Multicopter {
- public:
+public:
   // `params` must be valid (Validate() empty); an invalid set is replaced by the defaults and
   // params_valid() returns false. If `initial` is at or below contact height it rests on ground.
   Multicopter(const MulticopterParams& params, const MulticopterState& initial);
@@ -176,10 +176,10 @@ class Multicopter {
 
   int rejected_inputs() const { return rejected_inputs_; }
 
- private:
+private:
   struct X;  // integration state (vehicle + FCU reference)
-  X Derivative(const X& x, const AttitudeThrustInput& u, const Eigen::Vector3d& wind,
-               double mass, std::array<double, kNumRotors>* rotors, Eigen::Vector3d* f_B) const;
+  X Derivative(const X& x, const AttitudeThrustInput& u, const Eigen::Vector3d& wind, double mass,
+               std::array<double, kNumRotors>* rotors, Eigen::Vector3d* f_B) const;
   void SettleOnGround();
 
   MulticopterParams params_;

@@ -28,28 +28,30 @@ const std::vector<std::string>& KnownColors();
 struct ObjectSpec {
   ObjectKind kind = ObjectKind::kStatic;
   std::string color = "red";
-  double diameter_m = 0.2;      // (0.02, 3]
-  double thickness_m = 0.01;    // (0, 0.5]
-  double mass_kg = 0.1;         // payload when carried, [0, 5]
+  double diameter_m = 0.2;                             // (0.02, 3]
+  double thickness_m = 0.01;                           // (0, 0.5]
+  double mass_kg = 0.1;                                // payload when carried, [0, 5]
   Eigen::Vector2d position = Eigen::Vector2d::Zero();  // initial centre in W [m]
-  double speed_mps = 0.0;       // moving only, (0, 5]
-  double heading_rad = 0.0;     // initial heading of a moving object, from +x counter-clockwise
+  double speed_mps = 0.0;                              // moving only, (0, 5]
+  double heading_rad = 0.0;  // initial heading of a moving object, from +x counter-clockwise
 };
 
 enum class ObjectStatus { kOnGround, kCarried, kFalling, kDelivered };
 const char* ObjectStatusName(ObjectStatus status);
 
 struct ObjectState {
-  int id = 0;                     // index in the scenario's object list
+  int id = 0;  // index in the scenario's object list
   ObjectSpec spec;
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // centre of the top face
   Eigen::Vector3d v_W = Eigen::Vector3d::Zero();
   double heading_rad = 0.0;
-  double turn_rate_radps = 0.0;   // moving objects' current turn rate
+  double turn_rate_radps = 0.0;  // moving objects' current turn rate
   ObjectStatus status = ObjectStatus::kOnGround;
-  int carrier = -1;               // agent index while carried, else -1
-  int last_carrier = -1;          // who released it (delivery credit)
-  bool moving() const { return spec.kind == ObjectKind::kMoving && status == ObjectStatus::kOnGround; }
+  int carrier = -1;       // agent index while carried, else -1
+  int last_carrier = -1;  // who released it (delivery credit)
+  bool moving() const {
+    return spec.kind == ObjectKind::kMoving && status == ObjectStatus::kOnGround;
+  }
 };
 
 struct MovingObjectOptions {

@@ -12,19 +12,19 @@ namespace magpie::sim {
 
 struct BoxObstacle {
   Eigen::Vector3d center_m = Eigen::Vector3d::Zero();  // box centre in W
-  Eigen::Vector3d size_m{1.0, 1.0, 1.0};              // full extents along its axes, each > 0
+  Eigen::Vector3d size_m{1.0, 1.0, 1.0};               // full extents along its axes, each > 0
   double yaw_rad = 0.0;                                // rotation about W z
 };
 
 struct CylinderObstacle {
   Eigen::Vector2d center_m = Eigen::Vector2d::Zero();  // axis position in W x-y
-  double radius_m = 0.1;                              // > 0
-  double height_m = 3.0;                              // > 0, from base_z_m up
+  double radius_m = 0.1;                               // > 0
+  double height_m = 3.0;                               // > 0, from base_z_m up
   double base_z_m = 0.0;
 };
 
 class Obstacles {
- public:
+public:
   Obstacles() = default;
   Obstacles(std::vector<BoxObstacle> boxes, std::vector<CylinderObstacle> cylinders)
       : boxes_(std::move(boxes)), cylinders_(std::move(cylinders)) {}
@@ -50,7 +50,7 @@ class Obstacles {
   const std::vector<CylinderObstacle>& cylinders() const { return cylinders_; }
   bool empty() const { return boxes_.empty() && cylinders_.empty(); }
 
- private:
+private:
   std::vector<BoxObstacle> boxes_;
   std::vector<CylinderObstacle> cylinders_;
 };

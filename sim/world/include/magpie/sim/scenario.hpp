@@ -42,8 +42,8 @@ struct CameraMountOptions {
 };
 
 struct AgentSpec {
-  std::string id;                                      // e.g. "mav1"; [A-Za-z0-9_]+, unique
-  Eigen::Vector3d start = Eigen::Vector3d::Zero();     // CoM start; z <= contact height: landed
+  std::string id;                                   // e.g. "mav1"; [A-Za-z0-9_]+, unique
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();  // CoM start; z <= contact height: landed
   double start_yaw_rad = 0.0;
   MulticopterParams vehicle;
   BatteryOptions battery;
@@ -67,23 +67,23 @@ struct ScenarioEvent {
   double t_s = 0.0;
   int agent = 0;  // index into agents
   Type type = Type::kGpsMode;
-  GpsFixMode gps_mode = GpsFixMode::kFix;               // kGpsMode
+  GpsFixMode gps_mode = GpsFixMode::kFix;                // kGpsMode
   Eigen::Vector3d gps_jump_m = Eigen::Vector3d::Zero();  // kGpsJump
   double duration_s = 0.0;  // kGpsMode: back to fix after this (0 = stays), others: length
 };
 
 struct Scenario {
   std::string name;
-  std::string source_file;          // where it was read from
+  std::string source_file;  // where it was read from
   uint64_t seed = 1;
   double time_limit_s = 1200.0;
-  double physics_rate_hz = 400.0;   // integration rate, [200, 2000]
+  double physics_rate_hz = 400.0;                                // integration rate, [200, 2000]
   common::GeodeticPoint geodetic_origin{24.4175, 54.4390, 0.0};  // of W (ENU)
-  Polygon2d boundary;                // counter-clockwise
-  std::vector<Polygon2d> regions;    // optional manual split, one per agent
+  Polygon2d boundary;                                            // counter-clockwise
+  std::vector<Polygon2d> regions;  // optional manual split, one per agent
   DropZone drop_zone;
   std::vector<AgentSpec> agents;
-  std::vector<ObjectSpec> objects;   // random ones already placed from the seed
+  std::vector<ObjectSpec> objects;  // random ones already placed from the seed
   MovingObjectOptions moving_objects;
   std::vector<BoxObstacle> boxes;
   std::vector<CylinderObstacle> cylinders;
@@ -98,7 +98,7 @@ struct ScenarioLoadResult {
   std::optional<Scenario> scenario;
   std::vector<std::string> errors;  // "<file>:<line>: <key path>: <problem>, expected <what>"
   bool ok() const { return scenario.has_value(); }
-  std::string ErrorText() const;     // all errors, one per line
+  std::string ErrorText() const;  // all errors, one per line
 };
 
 // Reads and validates a scenario file. `seed_override` (e.g. from --seed) replaces the file's

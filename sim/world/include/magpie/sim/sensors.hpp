@@ -42,7 +42,7 @@ struct VehicleTruth {
 // Samples ordered by deliver time; Pop() hands out those due.
 template <class Sample>
 class DelayLine {
- public:
+public:
   void Push(Sample s) {
     if (!queue_.empty() && s.deliver_ns < queue_.back().deliver_ns) {
       s.deliver_ns = queue_.back().deliver_ns;
@@ -58,19 +58,19 @@ class DelayLine {
   }
   size_t size() const { return queue_.size(); }
 
- private:
+private:
   std::deque<Sample> queue_;
 };
 
 // Decides when a periodic sensor samples.
 class SampleSchedule {
- public:
+public:
   SampleSchedule(double rate_hz, double phase_s);
   // True (and advances) if a sample is due at now_ns.
   bool Due(int64_t now_ns);
   int64_t period_ns() const { return period_ns_; }
 
- private:
+private:
   int64_t period_ns_;
   int64_t next_ns_;
 };
@@ -78,17 +78,17 @@ class SampleSchedule {
 // ---------------------------------------------------------------- IMU
 // Defaults: ADIS16448 as in the VI-sensor (EuRoC calibration values).
 struct ImuOptions {
-  double rate_hz = 200.0;                     // [1, 2000]
-  double phase_s = 0.0;                       // first sample time [s], [0, 1)
-  double latency_s = 0.002;                   // [0, 1]
-  double accel_noise_density = 2.0e-3;        // [m/s^2/sqrt(Hz)], [0, 1]
-  double accel_bias_random_walk = 3.0e-3;     // [m/s^3/sqrt(Hz)], [0, 1]
-  double accel_bias_initial_std = 0.05;       // [m/s^2], [0, 5]
-  double gyro_noise_density = 1.7e-4;         // [rad/s/sqrt(Hz)], [0, 1]
-  double gyro_bias_random_walk = 1.9e-5;      // [rad/s^2/sqrt(Hz)], [0, 1]
-  double gyro_bias_initial_std = 0.003;       // [rad/s], [0, 1]
-  double accel_range_mps2 = 176.0;            // saturation |a| per axis, [10, 2000]
-  double gyro_range_radps = 17.0;             // saturation |w| per axis, [1, 100]
+  double rate_hz = 200.0;                  // [1, 2000]
+  double phase_s = 0.0;                    // first sample time [s], [0, 1)
+  double latency_s = 0.002;                // [0, 1]
+  double accel_noise_density = 2.0e-3;     // [m/s^2/sqrt(Hz)], [0, 1]
+  double accel_bias_random_walk = 3.0e-3;  // [m/s^3/sqrt(Hz)], [0, 1]
+  double accel_bias_initial_std = 0.05;    // [m/s^2], [0, 5]
+  double gyro_noise_density = 1.7e-4;      // [rad/s/sqrt(Hz)], [0, 1]
+  double gyro_bias_random_walk = 1.9e-5;   // [rad/s^2/sqrt(Hz)], [0, 1]
+  double gyro_bias_initial_std = 0.003;    // [rad/s], [0, 1]
+  double accel_range_mps2 = 176.0;         // saturation |a| per axis, [10, 2000]
+  double gyro_range_radps = 17.0;          // saturation |w| per axis, [1, 100]
 
   std::string Validate() const;
   template <class V>
@@ -116,7 +116,7 @@ struct ImuSample {
 };
 
 class ImuModel {
- public:
+public:
   ImuModel(const ImuOptions& options, uint64_t seed);
   // Samples if due at truth.stamp_ns.
   void Update(const VehicleTruth& truth);
@@ -125,7 +125,7 @@ class ImuModel {
   const Eigen::Vector3d& gyro_bias() const { return gyro_bias_; }
   const ImuOptions& options() const { return options_; }
 
- private:
+private:
   ImuOptions options_;
   SampleSchedule schedule_;
   common::Rng rng_;
@@ -169,13 +169,13 @@ struct MagnetometerSample {
 };
 
 class MagnetometerModel {
- public:
+public:
   MagnetometerModel(const MagnetometerOptions& options, uint64_t seed);
   void Update(const VehicleTruth& truth);
   void Pop(int64_t now_ns, std::vector<MagnetometerSample>* out) { line_.Pop(now_ns, out); }
   const MagnetometerOptions& options() const { return options_; }
 
- private:
+private:
   MagnetometerOptions options_;
   SampleSchedule schedule_;
   common::Rng rng_;
@@ -191,17 +191,17 @@ class MagnetometerModel {
 // start, as it does for a real VIO. Velocity and rate are in the body frame (nav_msgs/Odometry
 // child frame).
 struct VioOptions {
-  double rate_hz = 20.0;                       // [1, 200]
-  double phase_s = 0.0;                        // [0, 1)
-  double latency_s = 0.06;                     // camera exposure to estimate [s], [0, 1]
-  double position_noise_std_m = 0.01;          // white, per axis, [0, 10]
-  double attitude_noise_std_rad = 0.003;       // white, per axis, [0, 1]
-  double velocity_noise_std_mps = 0.02;        // white, per axis in B, [0, 10]
-  double rate_noise_std_radps = 0.005;         // white, per axis in B, [0, 1]
-  double position_random_walk = 0.01;          // horizontal drift [m/sqrt(s)], [0, 10]
-  double vertical_random_walk = 0.005;         // vertical drift [m/sqrt(s)], [0, 10]
-  double yaw_random_walk = 0.0005;             // yaw drift [rad/sqrt(s)], [0, 1]
-  double initial_yaw_offset_rad = 0.0;         // yaw of O relative to the start yaw, [-pi, pi]
+  double rate_hz = 20.0;                  // [1, 200]
+  double phase_s = 0.0;                   // [0, 1)
+  double latency_s = 0.06;                // camera exposure to estimate [s], [0, 1]
+  double position_noise_std_m = 0.01;     // white, per axis, [0, 10]
+  double attitude_noise_std_rad = 0.003;  // white, per axis, [0, 1]
+  double velocity_noise_std_mps = 0.02;   // white, per axis in B, [0, 10]
+  double rate_noise_std_radps = 0.005;    // white, per axis in B, [0, 1]
+  double position_random_walk = 0.01;     // horizontal drift [m/sqrt(s)], [0, 10]
+  double vertical_random_walk = 0.005;    // vertical drift [m/sqrt(s)], [0, 10]
+  double yaw_random_walk = 0.0005;        // yaw drift [rad/sqrt(s)], [0, 1]
+  double initial_yaw_offset_rad = 0.0;    // yaw of O relative to the start yaw, [-pi, pi]
 
   std::string Validate() const;
   template <class V>
@@ -234,7 +234,7 @@ struct VioSample {
 };
 
 class VioModel {
- public:
+public:
   // T_WO(0) is the start pose's position and yaw (+ initial_yaw_offset_rad).
   VioModel(const VioOptions& options, const VehicleTruth& start, uint64_t seed);
   void Update(const VehicleTruth& truth);
@@ -247,7 +247,7 @@ class VioModel {
   double yaw_WO_rad() const { return yaw_WO_; }
   const VioOptions& options() const { return options_; }
 
- private:
+private:
   VioOptions options_;
   SampleSchedule schedule_;
   common::Rng rng_;
@@ -268,13 +268,13 @@ const char* GpsFixModeName(GpsFixMode mode);
 int NavSatStatusOf(GpsFixMode mode);
 
 struct GpsOptions {
-  double rate_hz = 10.0;                 // [0.5, 100]
-  double phase_s = 0.0;                  // [0, 1)
-  double latency_s = 0.15;               // [0, 2]
-  double latency_jitter_s = 0.02;        // uniform extra latency [0, jitter], [0, 1]
-  double fix_horizontal_std_m = 0.02;    // RTK fixed, [0, 100]
+  double rate_hz = 10.0;               // [0.5, 100]
+  double phase_s = 0.0;                // [0, 1)
+  double latency_s = 0.15;             // [0, 2]
+  double latency_jitter_s = 0.02;      // uniform extra latency [0, jitter], [0, 1]
+  double fix_horizontal_std_m = 0.02;  // RTK fixed, [0, 100]
   double fix_vertical_std_m = 0.04;
-  double float_horizontal_std_m = 0.3;   // RTK float
+  double float_horizontal_std_m = 0.3;  // RTK float
   double float_vertical_std_m = 0.6;
   double single_horizontal_std_m = 1.5;  // standalone
   double single_vertical_std_m = 3.0;
@@ -306,15 +306,15 @@ struct GpsOptions {
 struct GpsSample {
   int64_t stamp_ns = 0;
   int64_t deliver_ns = 0;
-  common::GeodeticPoint position;                    // antenna, NavSatFix latitude/longitude/alt
-  Eigen::Vector3d p_W_m = Eigen::Vector3d::Zero();   // the same position in the scenario ENU
+  common::GeodeticPoint position;                     // antenna, NavSatFix latitude/longitude/alt
+  Eigen::Vector3d p_W_m = Eigen::Vector3d::Zero();    // the same position in the scenario ENU
   Eigen::Vector3d v_W_mps = Eigen::Vector3d::Zero();  // ENU velocity
   Eigen::Vector3d position_std_enu_m = Eigen::Vector3d::Zero();  // reported 1-sigma E, N, U
   GpsFixMode mode = GpsFixMode::kFix;
 };
 
 class GpsModel {
- public:
+public:
   GpsModel(const GpsOptions& options, const common::LocalEnuFrame& enu, uint64_t seed);
   void Update(const VehicleTruth& truth);
   void Pop(int64_t now_ns, std::vector<GpsSample>* out) { line_.Pop(now_ns, out); }
@@ -325,7 +325,7 @@ class GpsModel {
   void InjectJump(const Eigen::Vector3d& offset_W_m, double duration_s, int64_t now_ns);
   const GpsOptions& options() const { return options_; }
 
- private:
+private:
   Eigen::Vector3d ModeStd() const;
 
   GpsOptions options_;
@@ -364,21 +364,21 @@ struct BatterySample {
   int64_t stamp_ns = 0;
   int64_t deliver_ns = 0;
   double voltage_v = 0.0;
-  double current_a = 0.0;     // discharge positive
+  double current_a = 0.0;  // discharge positive
   double charge_ah = 0.0;
   double capacity_ah = 0.0;
-  double percentage = 0.0;    // [0, 1]
-  bool low_voltage = false;   // below the pack's low-voltage threshold
+  double percentage = 0.0;   // [0, 1]
+  bool low_voltage = false;  // below the pack's low-voltage threshold
 };
 
 class Battery;
 class BatterySensorModel {
- public:
+public:
   BatterySensorModel(const BatterySensorOptions& options, uint64_t seed);
   void Update(int64_t stamp_ns, const Battery& battery);
   void Pop(int64_t now_ns, std::vector<BatterySample>* out) { line_.Pop(now_ns, out); }
 
- private:
+private:
   BatterySensorOptions options_;
   SampleSchedule schedule_;
   common::Rng rng_;

@@ -18,9 +18,9 @@ namespace magpie::sim {
 
 struct WindOptions {
   Eigen::Vector3d mean_mps = Eigen::Vector3d::Zero();  // mean air velocity in W [m/s], |.| <= 30
-  double gust_std_mps = 0.0;     // stationary std of each horizontal gust component, [0, 10]
-  double gust_tau_s = 3.0;       // gust correlation time [s], [0.1, 100]
-  double vertical_ratio = 0.3;   // vertical gust std / horizontal, [0, 1]
+  double gust_std_mps = 0.0;    // stationary std of each horizontal gust component, [0, 10]
+  double gust_tau_s = 3.0;      // gust correlation time [s], [0.1, 100]
+  double vertical_ratio = 0.3;  // vertical gust std / horizontal, [0, 1]
 
   std::string Validate() const;
   template <class V>
@@ -33,7 +33,7 @@ struct WindOptions {
 };
 
 class WindModel {
- public:
+public:
   // Gusts start from a draw of their stationary distribution.
   WindModel(const WindOptions& options, uint64_t seed);
   void Step(double dt_s);
@@ -41,7 +41,7 @@ class WindModel {
   const Eigen::Vector3d& gust_W_mps() const { return gust_; }
   const WindOptions& options() const { return options_; }
 
- private:
+private:
   WindOptions options_;
   common::Rng rng_;
   Eigen::Vector3d gust_ = Eigen::Vector3d::Zero();

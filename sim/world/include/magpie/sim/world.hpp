@@ -58,8 +58,8 @@ struct DeliveryRecord {
   int object_id = 0;
   std::string color;
   ObjectKind kind = ObjectKind::kStatic;
-  int agent = -1;     // who released it
-  double t_s = 0.0;   // when it landed in the drop box
+  int agent = -1;    // who released it
+  double t_s = 0.0;  // when it landed in the drop box
 };
 
 struct CollisionRecord {
@@ -82,17 +82,17 @@ struct Score {
   int objects_total = 0;
   int objects_dropped_outside = 0;  // released, landed outside the box
   int grasp_attempts = 0;
-  int grasp_failures = 0;           // attempts the paint layer defeated
+  int grasp_failures = 0;  // attempts the paint layer defeated
   std::vector<CollisionRecord> collisions;
   std::vector<CrashRecord> crashes;
-  double mission_time_s = 0.0;      // time of the last delivery (or now if none yet)
-  double min_separation_m = 1e9;    // between any two vehicles' centres, ever
+  double mission_time_s = 0.0;             // time of the last delivery (or now if none yet)
+  double min_separation_m = 1e9;           // between any two vehicles' centres, ever
   double min_separation_airborne_m = 1e9;  // counted only while both are off the ground
   int delivered() const { return static_cast<int>(deliveries.size()); }
 };
 
 class World {
- public:
+public:
   // `scenario` must come from LoadScenario* (validated). `seed` drives every random process
   // (sensor noise, wind, moving objects, paint failures); object placement was already done
   // from the scenario seed when it was loaded.
@@ -161,7 +161,7 @@ class World {
   bool ExportOctomap(const std::string& path, std::string* error, double resolution_m = 0.0,
                      size_t* occupied_voxels = nullptr) const;
 
- private:
+private:
   struct Agent;
   void ApplyEvents();
   void StepObjects(double dt_s);
