@@ -1,0 +1,113 @@
+// The simulator as a component: owns a World (sim/world) and a camera Renderer per agent
+// (sim/render) and talks to agents only through the topics real drivers and a flight controller
+// use (docs/topics.md), so nothing in an agent's container knows it is simulated.
+//
+// Publishes per agent (stamp = measurement time, published when the driver would: stamp +
+// latency): rt/<a>/imu, magnetic_field, gnss/fix, vio/odometry, battery, gripper/raw,
+// camera/image_raw (+ camera/camera_info, latched); ground truth on rt/truth/<a>/odometry (for
+// evaluation only); rt/clock when `publish_clock`.
+// Subscribes per agent: rt/<a>/attitude_thrust_command (the FCU's input) and rt/<a>/gripper/pulse
+// (the gripper MCU's input).
+//
+// One timer at the physics rate steps the world; under the lockstep executor the whole
+// simulation is deterministic for a scenario and seed.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "magpie/runtime/component.hpp"
+#include "magpie/sim/camera_model.hpp"
+#include "magpie/sim/renderer.hpp"
+#include "magpie/sim/world.hpp"
+#include "magpie_msgs/msg/attitude_thrust_command.hpp"
+#include "magpie_msgs/msg/gripper_command.hpp"
+#include "magpie_msgs/msg/gripper_state.hpp"
+#include "nav_msgs/msg/odometry.hpp"
+#include "rosgraph_msgs/msg/clock.hpp"
+#include "sensor_msgs/msg/battery_state.hpp"
+#include "sensor_msgs/msg/camera_info.hpp"
+#include "sensor_msgs/msg/image.hpp"
+#include "sensor_msgs/msg/imu.hpp"
+#include "sensor_msgs/msg/magnetic_field.hpp"
+#include "sensor_msgs/msg/nav_sat_fix.hpp"
+
+namespace magpie::sim {
+
+// Per agent counters, for the report (messages published per topic kind).
+struct BridgeCounters {
+  uint64_t imu = 0, magnetometer = 0, gnss = 0, vio = 0, battery = 0, gripper = 0, images = 0;
+  uint64_t commands = 0;           // attitude commands applied
+  uint64_t commands_rejected = 0;  // non-finite or negative thrust: ignored
+  uint64_t command_timeouts = 0;   // times the FCU fell back to its descend failsafe
+};
+
+class SimBridge : public runtime::Component {
+ public:
+  SimBridge() = default;
+  // In-process use (the mission tool): a scenario already loaded, instead of the `scenario`
+  // parameter.
+  explicit SimBridge(Scenario scenario) : preset_(std::move(scenario)) {}
+
+  World& world() { return *world_; }
+  const World& world() const { return *world_; }
+  const BridgeCounters& counters(int agent) const { return agents_[agent].counters; }
+  uint64_t frames_rendered() const { return frames_rendered_; }
+  double camera_rate_hz() const { return camera_rate_hz_; }
+
+ protected:
+  runtime::CallbackReturn OnConfigure() override;
+  runtime::CallbackReturn OnCleanup() override;
+
+ private:
+  struct AgentIo {
+    std::string id;
+    std::shared_ptr<runtime::Publisher<sensor_msgs::msg::Imu>> imu;
+    std::shared_ptr<runtime::Publisher<sensor_msgs::msg::MagneticField>> mag;
+    std::shared_ptr<runtime::Publisher<sensor_msgs::msg::NavSatFix>> gnss;
+    std::shared_ptr<runtime::Publisher<nav_msgs::msg::Odometry>> vio;
+    std::shared_ptr<runtime::Publisher<sensor_msgs::msg::BatteryState>> battery;
+    std::shared_ptr<runtime::Publisher<magpie_msgs::msg::GripperState>> gripper;
+    std::shared_ptr<runtime::Publisher<sensor_msgs::msg::Image>> image;
+    std::shared_ptr<runtime::Publisher<sensor_msgs::msg::CameraInfo>> camera_info;
+    std::shared_ptr<runtime::Publisher<nav_msgs::msg::Odometry>> truth;
+    std::shared_ptr<runtime::Subscription<magpie_msgs::msg::AttitudeThrustCommand>> command_sub;
+    std::shared_ptr<runtime::Subscription<magpie_msgs::msg::GripperCommand>> pulse_sub;
+    std::unique_ptr<Renderer> renderer;
+    int64_t last_command_ns = -1;
+    bool failsafe = false;
+    BridgeCounters counters;
+    // Reused messages (an image keeps its buffer).
+    sensor_msgs::msg::Image image_msg;
+    cv::Mat frame;
+  };
+
+  void Tick();
+  void PublishSensors(int agent);
+  void RenderCamera(int agent);
+  void PublishTruth(int agent);
+  void OnCommand(int agent, const magpie_msgs::msg::AttitudeThrustCommand& c);
+  void CheckCommandTimeout(int agent);
+  void HoverCommand(int agent);
+
+  std::optional<Scenario> preset_;
+  std::unique_ptr<World> world_;
+  std::vector<AgentIo> agents_;
+  CameraModel camera_;
+  RenderOptions render_options_;
+  std::vector<Distractor> distractors_;
+  std::shared_ptr<runtime::Timer> timer_;
+  std::shared_ptr<runtime::Publisher<rosgraph_msgs::msg::Clock>> clock_pub_;
+  SensorSamples samples_;
+  int64_t camera_period_ns_ = 0, next_camera_ns_ = 0;
+  int64_t truth_period_ns_ = 0, next_truth_ns_ = 0;
+  int64_t command_timeout_ns_ = 0;
+  double camera_rate_hz_ = 0.0;
+  std::string idle_command_;
+  bool stop_when_finished_ = true;
+  uint64_t frames_rendered_ = 0;
+};
+
+}  // namespace magpie::sim
