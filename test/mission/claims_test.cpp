@@ -86,6 +86,26 @@ TEST(Claims, PriorityIsRoundedDistance) {
   EXPECT_DOUBLE_EQ(ClaimPriority({0, 0, 0}, {1.00049, 0, 0}), 1.0);
 }
 
+TEST(Claims, WirePriorityRoundTrip) {
+  Claim c = MakeClaim(0, 0, "red", 12.345);
+  EXPECT_EQ(EncodeClaimPriority(c), 12345);
+  Claim back;
+  DecodeClaimPriority(12345, &back);
+  EXPECT_DOUBLE_EQ(back.priority, 12.345);
+  EXPECT_FALSE(back.carrying);
+  c.carrying = true;
+  EXPECT_EQ(EncodeClaimPriority(c), -1);
+  DecodeClaimPriority(-1, &back);
+  EXPECT_TRUE(back.carrying);
+  // The decoded claims compare as the originals.
+  Claim near, far;
+  DecodeClaimPriority(EncodeClaimPriority(MakeClaim(0, 0, "red", 2.0)), &near);
+  DecodeClaimPriority(EncodeClaimPriority(MakeClaim(0, 0, "red", 2.5)), &far);
+  EXPECT_TRUE(ClaimBeats(near, "mav2", far, "mav1"));
+  EXPECT_TRUE(ClaimBeats(back, "mav3", near, "mav1"));
+  EXPECT_EQ(EncodeClaimPriority(MakeClaim(0, 0, "red", 1e12)), 2147483647);
+}
+
 TEST(Claims, OptionsValidation) {
   ClaimOptions o;
   EXPECT_TRUE(o.IsValid());

@@ -772,6 +772,80 @@ TEST(MissionLogic, DeliveryTransitKeepsClearanceFromPole) {
   EXPECT_GE(closest, 1.2);
 }
 
+// ---- Wire mapping helpers ------------------------------------------------------------------------
+
+TEST(MissionLogic, GripperActionsPerTick) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  EXPECT_EQ(sim.out.gripper.action, GripperAction::kMagnetize);  // on the tick the ball is reached
+  int remagnetize = 0, none = 0;
+  while (sim.mode() == Mode::kGrasp) {
+    sim.Step();
+    if (sim.mode() != Mode::kGrasp) break;
+    remagnetize += sim.out.gripper.action == GripperAction::kRemagnetize;
+    none += sim.out.gripper.action == GripperAction::kNone;
+  }
+  EXPECT_GT(remagnetize, 0);
+  EXPECT_GT(none, 10 * remagnetize);  // a pulse only every remagnetize_period_s
+  ASSERT_TRUE(sim.RunUntil(Mode::kRelease, 120));
+  EXPECT_EQ(sim.out.gripper.action, GripperAction::kDemagnetize);
+  sim.Step();
+  EXPECT_EQ(sim.out.gripper.action, GripperAction::kNone);
+}
+
+TEST(MissionLogic, ContactFlagFromGripperComponentIsEnough) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  sim.forced_contacts = 0;
+  sim.in.gripper.contact = true;  // the component's own inference, no per-sensor count
+  sim.Step();
+  EXPECT_EQ(sim.mode(), Mode::kVerifyGrasp);
+}
+
+TEST(MissionLogic, CoastingTrackCountsAsLost) {
+  Sim sim;
+  sim.Reach(Mode::kServo);
+  // The tracker keeps publishing the track, but without detections for 2 s.
+  sim.visible = false;
+  for (int i = 0; i < 3 && sim.mode() == Mode::kServo; ++i) {
+    TrackedObject coasting;
+    coasting.track_id = 1;
+    coasting.color = "red";
+    coasting.p_WO = sim.objects[0].p;
+    coasting.stamp_ns = sim.t;
+    coasting.time_since_update_s = 2.0;
+    sim.in.tracks = {coasting};
+    sim.t += kTickNs;
+    sim.in.stamp_ns = sim.in.vehicle.stamp_ns = sim.t;
+    sim.out = sim.logic->Tick(sim.in);
+  }
+  EXPECT_EQ(sim.mode(), Mode::kExplore);
+  EXPECT_EQ(sim.Last().reason, "object lost while servoing");
+}
+
+TEST(MissionLogic, AgentStateModeCodes) {
+  EXPECT_EQ(AgentStateModeCode(Mode::kIdle), 0);
+  EXPECT_EQ(AgentStateModeCode(Mode::kTakeOff), 1);
+  EXPECT_EQ(AgentStateModeCode(Mode::kExplore), 2);
+  EXPECT_EQ(AgentStateModeCode(Mode::kServo), 3);
+  EXPECT_EQ(AgentStateModeCode(Mode::kRecover), 3);
+  EXPECT_EQ(AgentStateModeCode(Mode::kGrasp), 4);
+  EXPECT_EQ(AgentStateModeCode(Mode::kVerifyGrasp), 4);
+  EXPECT_EQ(AgentStateModeCode(Mode::kDeliver), 5);
+  EXPECT_EQ(AgentStateModeCode(Mode::kRelease), 6);
+  EXPECT_EQ(AgentStateModeCode(Mode::kLand), 7);
+  EXPECT_EQ(AgentStateModeCode(Mode::kLanded), 8);
+  EXPECT_STREQ(ModeName(Mode::kVerifyGrasp), "verify_grasp");
+}
+
+TEST(MissionLogic, SweepProgressReported) {
+  Sim sim;
+  sim.Step(Command::kStart);
+  EXPECT_DOUBLE_EQ(sim.out.status.sweep_progress, 0.0);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 200));
+  EXPECT_DOUBLE_EQ(sim.out.status.sweep_progress, 1.0);
+}
+
 // ---- Status, inputs, options --------------------------------------------------------------------
 
 TEST(MissionLogic, TransitionsAreLoggedAndBounded) {

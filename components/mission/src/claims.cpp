@@ -21,6 +21,18 @@ double ClaimPriority(const Eigen::Vector3d& p_WB, const Eigen::Vector3d& p_WO) {
   return std::round((p_WB.head<2>() - p_WO.head<2>()).norm() * 1000.0) / 1000.0;
 }
 
+int32_t EncodeClaimPriority(const Claim& claim) {
+  if (claim.carrying) return -1;
+  const double mm = std::round(claim.priority * 1000.0);
+  if (!(mm >= 0.0)) return 0;
+  return mm >= 2147483647.0 ? 2147483647 : static_cast<int32_t>(mm);
+}
+
+void DecodeClaimPriority(int32_t wire, Claim* claim) {
+  claim->carrying = wire < 0;
+  claim->priority = wire < 0 ? 0.0 : static_cast<double>(wire) / 1000.0;
+}
+
 bool SameObject(const Claim& a, const Claim& b, double match_radius_m) {
   return a.active && b.active && a.color == b.color &&
          (a.p_WO.head<2>() - b.p_WO.head<2>()).norm() <= match_radius_m;

@@ -50,6 +50,23 @@ const char* ModeName(Mode mode) {
   return "unknown";
 }
 
+uint8_t AgentStateModeCode(Mode mode) {
+  switch (mode) {
+    case Mode::kIdle: return 0;
+    case Mode::kTakeOff: return 1;
+    case Mode::kExplore: return 2;
+    case Mode::kServo: return 3;
+    case Mode::kGrasp: return 4;
+    case Mode::kVerifyGrasp: return 4;
+    case Mode::kDeliver: return 5;
+    case Mode::kRelease: return 6;
+    case Mode::kRecover: return 3;
+    case Mode::kLand: return 7;
+    case Mode::kLanded: return 8;
+  }
+  return 0;
+}
+
 std::string MissionOptions::Validate() const {
   std::ostringstream err;
   auto bad = [&err](const std::string& name, double v, const std::string& range) {
@@ -278,6 +295,9 @@ Eigen::Vector3d MissionLogic::GripperNow() const {
 }
 
 void MissionLogic::Pulse(MagnetCommand magnet) {
+  gripper_cmd_.action = magnet == MagnetCommand::kOff ? GripperAction::kDemagnetize
+                        : gripper_cmd_.magnet == MagnetCommand::kOn ? GripperAction::kRemagnetize
+                                                                    : GripperAction::kMagnetize;
   gripper_cmd_.magnet = magnet;
   ++gripper_cmd_.pulse_seq;
   last_pulse_ns_ = now_ns_;
@@ -863,6 +883,11 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
   status_.mode = mode_;
   status_.mode_since_ns = mode_since_ns_;
   status_.sweep_next_index = progress_.next_index;
+  status_.sweep_progress =
+      sweep_.waypoints.empty()
+          ? 1.0
+          : std::min(1.0, static_cast<double>(progress_.next_index) /
+                              static_cast<double>(sweep_.waypoints.size()));
   status_.objects_known = memory_.CountActive();
   status_.objects_blacklisted = memory_.CountBlacklisted();
   out.status = status_;
@@ -874,6 +899,7 @@ MissionOutput MissionLogic::Tick(const MissionInputs& in) {
     ++status_.rejected_inputs;
     last_output_.status = status_;
     last_output_.transitioned = false;
+    last_output_.gripper.action = GripperAction::kNone;  // never repeat a pulse
     return last_output_;
   }
   dt_s_ = have_tick_ ? static_cast<double>(in.stamp_ns - now_ns_) / kNsPerS : 0.0;
@@ -881,6 +907,7 @@ MissionOutput MissionLogic::Tick(const MissionInputs& in) {
   have_tick_ = true;
   now_ns_ = in.stamp_ns;
   last_output_.transitioned = false;
+  gripper_cmd_.action = GripperAction::kNone;
   ReadInputs(in);
   HandleCommand(in.command);
   Step(in);

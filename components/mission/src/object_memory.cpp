@@ -50,10 +50,10 @@ void ObjectMemory::Update(const std::vector<TrackedObject>& tracks, int64_t now_
     if (t.stamp_ns >= objects_[match].last.stamp_ns) objects_[match].last = t;
     used[match] = true;
   }
-  const int64_t forget_ns = static_cast<int64_t>(options_.forget_after_s * 1e9);
   objects_.erase(std::remove_if(objects_.begin(), objects_.end(),
                                 [&](const KnownObject& o) {
-                                  return !o.blacklisted && now_ns - o.last.stamp_ns > forget_ns;
+                                  return !o.blacklisted &&
+                                         AgeS(o, now_ns) > options_.forget_after_s;
                                 }),
                  objects_.end());
 }
@@ -72,9 +72,13 @@ const KnownObject* ObjectMemory::Find(int id) const {
   return nullptr;
 }
 
+double ObjectMemory::AgeS(const KnownObject& o, int64_t now_ns) {
+  return 1e-9 * static_cast<double>(now_ns - o.last.stamp_ns) + o.last.time_since_update_s;
+}
+
 bool ObjectMemory::Fresh(int id, int64_t now_ns, double max_age_s, TrackedObject* track) const {
   const KnownObject* o = Find(id);
-  if (!o || now_ns - o->last.stamp_ns > static_cast<int64_t>(max_age_s * 1e9)) return false;
+  if (!o || AgeS(*o, now_ns) > max_age_s) return false;
   if (track) *track = o->last;
   return true;
 }

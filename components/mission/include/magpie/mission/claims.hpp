@@ -35,6 +35,11 @@ double ClaimPriority(const Eigen::Vector3d& p_WB, const Eigen::Vector3d& p_WO);
 
 bool SameObject(const Claim& a, const Claim& b, double match_radius_m);
 
+// AgentState carries the priority as int32 (smaller wins) and no carrying flag: the claim's
+// priority in millimetres, and -1 while carrying (beats every distance). Decode inverts it.
+int32_t EncodeClaimPriority(const Claim& claim);
+void DecodeClaimPriority(int32_t wire, Claim* claim);
+
 // True when `theirs` (announced by their_id) beats `mine` (mine_id). Both must be active.
 bool ClaimBeats(const Claim& theirs, const std::string& their_id, const Claim& mine,
                 const std::string& mine_id);

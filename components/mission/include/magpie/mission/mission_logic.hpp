@@ -114,7 +114,9 @@ class MissionLogic {
 
   double Elapsed() const;   // s in the current mode
   double Timeout(Mode m) const;
-  bool Contact() const { return gripper_.hall_contacts >= options_.min_hall_contacts; }
+  bool Contact() const {
+    return gripper_.contact || gripper_.hall_contacts >= options_.min_hall_contacts;
+  }
   bool ContactLostTooLong();
   bool Reached(const Eigen::Vector3d& p) const;
   Eigen::Vector3d GripperNow() const;

@@ -38,7 +38,9 @@ class ObjectMemory {
 
   KnownObject* Find(int id);
   const KnownObject* Find(int id) const;
-  // True when the object was seen within max_age_s of now; *track gets its latest estimate.
+  // Seconds since the object was last detected: now - stamp + time_since_update.
+  static double AgeS(const KnownObject& o, int64_t now_ns);
+  // True when the object was detected within max_age_s of now; *track gets its latest estimate.
   bool Fresh(int id, int64_t now_ns, double max_age_s, TrackedObject* track = nullptr) const;
   // Counts a failed attempt; returns true when this blacklists the object.
   bool RecordFailure(int id);

@@ -24,6 +24,11 @@ enum class Mode : uint8_t {
 };
 const char* ModeName(Mode mode);
 
+// The AgentState/MissionStatus mode code (magpie_msgs AgentState_Constants MODE_*): idle 0,
+// take_off 1, explore 2, servo 3, grasp 4, deliver 5, release 6, land 7, landed 8. The wire enum has
+// no verify/recover: verify_grasp maps to grasp (4), recover to servo (3).
+uint8_t AgentStateModeCode(Mode mode);
+
 // The own vehicle's state estimate (e.g. from state_estimation's Odometry).
 struct VehicleState {
   int64_t stamp_ns = 0;
@@ -39,11 +44,15 @@ struct TrackedObject {
   Eigen::Vector3d p_WO = Eigen::Vector3d::Zero();    // m, ENU (z = the object's top surface)
   Eigen::Vector3d v_WO_W = Eigen::Vector3d::Zero();  // m/s, ENU
   std::string color;                                 // e.g. "red"
+  double time_since_update_s = 0.0;  // since the last associated detection (ObjectTrack field):
+                                     // the object was last seen at stamp - this
 };
 
 struct GripperState {
   int64_t stamp_ns = 0;
   int hall_contacts = 0;   // Hall sensors (of 4) whose flux change indicates ferrous contact
+  bool contact = false;    // contact as inferred by the gripper component (GripperState.contact);
+                           // contact = this || hall_contacts >= min_hall_contacts
   bool magnet_on = false;  // EPM state as last switched
 };
 
@@ -99,11 +108,20 @@ struct PositionReference {
 
 enum class MagnetCommand : uint8_t { kOff = 0, kOn };
 
+// The pulse requested on this tick; the values match magpie_msgs GripperCommand ACTION_*.
+enum class GripperAction : uint8_t {
+  kNone = 0,
+  kMagnetize = 1,    // switch the EPM on
+  kDemagnetize = 2,  // switch the EPM off (release)
+  kRemagnetize = 3,  // pulse again while on (strengthens the grip during the descent)
+};
+
 struct GripperCommand {
-  MagnetCommand magnet = MagnetCommand::kOff;
-  // Increments each time a (re)magnetisation or demagnetisation pulse is requested; the gripper
-  // component fires one EPM pulse in the `magnet` direction per new value.
+  MagnetCommand magnet = MagnetCommand::kOff;  // the state the EPM should be in
+  // Increments each time a pulse is requested; the gripper component fires one EPM pulse in the
+  // `magnet` direction per new value (robust to missed ticks).
   uint32_t pulse_seq = 0;
+  GripperAction action = GripperAction::kNone;  // the pulse requested on this very tick
 };
 
 struct Transition {
@@ -118,6 +136,7 @@ struct MissionStatus {
   int64_t mode_since_ns = 0;
   size_t sweep_next_index = 0;  // SweepProgress
   size_t sweep_waypoints = 0;
+  double sweep_progress = 0.0;  // next_index / waypoints, [0, 1] (MissionStatus.sweep_progress)
   int objects_known = 0;        // remembered, not delivered, not blacklisted
   int objects_delivered = 0;
   int objects_blacklisted = 0;
