@@ -220,3 +220,20 @@ TEST(Container, TopicsAndTypesCarryRos2Names) {
 
 }  // namespace
 }  // namespace magpie::runtime
+
+namespace magpie::runtime {
+namespace {
+TEST(ContainerConfig, FileParametersResolveRelativeToTheirYaml) {
+  testing::TempDir dir;
+  const std::string path = dir.Write(
+      "c.yaml", "agent_id: m\nqos_profiles: q.xml\ncomponents:\n  t:\n    plugin: p\n"
+                "    parameters: {colors_file: config/colors.yaml, abs_file: /etc/x, name: a/b}\n");
+  ContainerConfig c;
+  std::string error;
+  ASSERT_TRUE(LoadContainerConfig(path, &c, &error)) << error;
+  EXPECT_EQ(c.components[0].parameters.at("colors_file").scalar, dir.path() + "/config/colors.yaml");
+  EXPECT_EQ(c.components[0].parameters.at("abs_file").scalar, "/etc/x");
+  EXPECT_EQ(c.components[0].parameters.at("name").scalar, "a/b");
+}
+}  // namespace
+}  // namespace magpie::runtime

@@ -184,7 +184,11 @@ void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::st
           if (f.second.IsNull()) continue;
           for (const auto& p : f.second) {
             const std::string pk = p.first.Scalar();
-            c->parameters[pk] = ToGiven(path, p.second, key + ".parameters." + pk);
+            GivenValue g = ToGiven(path, p.second, key + ".parameters." + pk);
+            // Convention: parameters named *_file are paths relative to the YAML that sets them.
+            const bool is_file = pk.size() > 5 && pk.compare(pk.size() - 5, 5, "_file") == 0;
+            if (is_file && !g.is_sequence && !g.scalar.empty()) g.scalar = resolve(g.scalar);
+            c->parameters[pk] = std::move(g);
           }
         } else {
           throw ConfigError(Where(path, f.first, key + "." + fk) +
