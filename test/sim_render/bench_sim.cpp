@@ -4,6 +4,7 @@
 //   magpie_bench_sim [--benchmark_filter=...]
 //
 // After the runs it prints the naive / fast ratio per resolution.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -73,7 +74,16 @@ void BM_RenderFast(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_RenderFast)->Args({1024, 768})->Args({2048, 1536})->Unit(benchmark::kMillisecond);
+// The machine is shared: besides mean and median, report the minimum over repetitions (the
+// cost on an otherwise idle core).
+double MinOf(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
+
+BENCHMARK(BM_RenderFast)
+    ->Args({1024, 768})
+    ->Args({2048, 1536})
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(7)
+    ->ComputeStatistics("min", MinOf);
 
 // The baseline: a pre-made ground texture image warped by the ground homography, then the discs
 // drawn with cv::circle (anti-aliased), ignoring distortion, vignetting and noise.
@@ -129,7 +139,9 @@ BENCHMARK(BM_NaiveWarp)
     ->Args({1024, 768, cv::INTER_NEAREST})
     ->Args({2048, 1536, cv::INTER_LINEAR})
     ->Args({2048, 1536, cv::INTER_NEAREST})
-    ->Unit(benchmark::kMillisecond);
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(7)
+    ->ComputeStatistics("min", MinOf);
 
 void BM_RendererConstruction(benchmark::State& state) {
   // A new camera model each time would hit the ray map cache; vary nothing and measure the
@@ -148,8 +160,9 @@ class RatioReporter : public benchmark::ConsoleReporter {
 public:
   void ReportRuns(const std::vector<Run>& runs) override {
     for (const Run& run : runs) {
-      if (run.run_type == Run::RT_Iteration) {
-        times_ms[run.benchmark_name()] = run.GetAdjustedRealTime();
+      // CPU time (one thread): the machine is shared, wall time includes waiting for a core.
+      if (run.run_type == Run::RT_Aggregate && run.aggregate_name == "min") {
+        times_ms[run.run_name.function_name + "/" + run.run_name.args] = run.GetAdjustedCPUTime();
       }
     }
     ConsoleReporter::ReportRuns(runs);
@@ -160,6 +173,7 @@ public:
 }  // namespace
 
 int main(int argc, char** argv) {
+  cv::setNumThreads(1);  // the baseline on one core, like the renderer
   benchmark::Initialize(&argc, argv);
   RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
@@ -170,7 +184,7 @@ int main(int argc, char** argv) {
       const std::string naive = std::string("BM_NaiveWarp/") + s[0] + "/" + s[1] + "/" +
                                 std::to_string(interp);
       if (reporter.times_ms.count(fast) && reporter.times_ms.count(naive)) {
-        std::printf("%sx%s: fast %.3f ms, naive warpPerspective (%s) %.3f ms, ratio %.1fx\n",
+        std::printf("%sx%s (min CPU time over 7 repetitions): fast %.3f ms, naive warpPerspective (%s) %.3f ms, ratio %.1fx\n",
                     s[0], s[1], reporter.times_ms[fast], interp == cv::INTER_LINEAR ? "linear" : "nearest",
                     reporter.times_ms[naive], reporter.times_ms[naive] / reporter.times_ms[fast]);
       }

@@ -1,6 +1,7 @@
 #include "magpie/sim/renderer.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -297,6 +298,7 @@ TEST(Renderer, GroundInterpolationErrorIsBelowPointFifteenPixel) {
     }
   }
   EXPECT_LT(worst_px, 0.15);
+  std::printf("worst ground interpolation error %.4f px\n", worst_px);
 }
 
 TEST(Renderer, VignettingAndExposureFollowTheModel) {

@@ -515,14 +515,20 @@ struct Renderer::Impl {
   std::vector<Eigen::Vector2d> node_world;
   std::vector<Eigen::Vector2d> node_tex;  // node_world / ground_texel_m
   std::vector<double> inv_span_u;         // 1 / (node_u[k + 1] - node_u[k])
-  // Ground walk state of one cell along the current row (see Render()).
-  struct CellWalk {
-    int64_t x, y, dx, dy, sx, sy, dsx, dsy;
+  // Ground walk of one block (two node cells, or one at the right border) along the current
+  // row: texel coordinate x(q) = x0 + q D0 + q (q - 1) E / 2 at pixel q of the block (a
+  // quadratic through the block's three node columns), each parameter linear in the row.
+  // Values are texel coordinates of the block's mip level times 2^38 (10.22 fixed point with
+  // 16 more bits for the per-row accumulation); r_* are the per-row increments.
+  struct BlockWalk {
+    int64_t x, y, dx, dy, ex, ey;
+    int64_t r_x, r_y, r_dx, r_dy, r_ex, r_ey;
     uint32_t base;
     int log2n;
     int mode;  // 0 walk, 1 exact per pixel, 2 mean colour
+    int k0, k1;  // first node column, last node column (k0 + 1 or k0 + 2)
   };
-  std::vector<CellWalk> walk;
+  std::vector<BlockWalk> walk;
   // Fully covered gripper pixels as row spans of precomputed 8-bit reflectance (drawn with the
   // ground, before shading) and a mask of them (objects are hidden behind the gripper).
   struct GripperSpan {
@@ -790,44 +796,69 @@ void ShadeRow(const uint8_t* src, const uint16_t* b, int a, const int16_t* noise
   }
 }
 
-// Texture offsets of one block of `count` pixels: base + ((y >> 16) & m) * n + ((x >> 16) & m)
-// for the 16.16 fixed-point walk x = x0 + q dx, y = y0 + q dy (modulo 2^32: only the bits that
-// survive the mask matter, so coordinates wrap for free). Writes up to 3 entries past count.
-inline void BlockOffsets(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, int log2n,
-                         uint32_t base, int count, uint32_t* out) {
+// Texture offsets of one block of `count` pixels: base + ((y >> 22) & m) * n + ((x >> 22) & m)
+// for the 10.22 fixed-point quadratic walk x(q) = x0 + q d + q (q - 1) e / 2 (modulo 2^32: only
+// the bits that survive the mask matter, so coordinates wrap for free; n <= 1024 divides 2^10).
+// Writes up to 3 entries past count.
+inline void BlockOffsets(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint32_t ex,
+                         uint32_t ey, int log2n, uint32_t base, int count, uint32_t* out) {
   const uint32_t m = (1u << log2n) - 1u;
 #if defined(__SSE2__)
-  // Lanes x0 + (0, 1, 2, 3) dx built with vector ops: (0, d, 0, d) + (0, 0, 2d, 2d).
-  const __m128i odd = _mm_setr_epi32(0, -1, 0, -1);
-  const __m128i vdx = _mm_set1_epi32(static_cast<int>(dx));
-  const __m128i vdy = _mm_set1_epi32(static_cast<int>(dy));
-  const __m128i dx2 = _mm_add_epi32(vdx, vdx);
-  const __m128i dy2 = _mm_add_epi32(vdy, vdy);
-  __m128i vx = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(x0)),
-                             _mm_add_epi32(_mm_and_si128(vdx, odd), _mm_slli_si128(dx2, 8)));
-  __m128i vy = _mm_add_epi32(_mm_set1_epi32(static_cast<int>(y0)),
-                             _mm_add_epi32(_mm_and_si128(vdy, odd), _mm_slli_si128(dy2, 8)));
-  const __m128i sx = _mm_add_epi32(dx2, dx2);
-  const __m128i sy = _mm_add_epi32(dy2, dy2);
+  // Lane i starts at pixel i: x(i) = x0 + i d + i (i - 1) e / 2, and advances by 4 pixels with
+  // s(i) = x(i + 4) - x(i) = 4 d + (4 i + 6) e, which itself grows by 16 e.
+  __m128i vx = _mm_setr_epi32(static_cast<int>(x0), static_cast<int>(x0 + dx),
+                              static_cast<int>(x0 + 2 * dx + ex),
+                              static_cast<int>(x0 + 3 * dx + 3 * ex));
+  __m128i vy = _mm_setr_epi32(static_cast<int>(y0), static_cast<int>(y0 + dy),
+                              static_cast<int>(y0 + 2 * dy + ey),
+                              static_cast<int>(y0 + 3 * dy + 3 * ey));
+  __m128i sx = _mm_setr_epi32(static_cast<int>(4 * dx + 6 * ex), static_cast<int>(4 * dx + 10 * ex),
+                              static_cast<int>(4 * dx + 14 * ex), static_cast<int>(4 * dx + 18 * ex));
+  __m128i sy = _mm_setr_epi32(static_cast<int>(4 * dy + 6 * ey), static_cast<int>(4 * dy + 10 * ey),
+                              static_cast<int>(4 * dy + 14 * ey), static_cast<int>(4 * dy + 18 * ey));
+  const __m128i gx = _mm_set1_epi32(static_cast<int>(16 * ex));
+  const __m128i gy = _mm_set1_epi32(static_cast<int>(16 * ey));
   const __m128i mx = _mm_set1_epi32(static_cast<int>(m));
   const __m128i my = _mm_set1_epi32(static_cast<int>(m << log2n));
   const __m128i vb = _mm_set1_epi32(static_cast<int>(base));
-  const __m128i shift_y = _mm_cvtsi32_si128(16 - log2n);
+  const __m128i shift_y = _mm_cvtsi32_si128(22 - log2n);
   for (int q = 0; q < count; q += 4) {
-    const __m128i ix = _mm_and_si128(_mm_srli_epi32(vx, 16), mx);
+    const __m128i ix = _mm_and_si128(_mm_srli_epi32(vx, 22), mx);
     const __m128i iy = _mm_and_si128(_mm_srl_epi32(vy, shift_y), my);
     _mm_storeu_si128(reinterpret_cast<__m128i*>(out + q),
                      _mm_add_epi32(vb, _mm_or_si128(ix, iy)));
     vx = _mm_add_epi32(vx, sx);
     vy = _mm_add_epi32(vy, sy);
+    sx = _mm_add_epi32(sx, gx);
+    sy = _mm_add_epi32(sy, gy);
   }
 #else
   for (int q = 0; q < count; ++q) {
-    out[q] = base + ((((y0 >> 16) & m) << log2n) | ((x0 >> 16) & m));
+    out[q] = base + ((((y0 >> 22) & m) << log2n) | ((x0 >> 22) & m));
     x0 += dx;
     y0 += dy;
+    dx += ex;
+    dy += ey;
   }
 #endif
+}
+
+// Mip level of a node cell: the texel closest to the pixel footprint (metres per pixel along the
+// cell's edges from its top-left node n00 to n01 (right) and n10 (below)).
+inline int CellLevel(const Eigen::Vector2d& n00, const Eigen::Vector2d& n01,
+                     const Eigen::Vector2d& n10, double span_u, double span_v, double texel0) {
+  const double fp = std::max((n01 - n00).norm() / span_u, (n10 - n00).norm() / span_v);
+  const double level = std::floor(std::log2(std::max(fp / texel0, 1e-9)) + 0.5);
+  return static_cast<int>(std::clamp(level, 0.0, 8.0));
+}
+
+// Quadratic through (0, p0), (s1, p1), (s1 + s2, p2) as p(q) = p0 + q d + q (q - 1) e / 2.
+inline void QuadraticWalk(double p0, double p1, double p2, double s1, double s2, double* d,
+                          double* e) {
+  const double a = (p1 - p0) / s1;
+  const double c = ((p2 - p1) / s2 - a) / (s1 + s2);  // p = p0 + a q + c q (q - s1)
+  *e = 2.0 * c;
+  *d = a + c * (1.0 - s1);
 }
 
 }  // namespace
@@ -840,23 +871,53 @@ bool Renderer::GroundPointAtPixel(const Eigen::Isometry3d& T_WC, double u, doubl
     const Eigen::Vector3d r = camera_.Unproject(Eigen::Vector2d(u, v));
     return IntersectGround(R_WC, p_WC, r.x(), r.y(), p_W);
   }
+  // The ground pass's model: node rows j, j + 1 interpolated linearly in v; along u, blocks of
+  // two cells of equal mip level (paired greedily from the left) follow the quadratic through
+  // their three node columns, a lone cell the line through its two.
   const Impl& im = *impl_;
   const int nu = static_cast<int>(im.node_u.size());
   const int nv = static_cast<int>(im.node_v.size());
-  const int k = std::clamp(static_cast<int>(u) / kBlockPx, 0, nu - 2);
   const int j = std::clamp(static_cast<int>(v) / kBlockPx, 0, nv - 2);
-  Eigen::Vector2d n[4];
-  const int idx[4] = {j * nu + k, j * nu + k + 1, (j + 1) * nu + k, (j + 1) * nu + k + 1};
-  for (int i = 0; i < 4; ++i) {
-    if (!IntersectGround(R_WC, p_WC, im.node_ray[idx[i]].x(), im.node_ray[idx[i]].y(), &n[i])) {
+  std::vector<Eigen::Vector2d> top(nu);
+  std::vector<Eigen::Vector2d> bot(nu);
+  for (int k = 0; k < nu; ++k) {
+    const Eigen::Vector2d& rt = im.node_ray[j * nu + k];
+    const Eigen::Vector2d& rb = im.node_ray[(j + 1) * nu + k];
+    if (!IntersectGround(R_WC, p_WC, rt.x(), rt.y(), &top[k]) ||
+        !IntersectGround(R_WC, p_WC, rb.x(), rb.y(), &bot[k])) {
       return false;
     }
   }
-  const double fu = (u - im.node_u[k]) / (im.node_u[k + 1] - im.node_u[k]);
-  const double fv = (v - im.node_v[j]) / (im.node_v[j + 1] - im.node_v[j]);
-  const Eigen::Vector2d left = n[0] + fv * (n[2] - n[0]);
-  const Eigen::Vector2d right = n[1] + fv * (n[3] - n[1]);
-  *p_W = left + fu * (right - left);
+  const double texel0 = options_.ground_texel_m;
+  const double span_v = im.node_v[j + 1] - im.node_v[j];
+  auto level = [&](int k) {
+    return CellLevel(top[k], top[k + 1], bot[k], im.node_u[k + 1] - im.node_u[k], span_v, texel0);
+  };
+  int k0 = 0;
+  int k1 = 1;
+  for (int k = 0; k + 1 < nu;) {
+    const bool pair = k + 2 < nu && level(k + 1) == level(k);
+    k0 = k;
+    k1 = pair ? k + 2 : k + 1;
+    if (u < im.node_u[k1] || k1 + 1 == nu) break;
+    k = k1;
+  }
+  const double fv = (v - im.node_v[j]) / span_v;
+  Eigen::Vector2d p[3];
+  for (int i = 0; i <= k1 - k0; ++i) p[i] = top[k0 + i] + fv * (bot[k0 + i] - top[k0 + i]);
+  const double q = u - im.node_u[k0];
+  const double s1 = im.node_u[k0 + 1] - im.node_u[k0];
+  if (k1 == k0 + 1) {
+    *p_W = p[0] + q / s1 * (p[1] - p[0]);
+  } else {
+    const double s2 = im.node_u[k1] - im.node_u[k0 + 1];
+    for (int axis = 0; axis < 2; ++axis) {
+      double d;
+      double e;
+      QuadraticWalk(p[0][axis], p[1][axis], p[2][axis], s1, s2, &d, &e);
+      (*p_W)[axis] = p[0][axis] + q * d + 0.5 * q * (q - 1.0) * e;
+    }
+  }
   return true;
 }
 
@@ -907,12 +968,9 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
         im.cell_level[i] = 255;  // some ray misses: exact per-pixel path
         continue;
       }
-      const double span_u = im.node_u[k + 1] - im.node_u[k];
-      const double span_v = im.node_v[j + 1] - im.node_v[j];
-      const double fp = std::max((im.node_world[i + 1] - im.node_world[i]).norm() / span_u,
-                                 (im.node_world[i + nu] - im.node_world[i]).norm() / span_v);
-      const double level = std::floor(std::log2(std::max(fp / texel0, 1e-9)) + 0.5);
-      im.cell_level[i] = static_cast<uint8_t>(std::clamp(level, 0.0, Impl::kLevels - 1.0));
+      im.cell_level[i] = static_cast<uint8_t>(
+          CellLevel(im.node_world[i], im.node_world[i + 1], im.node_world[i + nu],
+                    im.node_u[k + 1] - im.node_u[k], im.node_v[j + 1] - im.node_v[j], texel0));
     }
   }
 
@@ -921,66 +979,86 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   uint32_t* row_idx = im.row_idx.data();
   const uint8_t* tex_all = im.tex_all.data();
   const uint32_t* palette = im.tex.palette.data();
-  std::vector<Impl::CellWalk>& walk = im.walk;
-  walk.resize(nu - 1);
+  std::vector<Impl::BlockWalk>& walk = im.walk;
   for (int j = 0; j + 1 < nv; ++j) {
     const int v_begin = im.node_v[j];
     const int v_end = (j + 2 == nv) ? im.node_v[j + 1] + 1 : im.node_v[j + 1];
     const double inv_span_v = 1.0 / (im.node_v[j + 1] - im.node_v[j]);
     const Eigen::Vector2d* top = im.node_tex.data() + j * nu;
     const Eigen::Vector2d* bot = top + nu;
-    // Per cell of this cell row: the 16.16 fixed-point walk of its first row and the per-row
-    // increments, kept with 16 more fractional bits (x 2^32 per texel) so that adding them row
-    // by row is exact enough; the world scale of mip level L is 2^-L texels per level-0 texel.
-    for (int k = 0; k + 1 < nu; ++k) {
-      Impl::CellWalk& c = walk[k];
+    // Blocks of this cell row: pairs of cells with the same mip level walk a quadratic through
+    // their three node columns; a lone cell walks a line.
+    walk.clear();
+    for (int k = 0; k + 1 < nu;) {
+      Impl::BlockWalk c{};
       const int level = im.cell_level[j * nu + k];
+      const bool pair = k + 2 < nu && im.cell_level[j * nu + k + 1] == level;
+      c.k0 = k;
+      c.k1 = pair ? k + 2 : k + 1;
+      k = c.k1;
       c.mode = level == 255 ? 1 : 0;
-      if (c.mode != 0) continue;
-      const double scale = 4294967296.0 * level_scale[level];
-      const double su = scale * im.inv_span_u[k];
-      const double x0 = top[k].x() * scale;
-      const double y0 = top[k].y() * scale;
-      const double dx0 = (bot[k].x() - top[k].x()) * scale * inv_span_v;
-      const double dy0 = (bot[k].y() - top[k].y()) * scale * inv_span_v;
-      const double sx_top = (top[k + 1].x() - top[k].x()) * su;
-      const double sy_top = (top[k + 1].y() - top[k].y()) * su;
-      const double sx_bot = (bot[k + 1].x() - bot[k].x()) * su;
-      const double sy_bot = (bot[k + 1].y() - bot[k].y()) * su;
-      // Far blocks (steps beyond the 16.16 range, coordinates beyond int64): the mean colour.
-      constexpr double kMaxStep = 1.0e9 * 65536.0;
-      constexpr double kMaxCoord = 4.0e18;
-      if (!(std::abs(sx_top) < kMaxStep && std::abs(sy_top) < kMaxStep &&
-            std::abs(sx_bot) < kMaxStep && std::abs(sy_bot) < kMaxStep &&
-            std::abs(x0) < kMaxCoord && std::abs(y0) < kMaxCoord &&
-            std::abs(bot[k].x() * scale) < kMaxCoord && std::abs(bot[k].y() * scale) < kMaxCoord)) {
-        c.mode = 2;
+      if (c.mode != 0) {
+        walk.push_back(c);
         continue;
       }
-      c.x = static_cast<int64_t>(x0);
-      c.y = static_cast<int64_t>(y0);
-      c.dx = static_cast<int64_t>(dx0);
-      c.dy = static_cast<int64_t>(dy0);
-      c.sx = static_cast<int64_t>(sx_top);
-      c.sy = static_cast<int64_t>(sy_top);
-      c.dsx = static_cast<int64_t>((sx_bot - sx_top) * inv_span_v);
-      c.dsy = static_cast<int64_t>((sy_bot - sy_top) * inv_span_v);
+      const double scale = level_scale[level];
+      const int n_l = RenderOptions::kTextureSize >> level;
+      const double s1 = im.node_u[c.k0 + 1] - im.node_u[c.k0];
+      const double s2 = pair ? im.node_u[c.k1] - im.node_u[c.k0 + 1] : 1.0;
+      double p[2][6];  // [top, bottom] x (x0, y0, dx, dy, ex, ey), texel units of the level
+      bool ok = true;
+      for (int r = 0; r < 2; ++r) {
+        const Eigen::Vector2d* row = r == 0 ? top : bot;
+        for (int axis = 0; axis < 2; ++axis) {
+          const double p0 = row[c.k0][axis] * scale;
+          const double p1 = row[c.k0 + 1][axis] * scale;
+          const double p2 = pair ? row[c.k1][axis] * scale : 2.0 * p1 - p0;
+          p[r][axis] = p0;
+          QuadraticWalk(p0, p1, p2, s1, pair ? s2 : s1, &p[r][2 + axis], &p[r][4 + axis]);
+          if (!pair) p[r][4 + axis] = 0.0;
+          // 10.22 steps must stay well inside int32: at most ~256 texels per pixel.
+          ok = ok && std::abs(p[r][2 + axis]) < 256.0 && std::abs(p[r][4 + axis]) < 16.0 &&
+               std::abs(p0) < 1e12;
+        }
+      }
+      if (!ok) {
+        c.mode = 2;
+        walk.push_back(c);
+        continue;
+      }
+      // Wrap the start coordinates into the tile (the same shift for top and bottom keeps the
+      // per-row increments exact), then to 2^38 fixed point.
+      for (int axis = 0; axis < 2; ++axis) {
+        const double shift = std::floor(p[0][axis] / n_l) * n_l;
+        p[0][axis] -= shift;
+        p[1][axis] -= shift;
+      }
+      constexpr double kFix = 274877906944.0;  // 2^38
+      int64_t* dst[6] = {&c.x, &c.y, &c.dx, &c.dy, &c.ex, &c.ey};
+      int64_t* inc[6] = {&c.r_x, &c.r_y, &c.r_dx, &c.r_dy, &c.r_ex, &c.r_ey};
+      for (int i = 0; i < 6; ++i) {
+        *dst[i] = static_cast<int64_t>(p[0][i] * kFix);
+        *inc[i] = static_cast<int64_t>((p[1][i] - p[0][i]) * inv_span_v * kFix);
+      }
       c.log2n = 10 - level;
       c.base = static_cast<uint32_t>(im.level_offset[level]);
+      walk.push_back(c);
     }
     for (int v = v_begin; v < v_end; ++v) {
-      for (int k = 0; k + 1 < nu; ++k) {
-        const int u_begin = im.node_u[k];
-        const int u_end = (k + 2 == nu) ? im.node_u[k + 1] + 1 : im.node_u[k + 1];
-        Impl::CellWalk& c = walk[k];
+      for (Impl::BlockWalk& c : walk) {
+        const int u_begin = im.node_u[c.k0];
+        const int u_end = (c.k1 + 1 == nu) ? im.node_u[c.k1] + 1 : im.node_u[c.k1];
         if (c.mode == 0) {
           BlockOffsets(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
-                       static_cast<uint32_t>(c.sx >> 16), static_cast<uint32_t>(c.sy >> 16),
+                       static_cast<uint32_t>(c.dx >> 16), static_cast<uint32_t>(c.dy >> 16),
+                       static_cast<uint32_t>(c.ex >> 16), static_cast<uint32_t>(c.ey >> 16),
                        c.log2n, c.base, u_end - u_begin, row_idx + u_begin);
-          c.x += c.dx;
-          c.y += c.dy;
-          c.sx += c.dsx;
-          c.sy += c.dsy;
+          c.x += c.r_x;
+          c.y += c.r_y;
+          c.dx += c.r_dx;
+          c.dy += c.r_dy;
+          c.ex += c.r_ex;
+          c.ey += c.r_ey;
         } else if (c.mode == 2) {
           for (int u = u_begin; u < u_end; ++u) row_idx[u] = static_cast<uint32_t>(im.mean_pos);
         } else {
@@ -988,10 +1066,10 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
           const int n_l = RenderOptions::kTextureSize >> (Impl::kLevels - 1);
           const double inv_s = 1.0 / (texel0 * (1 << (Impl::kLevels - 1)));
           for (int u = u_begin; u < u_end; ++u) {
-            const size_t p = 2ull * (static_cast<size_t>(v) * w + u);
+            const size_t px = 2ull * (static_cast<size_t>(v) * w + u);
             Eigen::Vector2d g;
             uint32_t off = static_cast<uint32_t>(im.sky_pos);
-            if (IntersectGround(R_WC, p_WC, rays[p], rays[p + 1], &g)) {
+            if (IntersectGround(R_WC, p_WC, rays[px], rays[px + 1], &g)) {
               const auto tx = static_cast<int64_t>(std::floor(g.x() * inv_s));
               const auto ty = static_cast<int64_t>(std::floor(g.y() * inv_s));
               off = static_cast<uint32_t>(im.level_offset[Impl::kLevels - 1] +
