@@ -1,4 +1,4 @@
-# Position control: NMPC + disturbance observer + reactive avoidance (pure library, Eigen only).
+# Position control: NMPC + disturbance observer + reactive avoidance (pure library: Eigen, yaml-cpp for the options file; no DDS).
 magpie_add_library(magpie_position_control
   SOURCES
     src/model.cpp
@@ -6,7 +6,9 @@ magpie_add_library(magpie_position_control
     src/disturbance_observer.cpp
     src/agent_filter.cpp
     src/position_controller.cpp
-  PUBLIC_LIBS Eigen3::Eigen)
+    src/options_yaml.cpp
+  PUBLIC_LIBS Eigen3::Eigen
+  PRIVATE_LIBS yaml-cpp)
 
 # Evaluation tool (closed loops on the simulator's vehicle model when available).
 add_subdirectory(tools)

@@ -5,6 +5,7 @@ magpie_add_gtest(magpie_test_position_control
     agent_filter_test.cpp
     position_controller_test.cpp
     closed_loop_test.cpp
+    options_yaml_test.cpp
   LIBS magpie_position_control_closed_loop
   TIMEOUT 60)
 

@@ -2,9 +2,19 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <limits>
 
 namespace magpie::control {
+namespace {
+
+double ThreadCpuUs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
+}
+
+}  // namespace
 
 sim::MulticopterParams DefaultVehicleParams() { return sim::MulticopterParams(); }
 
@@ -76,7 +86,8 @@ void ClosedLoop::Run(double duration_s, const std::function<void(double)>& on_ti
       }
       for (auto& a : agents_) a->controller->SetAgentStates(states);
     }
-    for (auto& a : agents_) {
+    for (size_t ai = 0; ai < agents_.size(); ++ai) {
+      LoopAgent* a = agents_[ai].get();
       const sim::MulticopterState& s = a->vehicle->state();
       Odometry odom;
       odom.stamp_ns = stamp_ns_;
@@ -93,12 +104,14 @@ void ClosedLoop::Run(double duration_s, const std::function<void(double)>& on_ti
       }
       a->controller->SetOdometry(odom);
       a->controller->SetReference(a->reference);
+      const double c0 = ThreadCpuUs();
       const auto t0 = std::chrono::steady_clock::now();
       a->last = a->controller->Compute(stamp_ns_);
-      if (record_times_) {
-        compute_times_us_.push_back(
+      if (static_cast<int>(ai) == record_index_) {
+        compute_wall_us_.push_back(
             std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
                 .count());
+        compute_cpu_us_.push_back(ThreadCpuUs() - c0);
       }
       const AttitudeThrustCommand& c = a->last.command;
       a->max_abs_roll_cmd_rad = std::max(a->max_abs_roll_cmd_rad, std::abs(c.roll_rad));

@@ -59,9 +59,11 @@ class ClosedLoop {
   int64_t stamp_ns() const { return stamp_ns_; }
   // Smallest distance between any two agents now.
   double MinSeparation() const;
-  // Wall-clock durations of every Compute() call so far [us] (for the eval tool only).
-  std::vector<double>& compute_times_us() { return compute_times_us_; }
-  void set_record_compute_times(bool on) { record_times_ = on; }
+  // Durations of the Compute() calls of agent `index` so far [us], wall clock and this
+  // thread's CPU time (for the eval tool only; -1 records nothing).
+  const std::vector<double>& compute_wall_us() const { return compute_wall_us_; }
+  const std::vector<double>& compute_cpu_us() const { return compute_cpu_us_; }
+  void set_record_compute_times(int index) { record_index_ = index; }
 
  private:
   ClosedLoopOptions options_;
@@ -69,8 +71,8 @@ class ClosedLoop {
   int64_t stamp_ns_ = 0;
   int64_t ticks_ = 0;
   std::mt19937_64 rng_;
-  std::vector<double> compute_times_us_;
-  bool record_times_ = false;
+  std::vector<double> compute_wall_us_, compute_cpu_us_;
+  int record_index_ = -1;
 };
 
 }  // namespace magpie::control

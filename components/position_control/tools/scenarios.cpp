@@ -44,9 +44,12 @@ StepResult RunStep(const PositionControllerOptions& options, double step_m) {
 }
 
 OffsetResult RunOffset(const PositionControllerOptions& options, double payload_fraction,
-                       const Eigen::Vector3d& wind_W_mps, double duration_s) {
+                       const Eigen::Vector3d& wind_W_mps, double duration_s,
+                       double position_noise_m, double velocity_noise_mps) {
   ClosedLoopOptions lo;
   lo.wind_W_mps = wind_W_mps;
+  lo.odometry_position_noise_m = position_noise_m;
+  lo.odometry_velocity_noise_mps = velocity_noise_mps;
   ClosedLoop loop(lo);
   const Eigen::Vector3d p0(0.0, 0.0, 2.0);
   LoopAgent& a = loop.AddAgent(1, 0, p0, options);

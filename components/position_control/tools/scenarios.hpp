@@ -29,9 +29,11 @@ struct OffsetResult {
   double max_roll_cmd_rad = 0.0, max_pitch_cmd_rad = 0.0;
   double min_thrust_cmd_n = 0.0, max_thrust_cmd_n = 0.0;
 };
-// Hover at (0,0,2) for 20 s with payload_fraction * mass extra and wind_W_mps.
+// Hover at (0,0,2) for 20 s with payload_fraction * mass extra and wind_W_mps; optional white
+// odometry noise (seeded).
 OffsetResult RunOffset(const PositionControllerOptions& options, double payload_fraction,
-                       const Eigen::Vector3d& wind_W_mps, double duration_s = 20.0);
+                       const Eigen::Vector3d& wind_W_mps, double duration_s = 20.0,
+                       double position_noise_m = 0.0, double velocity_noise_mps = 0.0);
 
 struct SameGoalResult {
   double min_separation_m = 0.0;

@@ -1,0 +1,140 @@
+#include "magpie/position_control/position_control_component.hpp"
+
+#include <vector>
+
+#include "magpie/position_control/options_yaml.hpp"
+
+namespace magpie::control {
+namespace {
+using runtime::CallbackReturn;
+
+int64_t StampNs(const builtin_interfaces::msg::Time& t) {
+  return static_cast<int64_t>(t.sec()) * runtime::kNsPerS + t.nanosec();
+}
+template <class V>
+Eigen::Vector3d ToEigen(const V& v) {
+  return {v.x(), v.y(), v.z()};
+}
+}  // namespace
+
+uint32_t AgentNumericId(const std::string& agent_id) {
+  uint32_t h = 2166136261u;
+  for (unsigned char c : agent_id) {
+    h ^= c;
+    h *= 16777619u;
+  }
+  return h;
+}
+
+CallbackReturn PositionControlComponent::OnConfigure() {
+  const std::string options_file = DeclareParameter<std::string>(
+      "options_file", "", {"controller YAML (bringup/config/position_control.yaml format); empty: defaults", "", {}, {}, {}});
+  const int64_t priority = DeclareParameter<int64_t>(
+      "priority", 0, {"right of way: larger wins, ties go to the smaller agent id", "", -1e6, 1e6, {}});
+  const double rate_hz = DeclareParameter<double>(
+      "rate_hz", 100.0, {"control rate", "Hz", 10.0, 1000.0, {}});
+  const double min_distance_m = DeclareParameter<double>(
+      "min_distance_m", -1.0, {"separation kept to every agent; -1: the options file's", "m", -1.0, 20.0, {}});
+  const bool enable_avoidance = DeclareParameter<bool>(
+      "enable_avoidance", true, {"false only for negative-control experiments", "", {}, {}, {}});
+  PositionControllerOptions o;
+  if (!options_file.empty()) {
+    if (const std::string e = LoadPositionControllerYaml(options_file, &o); !e.empty()) {
+      throw runtime::ParameterError(e);
+    }
+  }
+  o.own_id = AgentNumericId(agent_id());
+  o.own_priority = static_cast<int32_t>(priority);
+  if (min_distance_m > 0) o.min_distance_m = min_distance_m;
+  o.enable_avoidance = enable_avoidance;
+  if (const std::string e = o.Validate(); !e.empty()) throw runtime::ParameterError(e);
+  controller_ = std::make_unique<PositionController>(o);
+
+  command_pub_ = CreatePublisher<magpie_msgs::msg::AttitudeThrustCommand>(
+      AgentTopic("attitude_thrust_command"), "command");
+  odometry_sub_ = CreateSubscription<nav_msgs::msg::Odometry>(
+      AgentTopic("odometry"), "sensor", [this](const nav_msgs::msg::Odometry& m) { OnOdometry(m); });
+  reference_sub_ = CreateSubscription<magpie_msgs::msg::PositionReference>(
+      AgentTopic("position_reference"), "command",
+      [this](const magpie_msgs::msg::PositionReference& m) { OnReference(m); });
+  agents_sub_ = CreateSubscription<magpie_msgs::msg::AgentState>(
+      SwarmTopic("agent_state"), "state",
+      [this](const magpie_msgs::msg::AgentState& m) { OnAgentState(m); });
+  timer_ = CreateTimer(1.0 / rate_hz, [this] { Tick(); });
+  return CallbackReturn::kSuccess;
+}
+
+CallbackReturn PositionControlComponent::OnCleanup() {
+  timer_.reset();
+  odometry_sub_.reset();
+  reference_sub_.reset();
+  agents_sub_.reset();
+  command_pub_.reset();
+  controller_.reset();
+  agents_.clear();
+  return CallbackReturn::kSuccess;
+}
+
+void PositionControlComponent::OnOdometry(const nav_msgs::msg::Odometry& m) {
+  Odometry o;
+  o.stamp_ns = StampNs(m.header().stamp());
+  o.p_WB = ToEigen(m.pose().pose().position());
+  const auto& q = m.pose().pose().orientation();
+  o.q_WB = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z());
+  // nav_msgs twist is in base_link; the controller wants the velocity in W. A non-unit
+  // quaternion is left for the controller to reject (and count).
+  o.v_WB_W = o.q_WB.normalized() * ToEigen(m.twist().twist().linear());
+  controller_->SetOdometry(o);
+}
+
+void PositionControlComponent::OnReference(const magpie_msgs::msg::PositionReference& m) {
+  PositionReference r;
+  r.stamp_ns = StampNs(m.header().stamp());
+  r.p_W = ToEigen(m.position());
+  r.v_W = ToEigen(m.velocity());
+  r.yaw_rad = m.yaw();
+  for (const auto& p : m.trajectory()) {
+    TrajectoryPoint t;
+    t.stamp_ns = r.stamp_ns + runtime::SToNs(p.time_from_start());
+    t.p_W = ToEigen(p.position());
+    t.v_W = ToEigen(p.velocity());
+    r.trajectory.push_back(t);
+  }
+  controller_->SetReference(r);
+}
+
+void PositionControlComponent::OnAgentState(const magpie_msgs::msg::AgentState& m) {
+  if (m.agent_id() == agent_id()) return;
+  AgentObstacle a;
+  a.id = AgentNumericId(m.agent_id());
+  a.stamp_ns = StampNs(m.header().stamp());
+  a.p_W = ToEigen(m.position());
+  a.v_W = ToEigen(m.velocity());
+  a.priority = m.priority();
+  agents_[m.agent_id()] = a;  // the controller's filter drops stale / invalid / jumping ones
+}
+
+void PositionControlComponent::Tick() {
+  std::vector<AgentObstacle> agents;
+  agents.reserve(agents_.size());
+  for (const auto& [id, a] : agents_) agents.push_back(a);
+  controller_->SetAgentStates(agents);
+  const int64_t now = NowNs();
+  const ControlOutput out = controller_->Compute(now);
+  last_status_ = out.status;
+  if (out.status.mode != last_mode_) {
+    log().Info() << "mode " << ToString(last_mode_) << " -> " << ToString(out.status.mode);
+    last_mode_ = out.status.mode;
+  }
+  magpie_msgs::msg::AttitudeThrustCommand c;
+  c.header().stamp().sec(static_cast<int32_t>(now / runtime::kNsPerS));
+  c.header().stamp().nanosec(static_cast<uint32_t>(now % runtime::kNsPerS));
+  c.header().frame_id(agent_id() + "/base_link");
+  c.roll(out.command.roll_rad);
+  c.pitch(out.command.pitch_rad);
+  c.yaw_rate(out.command.yaw_rate_radps);
+  c.thrust(out.command.thrust_n);
+  command_pub_->Publish(c);
+}
+
+}  // namespace magpie::control
