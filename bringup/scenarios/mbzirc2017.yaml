@@ -38,3 +38,6 @@ octomap_resolution_m: 0.2
 environment:
   wind: {mean_mps: [2.0, 0.0, 0.0], gust_std_mps: 0.5, gust_tau_s: 3.0}
 gripper: {paint_failure_probability: 0.2}           # the paint layer defeated the EPM at times
+sensors:
+  gps: {refix_time_s: 5.0}                          # RTK float for 5 s after an outage
+  vio: {drift_altitude_scale_m: 10.0}               # VIO drift doubles at 10 m altitude

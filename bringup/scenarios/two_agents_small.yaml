@@ -1,4 +1,5 @@
-# Two MAVs, a few static and one moving disc, a pole, gusty wind and a GPS float episode.
+# Two MAVs, a few static and one moving disc, a pole, gusty wind and scheduled faults: a GPS
+# float episode, a multipath jump, a VIO outage and a VIO divergence.
 name: two_agents_small
 seed: 3
 time_limit_s: 600
@@ -24,3 +25,4 @@ events:
   - {t_s: 60, agent: mav1, gps_mode: float, duration_s: 30}
   - {t_s: 120, agent: mav2, gps_jump_m: [1.0, 0.0, 0.0], duration_s: 2}
   - {t_s: 150, agent: mav2, vio_outage_s: 3}
+  - {t_s: 200, agent: mav1, vio_divergence_s: 5}

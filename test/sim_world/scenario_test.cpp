@@ -73,7 +73,9 @@ TEST(Scenario, SmallScenariosLoad) {
   const auto b = LoadScenarioFile(kDir + "two_agents_small.yaml");
   ASSERT_TRUE(b.ok()) << b.ErrorText();
   EXPECT_EQ(b.scenario->objects.size(), 5u);
-  EXPECT_EQ(b.scenario->events.size(), 3u);
+  ASSERT_EQ(b.scenario->events.size(), 4u);
+  EXPECT_EQ(b.scenario->events[3].type, ScenarioEvent::Type::kVioDivergence);
+  EXPECT_DOUBLE_EQ(b.scenario->events[3].duration_s, 5.0);
   EXPECT_DOUBLE_EQ(b.scenario->agents[1].sensors.gps.rate_hz, 5.0);  // per-agent override
   EXPECT_DOUBLE_EQ(b.scenario->agents[0].sensors.gps.rate_hz, 10.0);
 }

@@ -169,6 +169,45 @@ TEST(Vio, OutageStopsSamples) {
   EXPECT_EQ(out.size(), 20u);
 }
 
+TEST(Vio, DivergenceMakesThePositionRunAway) {
+  VioOptions opt;
+  int ran_away = 0;
+  for (uint64_t seed = 0; seed < 50; ++seed) {
+    VioModel vio(opt, Hovering(0), seed);
+    vio.SetDivergence(true);
+    std::vector<VioSample> out;
+    for (int64_t t = 0; t <= 10'000'000'000; t += kStepNs) vio.Update(Hovering(t));
+    vio.Pop(20'000'000'000, &out);
+    ASSERT_FALSE(out.empty());
+    // Hovering: a healthy VIO reports ~zero velocity and position near its start.
+    if (out.back().p_OB.norm() > 1.0 && out.back().v_OB_B.norm() > 0.3) ++ran_away;
+    vio.SetDivergence(false);
+    EXPECT_EQ(vio.divergence_velocity_W().norm(), 0.0);
+  }
+  EXPECT_GE(ran_away, 40);  // 0.5 m/s/sqrt(s) for 10 s: ~1.6 m/s velocity error per axis
+}
+
+TEST(Vio, DriftGrowsWithAltitude) {
+  VioOptions opt;
+  opt.drift_altitude_scale_m = 10.0;
+  Stats low, high;
+  for (uint64_t seed = 0; seed < 300; ++seed) {
+    VehicleTruth ground = Hovering(0);
+    ground.p_WB.z() = 0.0;
+    VehicleTruth up = Hovering(0);
+    up.p_WB.z() = 10.0;
+    VioModel a(opt, ground, seed), b(opt, up, seed + 1000);
+    for (int64_t t = 0; t <= 20'000'000'000; t += 50'000'000) {
+      ground.stamp_ns = up.stamp_ns = t;
+      a.Update(ground);
+      b.Update(up);
+    }
+    low.Add(a.p_WO().x() - 10.0);
+    high.Add(b.p_WO().x() - 10.0);
+  }
+  EXPECT_NEAR(high.std() / low.std(), 2.0, 0.3);  // x (1 + 10 m / 10 m)
+}
+
 const common::LocalEnuFrame kEnu({24.4175, 54.4390, 10.0});
 
 TEST(Gps, FixAndFloatNoiseMatchOptions) {
@@ -225,6 +264,34 @@ TEST(Gps, OutageAndMultipathJump) {
     const double expected_jump = s.stamp_ns < 1'500'000'000 ? 1.5 : 0.0;
     EXPECT_NEAR(s.p_W_m.x() - antenna.x(), expected_jump, 1e-9);
   }
+}
+
+TEST(Gps, RefixGoesThroughFloatAfterAnOutage) {
+  GpsOptions opt;
+  opt.refix_time_s = 5.0;
+  GpsModel gps(opt, kEnu, 4);
+  std::vector<GpsSample> out;
+  int64_t t = 0;
+  for (; t < 2'000'000'000; t += kStepNs) gps.Update(Hovering(t));  // fix
+  gps.SetMode(GpsFixMode::kNoFix);
+  for (; t < 4'000'000'000; t += kStepNs) gps.Update(Hovering(t));  // outage
+  gps.SetMode(GpsFixMode::kFix);
+  for (; t < 12'000'000'000; t += kStepNs) gps.Update(Hovering(t));
+  gps.Pop(20'000'000'000, &out);
+  int fix_before = 0, float_after = 0, fix_after = 0;
+  for (const auto& s : out) {
+    const double ts = s.stamp_ns * 1e-9;
+    EXPECT_FALSE(ts >= 2.0 && ts < 4.0) << "sample during the outage at " << ts;
+    if (ts < 2.0) fix_before += s.mode == GpsFixMode::kFix;
+    if (ts >= 4.0 && ts < 9.0 - 1e-9) {
+      EXPECT_EQ(s.mode, GpsFixMode::kFloat) << ts;
+      ++float_after;
+    }
+    if (ts >= 9.0) fix_after += s.mode == GpsFixMode::kFix;
+  }
+  EXPECT_EQ(fix_before, 20);
+  EXPECT_EQ(float_after, 50);
+  EXPECT_EQ(fix_after, 30);
 }
 
 TEST(Battery, SagsUnderLoadAndDischarges) {

@@ -662,7 +662,9 @@ private:
     for (size_t i = 0; i < n.size(); ++i) {
       const std::string path = Index("events", i);
       const YAML::Node e = n[i];
-      if (!r_.Map(e, path, {"t_s", "agent", "gps_mode", "gps_jump_m", "vio_outage_s", "duration_s"},
+      if (!r_.Map(e, path,
+                  {"t_s", "agent", "gps_mode", "gps_jump_m", "vio_outage_s", "vio_divergence_s",
+                   "duration_s"},
                   {"t_s", "agent"})) {
         continue;
       }
@@ -681,13 +683,13 @@ private:
       } else {
         ok = false;
       }
-      const int kinds =
-          (e["gps_mode"] ? 1 : 0) + (e["gps_jump_m"] ? 1 : 0) + (e["vio_outage_s"] ? 1 : 0);
+      const int kinds = (e["gps_mode"] ? 1 : 0) + (e["gps_jump_m"] ? 1 : 0) +
+                        (e["vio_outage_s"] ? 1 : 0) + (e["vio_divergence_s"] ? 1 : 0);
       if (kinds != 1) {
         r_.Error(e, path,
                  "has " + std::to_string(kinds) +
                      " fault keys, expected exactly one of: gps_mode, gps_jump_m, "
-                     "vio_outage_s");
+                     "vio_outage_s, vio_divergence_s");
         continue;
       }
       if (e["duration_s"]) {
@@ -712,6 +714,10 @@ private:
           r_.Error(e, Child(path, "duration_s"), "missing, expected how long the jump lasts [s]");
           ok = false;
         }
+      } else if (e["vio_divergence_s"]) {
+        ev.type = ScenarioEvent::Type::kVioDivergence;
+        ok &= r_.Double(e["vio_divergence_s"], Child(path, "vio_divergence_s"), &ev.duration_s, 0.0,
+                        1e6);
       } else {
         ev.type = ScenarioEvent::Type::kVioOutage;
         ok &= r_.Double(e["vio_outage_s"], Child(path, "vio_outage_s"), &ev.duration_s, 0.0, 1e6);

@@ -141,6 +141,8 @@ std::string VioOptions::Validate() const {
   c.Range("vertical_random_walk", vertical_random_walk, 0.0, 10.0);
   c.Range("yaw_random_walk", yaw_random_walk, 0.0, 1.0);
   c.Range("initial_yaw_offset_rad", initial_yaw_offset_rad, -kPi, kPi);
+  c.Range("drift_altitude_scale_m", drift_altitude_scale_m, 0.0, 1000.0);
+  c.Range("divergence_velocity_random_walk", divergence_velocity_random_walk, 0.0, 100.0);
   return c.str();
 }
 
@@ -157,11 +159,21 @@ void VioModel::Update(const VehicleTruth& truth) {
   // Drift of the odometry frame since the last sample.
   const double dt = std::max(0.0, (truth.stamp_ns - last_drift_ns_) * 1e-9);
   last_drift_ns_ = truth.stamp_ns;
-  const double sdt = std::sqrt(dt);
+  double sdt = std::sqrt(dt);
+  if (options_.drift_altitude_scale_m > 0.0) {
+    sdt *= 1.0 + std::max(0.0, truth.p_WB.z()) / options_.drift_altitude_scale_m;
+  }
   p_WO_ += rng_.Gaussian3(Eigen::Vector3d(options_.position_random_walk * sdt,
                                           options_.position_random_walk * sdt,
                                           options_.vertical_random_walk * sdt));
   yaw_WO_ = std::remainder(yaw_WO_ + rng_.Gaussian(options_.yaw_random_walk * sdt), 2.0 * kPi);
+  // Divergence: the VIO believes it moves with an extra velocity v_div, so O slides by -v_div.
+  const Eigen::Vector3d div_noise =
+      rng_.Gaussian3(options_.divergence_velocity_random_walk * std::sqrt(dt));
+  if (diverging_) {
+    v_div_W_ += div_noise;
+    p_WO_ -= v_div_W_ * dt;
+  }
   // Draw the noise even in outage so the random stream does not depend on outages.
   const Eigen::Vector3d dp = rng_.Gaussian3(options_.position_noise_std_m);
   const Eigen::Vector3d dr = rng_.Gaussian3(options_.attitude_noise_std_rad);
@@ -174,12 +186,17 @@ void VioModel::Update(const VehicleTruth& truth) {
   s.deliver_ns = truth.stamp_ns + SecondsToNs(options_.latency_s);
   s.p_OB = q_WO.conjugate() * (truth.p_WB - p_WO_) + dp;
   s.q_OB = (q_WO.conjugate() * truth.q_WB * Exp(dr)).normalized();
-  s.v_OB_B = truth.q_WB.conjugate() * truth.v_WB_W + dv;
+  s.v_OB_B = truth.q_WB.conjugate() * (truth.v_WB_W + v_div_W_) + dv;
   s.w_B = truth.w_B + dw;
   s.position_std_m = options_.position_noise_std_m;
   s.attitude_std_rad = options_.attitude_noise_std_rad;
   s.velocity_std_mps = options_.velocity_noise_std_mps;
   line_.Push(s);
+}
+
+void VioModel::SetDivergence(bool diverging) {
+  if (diverging_ && !diverging) v_div_W_.setZero();
+  diverging_ = diverging;
 }
 
 // ---------------------------------------------------------------- GPS
@@ -225,6 +242,7 @@ std::string GpsOptions::Validate() const {
   c.Range("error_tau_s", error_tau_s, 0.1, 10000.0);
   c.Range("velocity_noise_std_mps", velocity_noise_std_mps, 0.0, 10.0);
   c.Finite("antenna_offset_B_m", antenna_offset_B_m);
+  c.Range("refix_time_s", refix_time_s, 0.0, 600.0);
   return c.str();
 }
 
@@ -236,8 +254,8 @@ GpsModel::GpsModel(const GpsOptions& options, const common::LocalEnuFrame& enu, 
   correlated_unit_ = rng_.Gaussian3(1.0);
 }
 
-Eigen::Vector3d GpsModel::ModeStd() const {
-  switch (mode_) {
+Eigen::Vector3d GpsModel::ModeStd(GpsFixMode mode) const {
+  switch (mode) {
     case GpsFixMode::kFix:
       return {options_.fix_horizontal_std_m, options_.fix_horizontal_std_m,
               options_.fix_vertical_std_m};
@@ -269,8 +287,16 @@ void GpsModel::Update(const VehicleTruth& truth) {
   const Eigen::Vector3d white_unit = rng_.Gaussian3(1.0);
   const Eigen::Vector3d dv = rng_.Gaussian3(options_.velocity_noise_std_mps);
   const double jitter = rng_.Uniform(0.0, options_.latency_jitter_s);
+  // RTK re-resolution after an outage or a single-point episode.
+  if (mode_ == GpsFixMode::kFix && options_.refix_time_s > 0.0 &&
+      (last_requested_ == GpsFixMode::kNoFix || last_requested_ == GpsFixMode::kSingle)) {
+    float_until_ns_ = truth.stamp_ns + SecondsToNs(options_.refix_time_s);
+  }
+  last_requested_ = mode_;
   if (mode_ == GpsFixMode::kNoFix) return;
-  const Eigen::Vector3d std = ModeStd();
+  const GpsFixMode reported =
+      mode_ == GpsFixMode::kFix && truth.stamp_ns < float_until_ns_ ? GpsFixMode::kFloat : mode_;
+  const Eigen::Vector3d std = ModeStd(reported);
   const double fc = options_.correlated_fraction;
   const Eigen::Vector3d error =
       std.cwiseProduct(std::sqrt(fc) * correlated_unit_ + std::sqrt(1.0 - fc) * white_unit);
@@ -283,7 +309,7 @@ void GpsModel::Update(const VehicleTruth& truth) {
   s.position = enu_.EnuToGeodetic(s.p_W_m);
   s.v_W_mps = truth.v_WB_W + truth.q_WB * truth.w_B.cross(options_.antenna_offset_B_m) + dv;
   s.position_std_enu_m = std;
-  s.mode = mode_;
+  s.mode = reported;
   line_.Push(s);
 }
 

@@ -127,6 +127,10 @@ void World::InjectGpsJump(int agent, const Eigen::Vector3d& offset_W_m, double d
   }
 }
 
+void World::SetVioDivergence(int agent, bool diverging) {
+  if (agent >= 0 && agent < num_agents()) agents_[agent]->vio.SetDivergence(diverging);
+}
+
 void World::SetVioOutage(int agent, bool outage) {
   if (agent >= 0 && agent < num_agents()) agents_[agent]->vio.SetOutage(outage);
 }
@@ -233,6 +237,7 @@ void World::ApplyEvents() {
       const int agent = it->second.first;
       if (it->second.second == 0) agents_[agent]->gps.SetMode(GpsFixMode::kFix);
       if (it->second.second == 1) agents_[agent]->vio.SetOutage(false);
+      if (it->second.second == 2) agents_[agent]->vio.SetDivergence(false);
       it = pending_restores_.erase(it);
     } else {
       ++it;
@@ -253,6 +258,10 @@ void World::ApplyEvents() {
       case ScenarioEvent::Type::kVioOutage:
         agents_[e.agent]->vio.SetOutage(true);
         pending_restores_.push_back({end_ns, {e.agent, 1}});
+        break;
+      case ScenarioEvent::Type::kVioDivergence:
+        agents_[e.agent]->vio.SetDivergence(true);
+        pending_restores_.push_back({end_ns, {e.agent, 2}});
         break;
     }
   }

@@ -63,7 +63,7 @@ struct DropZone {
 
 // Faults scheduled in the scenario (`events:`).
 struct ScenarioEvent {
-  enum class Type { kGpsMode, kGpsJump, kVioOutage };
+  enum class Type { kGpsMode, kGpsJump, kVioOutage, kVioDivergence };
   double t_s = 0.0;
   int agent = 0;  // index into agents
   Type type = Type::kGpsMode;

@@ -202,6 +202,12 @@ struct VioOptions {
   double vertical_random_walk = 0.005;    // vertical drift [m/sqrt(s)], [0, 10]
   double yaw_random_walk = 0.0005;        // yaw drift [rad/sqrt(s)], [0, 1]
   double initial_yaw_offset_rad = 0.0;    // yaw of O relative to the start yaw, [-pi, pi]
+  // Drift densities grow with height above ground h: x (1 + h / drift_altitude_scale_m);
+  // 0 disables (features far away give a VIO less parallax), [0, 1000].
+  double drift_altitude_scale_m = 0.0;
+  // While diverging (SetDivergence / event), the VIO's velocity error random-walks with this
+  // density [m/s/sqrt(s)] and its position error integrates it, [0, 100].
+  double divergence_velocity_random_walk = 0.5;
 
   std::string Validate() const;
   template <class V>
@@ -217,6 +223,8 @@ struct VioOptions {
     v("vertical_random_walk", vertical_random_walk);
     v("yaw_random_walk", yaw_random_walk);
     v("initial_yaw_offset_rad", initial_yaw_offset_rad);
+    v("drift_altitude_scale_m", drift_altitude_scale_m);
+    v("divergence_velocity_random_walk", divergence_velocity_random_walk);
   }
 };
 
@@ -241,6 +249,13 @@ public:
   void Pop(int64_t now_ns, std::vector<VioSample>* out) { line_.Pop(now_ns, out); }
   // While in outage no samples are produced (tracking lost); drift keeps accumulating.
   void SetOutage(bool outage) { outage_ = outage; }
+  // A diverging VIO keeps publishing, with a growing velocity error and position running away
+  // (the failure ETH saw; the estimator has to detect it). Ending divergence clears the velocity
+  // error (the VIO re-initialises); the accumulated position offset stays.
+  void SetDivergence(bool diverging);
+  bool diverging() const { return diverging_; }
+  // Velocity error of a diverging VIO, in W [m/s].
+  const Eigen::Vector3d& divergence_velocity_W() const { return v_div_W_; }
   bool outage() const { return outage_; }
   // Truth of the drifting odometry frame, for evaluation.
   const Eigen::Vector3d& p_WO() const { return p_WO_; }
@@ -255,6 +270,8 @@ private:
   double yaw_WO_;
   int64_t last_drift_ns_;
   bool outage_ = false;
+  bool diverging_ = false;
+  Eigen::Vector3d v_div_W_ = Eigen::Vector3d::Zero();
   DelayLine<VioSample> line_;
 };
 
@@ -282,6 +299,9 @@ struct GpsOptions {
   double error_tau_s = 20.0;             // correlation time [s], [0.1, 10000]
   double velocity_noise_std_mps = 0.03;  // per axis, [0, 10]
   Eigen::Vector3d antenna_offset_B_m{0.0, 0.0, 0.15};  // antenna in B [m]
+  // After an outage or a single-point episode, a receiver told to return to fix reports float
+  // for this long first (RTK ambiguity re-resolution) [s], [0, 600]; 0 = immediately.
+  double refix_time_s = 0.0;
 
   std::string Validate() const;
   template <class V>
@@ -300,6 +320,7 @@ struct GpsOptions {
     v("error_tau_s", error_tau_s);
     v("velocity_noise_std_mps", velocity_noise_std_mps);
     v("antenna_offset_B_m", antenna_offset_B_m);
+    v("refix_time_s", refix_time_s);
   }
 };
 
@@ -319,6 +340,7 @@ public:
   void Update(const VehicleTruth& truth);
   void Pop(int64_t now_ns, std::vector<GpsSample>* out) { line_.Pop(now_ns, out); }
   // kNoFix is an outage: no samples at all (the driver publishes nothing).
+  // Requested mode; the reported one can lag (refix_time_s).
   void SetMode(GpsFixMode mode) { mode_ = mode; }
   GpsFixMode mode() const { return mode_; }
   // Multipath: adds `offset_W_m` to every fix from now for `duration_s` (replaces a running one).
@@ -326,13 +348,15 @@ public:
   const GpsOptions& options() const { return options_; }
 
 private:
-  Eigen::Vector3d ModeStd() const;
+  Eigen::Vector3d ModeStd(GpsFixMode mode) const;
 
   GpsOptions options_;
   common::LocalEnuFrame enu_;
   SampleSchedule schedule_;
   common::Rng rng_;
   GpsFixMode mode_ = GpsFixMode::kFix;
+  GpsFixMode last_requested_ = GpsFixMode::kFix;
+  int64_t float_until_ns_ = -1;
   Eigen::Vector3d correlated_unit_ = Eigen::Vector3d::Zero();  // GM state in units of std
   int64_t last_ns_ = -1;
   Eigen::Vector3d jump_W_m_ = Eigen::Vector3d::Zero();

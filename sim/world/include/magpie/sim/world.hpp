@@ -7,7 +7,7 @@
 //   2. obstacle and vehicle-vehicle contacts are detected (crash; counted once per contact);
 //   3. grippers switch; attachment and release are decided; objects move / ride / fall;
 //   4. time advances; scenario events due by the new time are applied (GPS mode, multipath
-//      jump, VIO outage); every sensor samples if due at the new time.
+//      jump, VIO outage or divergence); every sensor samples if due at the new time.
 // Same scenario + seed + inputs => the same truth trajectory, bit for bit.
 #pragma once
 
@@ -133,6 +133,7 @@ public:
   void SetGpsMode(int agent, GpsFixMode mode);
   void InjectGpsJump(int agent, const Eigen::Vector3d& offset_W_m, double duration_s);
   void SetVioOutage(int agent, bool outage);
+  void SetVioDivergence(int agent, bool diverging);
 
   // Truth (evaluation and plots only; never for agents).
   const MulticopterState& vehicle_state(int agent) const;
