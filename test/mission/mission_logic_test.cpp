@@ -95,6 +95,7 @@ class Sim {
     for (size_t i = 0; i < objects.size(); ++i) {
       const auto& o = objects[i];
       if (!visible || o.delivered || o.attached) continue;
+      if (p.z() + options.servo.p_BG.z() - o.p.z() < hidden_below_m) continue;  // gripper hides it
       if ((o.p.head<2>() - p.head<2>()).norm() > std::max(1.0, p.z() * std::tan(0.45))) continue;
       TrackedObject tr;
       tr.track_id = static_cast<uint32_t>(i + 1);
@@ -168,6 +169,7 @@ class Sim {
   bool paint_blocks_grip = false;
   int forced_contacts = -1;
   int contacts = 0;
+  double hidden_below_m = 0.0;  // the camera loses the object when the gripper is this low
 };
 
 // ---- Idle, commands -----------------------------------------------------------------------------
@@ -380,6 +382,20 @@ TEST(MissionLogic, LostObjectMidDescentAbortsCleanly) {
   // Object still invisible at the sweep altitude: back to exploring.
   ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 20));
   EXPECT_EQ(sim.Last().reason, "giving up the object");
+}
+
+TEST(MissionLogic, GraspContinuesWhenTheGripperHidesTheObject) {
+  Sim sim;
+  sim.hidden_below_m = 0.5;  // below 0.5 m the object is out of the camera's view
+  sim.Reach(Mode::kGrasp);
+  ASSERT_TRUE(sim.RunUntil(Mode::kVerifyGrasp, 20));
+  EXPECT_EQ(sim.logic->status().grasp_failures, 0);
+  // But a loss higher up still aborts.
+  Sim high;
+  high.hidden_below_m = 1.2;  // above blind_height_m = 0.7
+  high.Reach(Mode::kGrasp);
+  ASSERT_TRUE(high.RunUntil(Mode::kRecover, 20));
+  EXPECT_EQ(high.Last().reason, "object lost during descent");
 }
 
 TEST(MissionLogic, GraspTimeout) {
@@ -600,6 +616,18 @@ TEST(MissionLogic, LandTimeout) {
   sim.follow = true;
   sim.Step(Command::kStart);
   EXPECT_EQ(sim.mode(), Mode::kTakeOff);
+}
+
+TEST(MissionLogic, LandsWithTheObjectAndReleasesOnTheGround) {
+  Sim sim;
+  sim.Reach(Mode::kDeliver);
+  sim.battery_v = 19.0;  // critical
+  sim.Step();
+  ASSERT_EQ(sim.mode(), Mode::kLand);
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOn);  // not dropped from the air
+  ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 60));
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOff);
+  EXPECT_EQ(sim.out.gripper.action, GripperAction::kDemagnetize);
 }
 
 TEST(MissionLogic, LandCommandOverridesDelivery) {

@@ -104,6 +104,10 @@ std::string MissionOptions::Validate() const {
     bad("odometry_timeout_s", odometry_timeout_s, "(0, 10] s");
   } else if (!open_lo(track_timeout_s, 0.0, 10.0)) {
     bad("track_timeout_s", track_timeout_s, "(0, 10] s");
+  } else if (!in(blind_height_m, 0.0, 5.0)) {
+    bad("blind_height_m", blind_height_m, "[0, 5] m");
+  } else if (!in(blind_track_timeout_s, 0.0, 20.0)) {
+    bad("blind_track_timeout_s", blind_track_timeout_s, "[0, 20] s");
   } else if (min_hall_contacts < 1 || min_hall_contacts > 4) {
     bad("min_hall_contacts", min_hall_contacts, "[1, 4]");
   } else if (!in(contact_loss_grace_s, 0.0, 5.0)) {
@@ -503,13 +507,18 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
       break;
     case Mode::kLand:
       claim_ = Claim();
-      if (gripper_cmd_.magnet == MagnetCommand::kOn) Pulse(MagnetCommand::kOff);
+      // Holding an object: land with it rather than dropping it from the air; it is released
+      // on the ground.
+      if (gripper_cmd_.magnet == MagnetCommand::kOn && !Delivering(from)) {
+        Pulse(MagnetCommand::kOff);
+      }
       hold_W_ = p;
       z_ramp_ = p.z();
       break;
     case Mode::kIdle:
     case Mode::kLanded:
       claim_ = Claim();
+      if (gripper_cmd_.magnet == MagnetCommand::kOn) Pulse(MagnetCommand::kOff);
       break;
   }
 }
@@ -655,7 +664,15 @@ void MissionLogic::StepGrasp(const MissionInputs& in) {
     return;
   }
   TrackedObject track;
-  if (!memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s, &track)) {
+  // Close above the object the gripper can hide it from the camera: keep going on the last
+  // estimate for a while instead of aborting.
+  const KnownObject* target = memory_.Find(target_id_);
+  const bool blind = target != nullptr &&
+                     GripperNow().z() - target->last.p_WO.z() < options_.blind_height_m;
+  const double timeout_s =
+      blind ? std::max(options_.track_timeout_s, options_.blind_track_timeout_s)
+            : options_.track_timeout_s;
+  if (!memory_.Fresh(target_id_, now_ns_, timeout_s, &track)) {
     FailTarget();
     Enter(Mode::kRecover, "object lost during descent");
     return;

@@ -50,6 +50,11 @@ struct MissionOptions {
   double battery_critical_v = 19.8;     // land below this even when delivering, [0, low] V
   double odometry_timeout_s = 0.5;      // vehicle state older than this: land, (0, 10] s
   double track_timeout_s = 1.0;         // target track older than this: object lost, (0, 10] s
+  double blind_height_m = 0.7;          // in the last part of the descent (gripper less than this
+                                        // above the object) the gripper may hide the object from
+                                        // the camera: [0, 5] m ...
+  double blind_track_timeout_s = 3.0;   // ... there the descent continues on the last estimate
+                                        // for this long, [0, 20] s
   int min_hall_contacts = 2;            // Hall sensors (of 4) needed for contact, [1, 4]
   double contact_loss_grace_s = 0.3;    // contact may drop out this long, [0, 5] s
   double contact_wait_s = 1.5;          // at the bottom of the descent without contact, [0, 20] s

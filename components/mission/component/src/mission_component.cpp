@@ -1,0 +1,300 @@
+#include "magpie/mission/mission_component.hpp"
+
+#include <cmath>
+
+#include "magpie/planning/region_split.hpp"
+#include "magpie/planning/sweep_planner.hpp"
+
+namespace magpie::mission {
+namespace {
+using runtime::CallbackReturn;
+
+int64_t StampNs(const builtin_interfaces::msg::Time& t) {
+  return static_cast<int64_t>(t.sec()) * runtime::kNsPerS + t.nanosec();
+}
+template <class H>
+void SetStamp(H& header, int64_t ns) {
+  header.stamp().sec(static_cast<int32_t>(ns / runtime::kNsPerS));
+  header.stamp().nanosec(static_cast<uint32_t>(ns % runtime::kNsPerS));
+}
+template <class V>
+Eigen::Vector3d ToEigen(const V& v) {
+  return {v.x(), v.y(), v.z()};
+}
+template <class V>
+void SetVector(V& v, const Eigen::Vector3d& e) {
+  v.x(e.x());
+  v.y(e.y());
+  v.z(e.z());
+}
+
+planning::Polygon2 ToPolygon(const std::vector<double>& flat, const std::string& name) {
+  if (flat.size() < 6 || flat.size() % 2 != 0) {
+    throw runtime::ParameterError(name + ": expected x0, y0, x1, y1, ... (at least 3 vertices, metres), got " +
+                                  std::to_string(flat.size()) + " numbers");
+  }
+  planning::Polygon2 p;
+  for (size_t i = 0; i < flat.size(); i += 2) p.emplace_back(flat[i], flat[i + 1]);
+  return p;
+}
+
+}  // namespace
+
+CallbackReturn MissionComponent::OnConfigure() {
+  MissionOptions o;
+  o.agent_id = agent_id();
+  const int64_t agent_index = DeclareParameter<int64_t>(
+      "agent_index", 0, {"this agent's index in the team (which region it sweeps)", "", 0.0, 63.0, {}});
+  const int64_t num_agents = DeclareParameter<int64_t>(
+      "num_agents", 1, {"agents in the team (the arena is split into this many regions)", "", 1.0, 64.0, {}});
+  const auto boundary = DeclareParameter<std::vector<double>>(
+      "arena_boundary_m", {0, 0, 90, 0, 90, 60, 0, 60},
+      {"arena polygon, counter-clockwise, ENU: x0, y0, x1, y1, ...", "m", -1e5, 1e5, {}});
+  const auto region = DeclareParameter<std::vector<double>>(
+      "region_m", {}, {"this agent's own convex region (empty: automatic equal-area split)", "m", -1e5, 1e5, {}});
+  const auto drop = DeclareParameter<std::vector<double>>(
+      "drop_zone_m", {45.0, -4.0, 0.5}, {"drop box centre x, y and top z, ENU", "m", -1e5, 1e5, {}});
+  const double altitude = DeclareParameter<double>(
+      "sweep_altitude_m", 8.0, {"search altitude z of eq. 1 (and take-off / transit)", "m", 1.0, 100.0, {}});
+  planning::SweepOptions so;
+  so.altitude_m = altitude;
+  so.fov_x_rad = DeclareParameter<double>(
+      "camera_fov_x_rad", 1.5708, {"camera field of view along image x", "rad", 0.1, 3.0, {}});
+  so.fov_y_rad = DeclareParameter<double>(
+      "camera_fov_y_rad", 1.287, {"camera field of view along image y", "rad", 0.1, 3.0, {}});
+  so.overlap = DeclareParameter<double>(
+      "overlap", 0.3, {"view overlap delta of eq. 1", "", 0.0, 0.95, {}});
+  const std::string octomap_file = DeclareParameter<std::string>(
+      "octomap_file", "", {"static obstacles (.bt); empty: none", "", {}, {}, {}});
+  const double clearance = DeclareParameter<double>(
+      "obstacle_clearance_m", 1.5, {"distance kept from static obstacles", "m", 0.0, 20.0, {}});
+  o.cruise_speed_mps = DeclareParameter<double>(
+      "cruise_speed_mps", 3.0, {"sweep and transit speed", "m/s", 0.1, 15.0, {}});
+  o.battery_low_v = DeclareParameter<double>(
+      "battery_low_v", o.battery_low_v, {"land below this unless delivering", "V", 0.0, 100.0, {}});
+  o.battery_critical_v = DeclareParameter<double>(
+      "battery_critical_v", o.battery_critical_v, {"land below this even when delivering", "V", 0.0, 100.0, {}});
+  const double tick_rate_hz = DeclareParameter<double>(
+      "tick_rate_hz", 20.0, {"FSM rate", "Hz", 1.0, 200.0, {}});
+  const double agent_state_rate_hz = DeclareParameter<double>(
+      "agent_state_rate_hz", 10.0, {"AgentState broadcast rate (WiFi)", "Hz", 0.5, 100.0, {}});
+  auto_start_ = DeclareParameter<bool>(
+      "auto_start", true, {"take off by itself after start_delay_s (else wait for a command)", "", {}, {}, {}});
+  const double start_delay_s = DeclareParameter<double>(
+      "start_delay_s", 2.0, {"delay before the automatic start", "s", 0.0, 3600.0, {}});
+  priority_ = static_cast<int32_t>(DeclareParameter<int64_t>(
+      "priority", 0, {"right of way announced in AgentState (larger wins)", "", -1e6, 1e6, {}}));
+  o.takeoff_altitude_m = altitude;
+  o.transit_altitude_m = altitude;
+  if (drop.size() != 3) throw runtime::ParameterError("drop_zone_m: expected x, y, top z");
+  o.drop_box_W = {drop[0], drop[1], drop[2]};
+  if (agent_index >= num_agents) {
+    throw runtime::ParameterError("agent_index: expected < num_agents (" + std::to_string(num_agents) + ")");
+  }
+  if (const std::string e = o.Validate(); !e.empty()) throw runtime::ParameterError(e);
+
+  // This agent's region: its own manual region, or its part of the automatic split.
+  const planning::Polygon2 arena = ToPolygon(boundary, "arena_boundary_m");
+  planning::Region own;
+  if (!region.empty()) {
+    own.cells = {ToPolygon(region, "region_m")};
+  } else {
+    planning::RegionSplitResult split = planning::SplitArena(arena, static_cast<int>(num_agents), {});
+    if (!split.ok) throw runtime::ParameterError("arena_boundary_m: " + split.error);
+    own = split.regions[static_cast<size_t>(agent_index)];
+  }
+  if (!octomap_file.empty()) {
+    planning::ObstacleMapOptions mo;
+    mo.clearance_m = clearance;
+    Eigen::Vector2d lo = arena.front(), hi = lo;
+    for (const auto& p : arena) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    mo.min_W = {lo.x() - 15.0, lo.y() - 15.0, 0.5};
+    mo.max_W = {hi.x() + 15.0, hi.y() + 15.0, altitude + 6.0};
+    std::string error;
+    map_ = planning::ObstacleMap::FromFile(octomap_file, mo, &error);
+    if (!map_) throw runtime::ParameterError("octomap_file: " + error);
+  }
+  // The sweep starts near where the agent will be: its region's point nearest the drop zone is
+  // a good proxy before the first odometry (agents start beside the landing zone).
+  plan_ = planning::PlanSweep(own, o.drop_box_W.head<2>(), so);
+  if (!plan_.ok) throw runtime::ParameterError("sweep plan: " + plan_.error);
+  if (map_) map_->RouteAroundObstacles({o.drop_box_W.x(), o.drop_box_W.y(), altitude}, &plan_);
+  std::string error;
+  logic_ = MissionLogic::Create(o, plan_, map_.get(), &error);
+  if (!logic_) throw runtime::ParameterError(error);
+  log().Info() << "region of " << own.area_m2 << " m^2, " << plan_.waypoints.size()
+               << " waypoints, line spacing " << plan_.line_spacing_m << " m, path "
+               << plan_.length_m << " m";
+
+  reference_pub_ = CreatePublisher<magpie_msgs::msg::PositionReference>(AgentTopic("position_reference"), "command");
+  gripper_pub_ = CreatePublisher<magpie_msgs::msg::GripperCommand>(AgentTopic("gripper_command"), "command");
+  agent_state_pub_ = CreatePublisher<magpie_msgs::msg::AgentState>(SwarmTopic("agent_state"), "state");
+  status_pub_ = CreatePublisher<magpie_msgs::msg::MissionStatus>(AgentTopic("mission_status"), "latched");
+  odometry_sub_ = CreateSubscription<nav_msgs::msg::Odometry>(
+      AgentTopic("odometry"), "sensor", [this](const nav_msgs::msg::Odometry& m) {
+        VehicleState& v = in_.vehicle;
+        v.stamp_ns = StampNs(m.header().stamp());
+        v.p_WB = ToEigen(m.pose().pose().position());
+        const auto& q = m.pose().pose().orientation();
+        const Eigen::Quaterniond q_WB = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized();
+        v.v_WB_W = q_WB * ToEigen(m.twist().twist().linear());
+        const Eigen::Vector3d x_W = q_WB * Eigen::Vector3d::UnitX();
+        v.yaw_rad = std::atan2(x_W.y(), x_W.x());
+        in_.has_vehicle = true;
+      });
+  tracks_sub_ = CreateSubscription<magpie_msgs::msg::ObjectTracks>(
+      AgentTopic("object_tracks"), "sensor", [this](const magpie_msgs::msg::ObjectTracks& m) {
+        in_.tracks.clear();
+        const int64_t stamp = StampNs(m.header().stamp());
+        for (const auto& t : m.tracks()) {
+          if (!t.confirmed()) continue;
+          TrackedObject o;
+          o.track_id = t.id();
+          o.stamp_ns = stamp;
+          o.p_WO = ToEigen(t.position());
+          o.v_WO_W = ToEigen(t.velocity());
+          o.color = t.color();
+          o.time_since_update_s = t.time_since_update();
+          in_.tracks.push_back(o);
+        }
+      });
+  gripper_sub_ = CreateSubscription<magpie_msgs::msg::GripperState>(
+      AgentTopic("gripper/state"), "sensor", [this](const magpie_msgs::msg::GripperState& m) {
+        using magpie_msgs::msg::GripperState_Constants::MAGNET_ON;
+        using magpie_msgs::msg::GripperState_Constants::MAGNET_SWITCHING_ON;
+        in_.gripper.stamp_ns = StampNs(m.header().stamp());
+        in_.gripper.contact = m.contact();
+        in_.gripper.hall_contacts = m.hall_contacts();
+        in_.gripper.magnet_on = m.magnet() == MAGNET_ON || m.magnet() == MAGNET_SWITCHING_ON;
+        in_.has_gripper = true;
+      });
+  battery_sub_ = CreateSubscription<sensor_msgs::msg::BatteryState>(
+      AgentTopic("battery"), "sensor", [this](const sensor_msgs::msg::BatteryState& m) {
+        in_.battery.stamp_ns = StampNs(m.header().stamp());
+        in_.battery.voltage_v = m.voltage();
+        in_.has_battery = true;
+      });
+  agents_sub_ = CreateSubscription<magpie_msgs::msg::AgentState>(
+      SwarmTopic("agent_state"), "state", [this](const magpie_msgs::msg::AgentState& m) {
+        if (m.agent_id() == agent_id()) return;
+        PeerState p;
+        p.agent_id = m.agent_id();
+        p.stamp_ns = StampNs(m.header().stamp());
+        p.p_WB = ToEigen(m.position());
+        p.claim.active = m.has_claim();
+        p.claim.p_WO = ToEigen(m.claim_position());
+        p.claim.color = m.claim_color();
+        p.claim.priority = m.claim_priority();
+        p.claim.carrying = m.claim_carrying();
+        peers_[p.agent_id] = p;
+      });
+  start_ns_ = NowNs() + runtime::SToNs(start_delay_s);
+  agent_state_period_ns_ = runtime::SToNs(1.0 / agent_state_rate_hz);
+  next_agent_state_ns_ = next_status_ns_ = 0;
+  timer_ = CreateTimer(1.0 / tick_rate_hz, [this] { Tick(); });
+  return CallbackReturn::kSuccess;
+}
+
+CallbackReturn MissionComponent::OnCleanup() {
+  timer_.reset();
+  odometry_sub_.reset();
+  tracks_sub_.reset();
+  gripper_sub_.reset();
+  battery_sub_.reset();
+  agents_sub_.reset();
+  reference_pub_.reset();
+  gripper_pub_.reset();
+  agent_state_pub_.reset();
+  status_pub_.reset();
+  logic_.reset();
+  map_.reset();
+  peers_.clear();
+  return CallbackReturn::kSuccess;
+}
+
+void MissionComponent::Tick() {
+  const int64_t now = NowNs();
+  in_.stamp_ns = now;
+  in_.peers.clear();
+  for (const auto& [id, p] : peers_) in_.peers.push_back(p);  // the logic drops stale ones
+  in_.command = Command::kNone;
+  if (auto_start_ && !started_ && now >= start_ns_ && in_.has_vehicle) {
+    in_.command = Command::kStart;
+    started_ = true;
+  }
+  const MissionOutput out = logic_->Tick(in_);
+  if (out.reference.valid) {
+    magpie_msgs::msg::PositionReference r;
+    SetStamp(r.header(), out.reference.stamp_ns);
+    r.header().frame_id("world");
+    SetVector(r.position(), out.reference.p_W);
+    SetVector(r.velocity(), out.reference.v_W);
+    r.yaw(out.reference.yaw_rad);
+    reference_pub_->Publish(r);
+  }
+  if (out.gripper.action != GripperAction::kNone) {
+    magpie_msgs::msg::GripperCommand g;
+    SetStamp(g.header(), now);
+    g.action(static_cast<uint8_t>(out.gripper.action));
+    gripper_pub_->Publish(g);
+  }
+  if (out.transitioned) {
+    for (const auto& t : out.status.recent_transitions) {
+      if (t.stamp_ns != now) continue;
+      log().Info() << ModeName(t.from) << " -> " << ModeName(t.to) << ": " << t.reason;
+    }
+  }
+  last_ = out;
+  if (now >= next_agent_state_ns_) {
+    next_agent_state_ns_ = now + agent_state_period_ns_;
+    PublishAgentState();
+  }
+  if (out.transitioned || now >= next_status_ns_) {
+    next_status_ns_ = now + runtime::kNsPerS;
+    PublishStatus(out);
+  }
+}
+
+void MissionComponent::PublishAgentState() {
+  using namespace magpie_msgs::msg::AgentState_Constants;
+  if (!in_.has_vehicle) return;  // nothing to tell before the first state estimate
+  magpie_msgs::msg::AgentState s;
+  s.agent_id(agent_id());
+  SetStamp(s.header(), in_.vehicle.stamp_ns);
+  s.header().frame_id("world");
+  SetVector(s.position(), in_.vehicle.p_WB);
+  SetVector(s.velocity(), in_.vehicle.v_WB_W);
+  s.yaw(in_.vehicle.yaw_rad);
+  s.mode(AgentStateModeCode(last_.mode));
+  s.estimator_health(HEALTH_NOMINAL);
+  s.battery_voltage(static_cast<float>(in_.battery.voltage_v));
+  s.has_claim(last_.claim.active);
+  SetVector(s.claim_position(), last_.claim.p_WO);
+  s.claim_color(last_.claim.color);
+  s.claim_priority(last_.claim.priority);
+  s.claim_carrying(last_.claim.carrying);
+  s.priority(priority_);
+  agent_state_pub_->Publish(s);
+}
+
+void MissionComponent::PublishStatus(const MissionOutput& out) {
+  magpie_msgs::msg::MissionStatus m;
+  SetStamp(m.header(), NowNs());
+  m.agent_id(agent_id());
+  m.mode(AgentStateModeCode(out.mode));
+  m.state(ModeName(out.mode));
+  if (!out.status.recent_transitions.empty()) {
+    const Transition& t = out.status.recent_transitions.back();
+    m.previous_state(ModeName(t.from));
+    m.transition_reason(t.reason);
+  }
+  m.objects_delivered(static_cast<uint32_t>(out.status.objects_delivered));
+  m.failed_grasps(static_cast<uint32_t>(out.status.grasp_failures));
+  m.sweep_progress(static_cast<float>(out.status.sweep_progress));
+  status_pub_->Publish(m);
+}
+
+}  // namespace magpie::mission
