@@ -405,8 +405,8 @@ TEST(Renderer, GripperAppearsWhereItsGeometryProjects) {
   ASSERT_TRUE(r_with.Render(T_WC, Scene{}, 1, &a));
   ASSERT_TRUE(r_without.Render(T_WC, Scene{}, 1, &b));
   const GripperGeometry& g = with.gripper;
-  const Eigen::Vector3d axis = (g.shaft_bottom_C - g.shaft_top_C).normalized();
-  const Eigen::Vector3d face = g.shaft_bottom_C + g.magnet_height_m * axis;
+  const Eigen::Vector3d axis = g.axis_C.normalized();
+  const Eigen::Vector3d face = g.magnet_face_C;
   const auto uv = cam.Project(face);
   ASSERT_TRUE(uv.has_value());
   ASSERT_GT(uv->y(), cam.height / 2.0);
@@ -417,13 +417,32 @@ TEST(Renderer, GripperAppearsWhereItsGeometryProjects) {
   // Magnet face, shaded by the cosine between its normal and the viewing ray.
   const double shade = 0.45 + 0.55 * std::abs(axis.dot(face.normalized()));
   EXPECT_NEAR(p[0], 255.0 * metal.x() * shade, 1.5);
-  // The shaft reaches the bottom border above the magnet's axis; the upper half is untouched.
-  const auto shaft_mid = cam.Project(g.shaft_top_C + 0.5 * (g.shaft_bottom_C - g.shaft_top_C));
-  ASSERT_TRUE(shaft_mid.has_value());
-  if (shaft_mid->y() < cam.height) {
-    EXPECT_LT(a.at<cv::Vec3b>(static_cast<int>(shaft_mid->y()), static_cast<int>(shaft_mid->x()))[0],
+  // The shaft (dark grey) above the magnet, towards the bottom border.
+  const Eigen::Vector3d shaft_mid = face - (g.magnet_height_m + 0.5 * g.shaft_length_m) * axis;
+  const auto shaft_uv = cam.Project(shaft_mid);
+  ASSERT_TRUE(shaft_uv.has_value());
+  if (shaft_uv->y() < cam.height) {
+    EXPECT_LT(a.at<cv::Vec3b>(static_cast<int>(shaft_uv->y()), static_cast<int>(shaft_uv->x()))[0],
               100);
   }
+  // Retracting the shaft moves the magnet up (towards the camera): it grows in the image and
+  // the face pixel moves towards the bottom; the cached image for 0 is unchanged afterwards.
+  cv::Mat c;
+  ASSERT_TRUE(r_with.Render(T_WC, Scene{}, 1, &c, 0.05));
+  const auto uv_retracted = cam.Project(face - 0.05 * axis);
+  ASSERT_TRUE(uv_retracted.has_value());
+  EXPECT_GT(uv_retracted->y(), uv->y());
+  EXPECT_NEAR(c.at<cv::Vec3b>(static_cast<int>(uv_retracted->y()),
+                              static_cast<int>(uv_retracted->x()))[0],
+              255.0 * metal.x() * (0.45 + 0.55 * std::abs(axis.dot((face - 0.05 * axis).normalized()))),
+              1.5);
+  EXPECT_FALSE(std::equal(a.ptr(0), a.ptr(cam.height - 1) + 3 * cam.width, c.ptr(0)));
+  cv::Mat again;
+  ASSERT_TRUE(r_with.Render(T_WC, Scene{}, 1, &again, 0.0));
+  EXPECT_TRUE(std::equal(a.ptr(0), a.ptr(cam.height - 1) + 3 * cam.width, again.ptr(0)));
+  // Bad retraction values are clamped and counted, never crash.
+  EXPECT_TRUE(r_with.Render(T_WC, Scene{}, 1, &again, NAN));
+  EXPECT_EQ(r_with.counters().objects_rejected, 1u);
   EXPECT_TRUE(std::equal(a.ptr(0), a.ptr(cam.height / 2), b.ptr(0)));
   EXPECT_FALSE(std::equal(a.ptr(0), a.ptr(cam.height - 1) + 3 * cam.width, b.ptr(0)));
 }
@@ -474,7 +493,8 @@ TEST(RenderOptions, ValidateNamesTheBadField) {
       {"sky_color", [](RenderOptions* o) { o->sky_color = ""; }},
       {"gripper.shaft_radius_m", [](RenderOptions* o) { o->gripper.shaft_radius_m = 0.0; }},
       {"gripper.magnet_radius_m", [](RenderOptions* o) { o->gripper.magnet_radius_m = 9.0; }},
-      {"gripper.shaft_top_C", [](RenderOptions* o) { o->gripper.shaft_top_C.x() = INFINITY; }},
+      {"gripper.magnet_face_C", [](RenderOptions* o) { o->gripper.magnet_face_C.x() = INFINITY; }},
+      {"gripper.shaft_length_m", [](RenderOptions* o) { o->gripper.shaft_length_m = 0.0; }},
       {"gripper.magnet_color", [](RenderOptions* o) { o->gripper.magnet_color = "x"; }},
   };
   EXPECT_EQ(RenderOptions{}.Validate(), "");

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
@@ -356,6 +357,169 @@ PixelBox BoxOfPoints(const CameraModel& cam, const std::vector<Eigen::Vector3d>&
 
 bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
+// The gripper's image at one shaft retraction: fully covered pixels as row spans of 8-bit
+// shaded reflectance (drawn with the ground, before shading), a mask of them (objects behind
+// the gripper are hidden there) and the partially covered edge pixels (blended last).
+struct GripperPixel {
+  int u, v;
+  float coverage;
+  float rgb[3];  // 255 * shaded reflectance
+};
+struct GripperSpan {
+  int u0, u1;
+  size_t rgb_offset;
+};
+struct GripperImage {
+  std::vector<GripperSpan> spans;
+  std::vector<int> row_begin;  // h + 1 entries into spans
+  std::vector<uint8_t> rgb;
+  std::vector<uint8_t> mask;  // w * h, 1 where the gripper covers the pixel fully
+  std::vector<GripperPixel> edges;
+};
+
+// Coverage from ray casts against the two cylinders: rays through all pixel corners first; a
+// pixel whose four corners agree (same part or all miss) is taken as fully covered (or empty),
+// the others get 4x4 supersampling. Features thinner than a pixel could be missed; the
+// gripper's parts are tens of pixels wide.
+std::unique_ptr<GripperImage> BuildGripperImage(const CameraModel& camera, const RayMap& rays,
+                                                const GripperGeometry& g, double retraction_m) {
+  const int w = camera.width;
+  const int h = camera.height;
+  auto img = std::make_unique<GripperImage>();
+  img->mask.assign(static_cast<size_t>(w) * h, 0);
+  img->row_begin.assign(h + 1, 0);
+  const Eigen::Vector3d axis = g.axis_C.normalized();
+  const Eigen::Vector3d face = g.magnet_face_C - retraction_m * axis;
+  const Eigen::Vector3d mag_top = face - g.magnet_height_m * axis;
+  const Eigen::Vector3d shaft_top = mag_top - g.shaft_length_m * axis;
+  const Eigen::Vector3d e1 = axis.unitOrthogonal();
+  const Eigen::Vector3d e2 = axis.cross(e1);
+  std::vector<Eigen::Vector3d> pts;
+  auto ring = [&](const Eigen::Vector3d& c, double r) {
+    for (int k = 0; k < 64; ++k) {
+      const double a = 2.0 * M_PI * k / 64.0;
+      const Eigen::Vector3d p = c + r * (std::cos(a) * e1 + std::sin(a) * e2);
+      // Points behind (or at) the camera cannot be projected; the box uses the visible part.
+      if (p.z() > 1e-3) pts.push_back(p);
+    }
+  };
+  ring(shaft_top, g.shaft_radius_m);
+  ring(mag_top, g.shaft_radius_m);
+  ring(mag_top, g.magnet_radius_m);
+  ring(face, g.magnet_radius_m);
+  const PixelBox box = BoxOfPoints(camera, pts, 2);
+  if (box.Empty()) return img;
+  Eigen::Vector3d shaft_rgb;
+  Eigen::Vector3d magnet_rgb;
+  LookupColor(g.shaft_color, &shaft_rgb);
+  LookupColor(g.magnet_color, &magnet_rgb);
+  const float* xy = rays.xy.data();
+  auto ray_at = [&](double u, double v) {
+    // Bilinear interpolation of the ray map (rays are smooth at the sub-pixel scale).
+    const double uc = std::clamp(u, 0.0, w - 1.0);
+    const double vc = std::clamp(v, 0.0, h - 1.0);
+    const int u0 = std::min(static_cast<int>(uc), w - 2);
+    const int v0 = std::min(static_cast<int>(vc), h - 2);
+    const double fu = uc - u0;
+    const double fv = vc - v0;
+    Eigen::Vector3d r(0.0, 0.0, 1.0);
+    for (int c = 0; c < 2; ++c) {
+      const double a = xy[2 * (v0 * w + u0) + c];
+      const double b = xy[2 * (v0 * w + u0 + 1) + c];
+      const double cc = xy[2 * ((v0 + 1) * w + u0) + c];
+      const double dd = xy[2 * ((v0 + 1) * w + u0 + 1) + c];
+      r[c] = (1 - fv) * ((1 - fu) * a + fu * b) + fv * ((1 - fu) * cc + fu * dd);
+    }
+    return r;
+  };
+  // Which part a ray hits (0 none, 1 shaft, 2 magnet) and the shaded colour there.
+  auto cast = [&](const Eigen::Vector3d& dir, Eigen::Vector3d* color) {
+    double t_shaft = 0.0;
+    double t_mag = 0.0;
+    Eigen::Vector3d n_shaft;
+    Eigen::Vector3d n_mag;
+    const bool hs = RayHitCylinder(dir, shaft_top, mag_top, g.shaft_radius_m, &t_shaft, &n_shaft);
+    const bool hm = RayHitCylinder(dir, mag_top, face, g.magnet_radius_m, &t_mag, &n_mag);
+    if (!hs && !hm) return 0;
+    const bool shaft = hs && (!hm || t_shaft < t_mag);
+    const Eigen::Vector3d& n = shaft ? n_shaft : n_mag;
+    // Simple shading: surfaces facing the camera are brighter.
+    const double shade = 0.45 + 0.55 * std::abs(n.dot(dir.normalized()));
+    *color = shade * (shaft ? shaft_rgb : magnet_rgb);
+    return shaft ? 1 : 2;
+  };
+  const int bw = box.u1 - box.u0 + 1;
+  const int bh = box.v1 - box.v0 + 1;
+  std::vector<uint8_t> corner(static_cast<size_t>(bw + 1) * (bh + 1));
+  Eigen::Vector3d unused;
+  for (int y = 0; y <= bh; ++y) {
+    for (int x = 0; x <= bw; ++x) {
+      corner[static_cast<size_t>(y) * (bw + 1) + x] = static_cast<uint8_t>(
+          cast(ray_at(box.u0 + x - 0.5, box.v0 + y - 0.5), &unused));
+    }
+  }
+  std::vector<GripperPixel> all;
+  for (int v = box.v0; v <= box.v1; ++v) {
+    for (int u = box.u0; u <= box.u1; ++u) {
+      const size_t c0 = static_cast<size_t>(v - box.v0) * (bw + 1) + (u - box.u0);
+      const uint8_t a = corner[c0];
+      const bool uniform = corner[c0 + 1] == a && corner[c0 + bw + 1] == a &&
+                           corner[c0 + bw + 2] == a;
+      GripperPixel px;
+      px.u = u;
+      px.v = v;
+      if (uniform) {
+        if (a == 0) continue;
+        Eigen::Vector3d color;
+        if (!cast(ray_at(u, v), &color)) continue;
+        px.coverage = 1.0f;
+        for (int c = 0; c < 3; ++c) px.rgb[c] = static_cast<float>(255.0 * color[c]);
+        all.push_back(px);
+        continue;
+      }
+      int hits = 0;
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      for (int sy = 0; sy < 4; ++sy) {
+        for (int sx = 0; sx < 4; ++sx) {
+          Eigen::Vector3d color;
+          if (cast(ray_at(u + (sx + 0.5) / 4.0 - 0.5, v + (sy + 0.5) / 4.0 - 0.5), &color)) {
+            sum += color;
+            ++hits;
+          }
+        }
+      }
+      if (hits == 0) continue;
+      px.coverage = hits / 16.0f;
+      for (int c = 0; c < 3; ++c) px.rgb[c] = static_cast<float>(255.0 * sum[c] / hits);
+      all.push_back(px);
+    }
+  }
+  // Split into full pixels (row spans) and edge pixels; `all` is sorted by row, then column.
+  size_t i = 0;
+  for (int v = 0; v < h; ++v) {
+    img->row_begin[v] = static_cast<int>(img->spans.size());
+    for (; i < all.size() && all[i].v == v; ++i) {
+      const GripperPixel& px = all[i];
+      if (px.coverage < 1.0f) {
+        img->edges.push_back(px);
+        continue;
+      }
+      if (img->row_begin[v] < static_cast<int>(img->spans.size()) &&
+          img->spans.back().u1 == px.u) {
+        ++img->spans.back().u1;
+      } else {
+        img->spans.push_back({px.u, px.u + 1, img->rgb.size()});
+      }
+      for (int c = 0; c < 3; ++c) {
+        img->rgb.push_back(static_cast<uint8_t>(std::clamp(px.rgb[c], 0.0f, 255.0f) + 0.5f));
+      }
+      img->mask[static_cast<size_t>(v) * w + px.u] = 1;
+    }
+  }
+  img->row_begin[h] = static_cast<int>(img->spans.size());
+  return img;
+}
+
 }  // namespace
 
 // ---- Public helpers ---------------------------------------------------------------------------
@@ -458,10 +622,10 @@ std::string RenderOptions::Validate() const {
     msg << "RenderOptions.sky_color = \"" << sky_color << "\" is not in the colour table";
   } else if (gripper_visible) {
     const GripperGeometry& g = gripper;
-    if (!Finite(g.shaft_top_C) || !Finite(g.shaft_bottom_C) ||
-        (g.shaft_bottom_C - g.shaft_top_C).norm() < 1e-4) {
-      msg << "RenderOptions.gripper.shaft_top_C/shaft_bottom_C must be finite and >= 0.1 mm "
-             "apart";
+    if (!Finite(g.magnet_face_C) || !Finite(g.axis_C) || g.axis_C.norm() < 1e-9) {
+      msg << "RenderOptions.gripper.magnet_face_C/axis_C must be finite, axis_C non-zero";
+    } else if (!(g.shaft_length_m >= 0.001 && g.shaft_length_m <= 2.0)) {
+      bad("gripper.shaft_length_m", g.shaft_length_m, "0.001..2 m");
     } else if (!(g.shaft_radius_m >= 0.001 && g.shaft_radius_m <= 0.5)) {
       bad("gripper.shaft_radius_m", g.shaft_radius_m, "0.001..0.5 m");
     } else if (!(g.magnet_radius_m >= 0.001 && g.magnet_radius_m <= 0.5)) {
@@ -500,13 +664,7 @@ struct Renderer::Impl {
   // Noise pool (int8, std noise_sigma) and the per-row offsets of the current frame.
   std::vector<int16_t> noise;
   std::vector<int> row_noise_offset;
-  // Gripper coverage, precomputed: pixel index, coverage and 255 * shaded reflectance.
-  struct GripperPixel {
-    int u, v;
-    float coverage;
-    float rgb[3];
-  };
-  std::vector<GripperPixel> gripper;  // partially covered gripper pixels, blended last
+  std::map<long, std::unique_ptr<GripperImage>> gripper_cache;  // by retraction [mm]
   // Scratch.
   std::vector<uint8_t> row_rgb;
   std::vector<uint32_t> row_idx;  // per pixel of a row: offset into tex_all
@@ -529,16 +687,6 @@ struct Renderer::Impl {
     int k0, k1;  // first node column, last node column (k0 + 1 or k0 + 2)
   };
   std::vector<BlockWalk> walk;
-  // Fully covered gripper pixels as row spans of precomputed 8-bit reflectance (drawn with the
-  // ground, before shading) and a mask of them (objects are hidden behind the gripper).
-  struct GripperSpan {
-    int u0, u1;
-    size_t rgb_offset;
-  };
-  std::vector<GripperSpan> gripper_spans;
-  std::vector<int> gripper_row_begin;  // h + 1 entries into gripper_spans
-  std::vector<uint8_t> gripper_rgb;
-  std::vector<uint8_t> gripper_mask;   // w * h, 1 where the gripper covers the pixel fully
   std::vector<uint8_t> node_ok;
   std::vector<uint8_t> cell_level;
 
@@ -639,119 +787,8 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
   im.row_rgb.resize(3ull * w + 8);
   im.row_idx.resize(w + 8);
 
-  // Gripper: 4x4 supersampled coverage over the bounding box of its projection.
   if (options.gripper_visible) {
-    const GripperGeometry& g = options.gripper;
-    const Eigen::Vector3d axis = (g.shaft_bottom_C - g.shaft_top_C).normalized();
-    const Eigen::Vector3d mag_a = g.shaft_bottom_C;
-    const Eigen::Vector3d mag_b = g.shaft_bottom_C + g.magnet_height_m * axis;
-    Eigen::Vector3d e1 = axis.unitOrthogonal();
-    Eigen::Vector3d e2 = axis.cross(e1);
-    std::vector<Eigen::Vector3d> pts;
-    auto ring = [&](const Eigen::Vector3d& c, double r) {
-      for (int k = 0; k < 64; ++k) {
-        const double a = 2.0 * M_PI * k / 64.0;
-        pts.push_back(c + r * (std::cos(a) * e1 + std::sin(a) * e2));
-      }
-    };
-    ring(g.shaft_top_C, g.shaft_radius_m);
-    ring(g.shaft_bottom_C, g.shaft_radius_m);
-    ring(mag_a, g.magnet_radius_m);
-    ring(mag_b, g.magnet_radius_m);
-    // Points behind the camera cannot be projected; clip the geometry at 1 mm depth for the box.
-    std::vector<Eigen::Vector3d> front;
-    for (const auto& p : pts) {
-      if (p.z() > 1e-3) front.push_back(p);
-    }
-    const PixelBox box = BoxOfPoints(camera, front, 2);
-    Eigen::Vector3d shaft_rgb;
-    Eigen::Vector3d magnet_rgb;
-    LookupColor(g.shaft_color, &shaft_rgb);
-    LookupColor(g.magnet_color, &magnet_rgb);
-    const float* xy = im.rays->xy.data();
-    auto ray_at = [&](double u, double v) {
-      // Bilinear interpolation of the ray map (rays are smooth at the sub-pixel scale).
-      const double uc = std::clamp(u, 0.0, w - 1.0);
-      const double vc = std::clamp(v, 0.0, h - 1.0);
-      const int u0 = std::min(static_cast<int>(uc), w - 2);
-      const int v0 = std::min(static_cast<int>(vc), h - 2);
-      const double fu = uc - u0;
-      const double fv = vc - v0;
-      Eigen::Vector3d r(0.0, 0.0, 1.0);
-      for (int c = 0; c < 2; ++c) {
-        const double a = xy[2 * (v0 * w + u0) + c];
-        const double b = xy[2 * (v0 * w + u0 + 1) + c];
-        const double cc = xy[2 * ((v0 + 1) * w + u0) + c];
-        const double dd = xy[2 * ((v0 + 1) * w + u0 + 1) + c];
-        r[c] = (1 - fv) * ((1 - fu) * a + fu * b) + fv * ((1 - fu) * cc + fu * dd);
-      }
-      return r;
-    };
-    for (int v = box.v0; v <= box.v1 && !box.Empty(); ++v) {
-      for (int u = box.u0; u <= box.u1; ++u) {
-        int hits = 0;
-        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-        for (int sy = 0; sy < 4; ++sy) {
-          for (int sx = 0; sx < 4; ++sx) {
-            const Eigen::Vector3d dir = ray_at(u + (sx + 0.5) / 4.0 - 0.5, v + (sy + 0.5) / 4.0 - 0.5);
-            double t_shaft = 0.0;
-            double t_mag = 0.0;
-            Eigen::Vector3d n_shaft;
-            Eigen::Vector3d n_mag;
-            const bool hs = RayHitCylinder(dir, g.shaft_top_C, g.shaft_bottom_C,
-                                           g.shaft_radius_m, &t_shaft, &n_shaft);
-            const bool hm = RayHitCylinder(dir, mag_a, mag_b, g.magnet_radius_m, &t_mag, &n_mag);
-            if (!hs && !hm) continue;
-            const bool shaft = hs && (!hm || t_shaft < t_mag);
-            const Eigen::Vector3d& n = shaft ? n_shaft : n_mag;
-            // Simple shading: surfaces facing the camera are brighter.
-            const double shade = 0.45 + 0.55 * std::abs(n.dot(dir.normalized()));
-            sum += shade * (shaft ? shaft_rgb : magnet_rgb);
-            ++hits;
-          }
-        }
-        if (hits == 0) continue;
-        Impl::GripperPixel px;
-        px.u = u;
-        px.v = v;
-        px.coverage = hits / 16.0f;
-        for (int c = 0; c < 3; ++c) px.rgb[c] = static_cast<float>(255.0 * sum[c] / hits);
-        im.gripper.push_back(px);
-      }
-    }
-  }
-  // Split the gripper into full pixels (row spans, drawn with the ground) and edge pixels.
-  im.gripper_mask.assign(static_cast<size_t>(w) * h, 0);
-  im.gripper_row_begin.assign(h + 1, 0);
-  {
-    std::vector<Impl::GripperPixel> edges;
-    size_t i = 0;
-    for (int v = 0; v < h; ++v) {
-      im.gripper_row_begin[v] = static_cast<int>(im.gripper_spans.size());
-      while (i < im.gripper.size() && im.gripper[i].v == v) {
-        const Impl::GripperPixel& px = im.gripper[i];
-        if (px.coverage < 1.0f) {
-          edges.push_back(px);
-          ++i;
-          continue;
-        }
-        const bool extend = !im.gripper_spans.empty() &&
-                            im.gripper_row_begin[v] < static_cast<int>(im.gripper_spans.size()) &&
-                            im.gripper_spans.back().u1 == px.u;
-        if (extend) {
-          ++im.gripper_spans.back().u1;
-        } else {
-          im.gripper_spans.push_back({px.u, px.u + 1, im.gripper_rgb.size()});
-        }
-        for (int c = 0; c < 3; ++c) {
-          im.gripper_rgb.push_back(static_cast<uint8_t>(std::clamp(px.rgb[c], 0.0f, 255.0f) + 0.5f));
-        }
-        im.gripper_mask[static_cast<size_t>(v) * w + px.u] = 1;
-        ++i;
-      }
-    }
-    im.gripper_row_begin[h] = static_cast<int>(im.gripper_spans.size());
-    im.gripper.swap(edges);
+    im.gripper_cache[0] = BuildGripperImage(camera, *im.rays, options.gripper, 0.0);
   }
 }
 
@@ -922,7 +959,7 @@ bool Renderer::GroundPointAtPixel(const Eigen::Isometry3d& T_WC, double u, doubl
 }
 
 bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_t frame_seed,
-                      cv::Mat* rgb) {
+                      cv::Mat* rgb, double gripper_retraction_m) {
   if (rgb == nullptr) {
     ++counters_.frames_rejected;
     return false;
@@ -938,6 +975,27 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
     rgb->setTo(cv::Scalar::all(0));
     ++counters_.frames_rejected;
     return false;
+  }
+
+  // The gripper's image at this retraction (1 mm steps, built once, cached).
+  static const GripperImage kNoGripper;
+  const GripperImage* gripper = &kNoGripper;
+  if (options_.gripper_visible) {
+    if (!(gripper_retraction_m >= 0.0 && gripper_retraction_m <= 0.5)) {
+      ++counters_.objects_rejected;
+      gripper_retraction_m = std::isfinite(gripper_retraction_m)
+                                 ? std::clamp(gripper_retraction_m, 0.0, 0.5)
+                                 : 0.0;
+    }
+    const long key = std::lround(gripper_retraction_m * 1000.0);
+    auto it = im.gripper_cache.find(key);
+    if (it == im.gripper_cache.end()) {
+      if (im.gripper_cache.size() >= 128) im.gripper_cache.clear();
+      it = im.gripper_cache
+               .emplace(key, BuildGripperImage(camera_, *im.rays, options_.gripper, key * 1e-3))
+               .first;
+    }
+    gripper = it->second.get();
   }
 
   // Per-row noise offsets from the frame seed.
@@ -1099,10 +1157,12 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
         }
       }
       // The gripper's fully covered pixels replace the ground before shading.
-      for (int sp = im.gripper_row_begin[v]; sp < im.gripper_row_begin[v + 1]; ++sp) {
-        const Impl::GripperSpan& span = im.gripper_spans[sp];
-        std::memcpy(row_rgb + 3 * span.u0, im.gripper_rgb.data() + span.rgb_offset,
-                    3ull * (span.u1 - span.u0));
+      if (!gripper->row_begin.empty()) {
+        for (int sp = gripper->row_begin[v]; sp < gripper->row_begin[v + 1]; ++sp) {
+          const GripperSpan& span = gripper->spans[sp];
+          std::memcpy(row_rgb + 3 * span.u0, gripper->rgb.data() + span.rgb_offset,
+                      3ull * (span.u1 - span.u0));
+        }
       }
       ShadeRow(row_rgb, im.col_gain3.data(), im.row_gain[v],
                im.noise.data() + im.row_noise_offset[v], row_len, rgb->ptr<uint8_t>(v));
@@ -1140,7 +1200,7 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   // Blends an object of 255 * reflectance obj[] with coverage a into pixel (u, v), using the
   // same gain and noise sample as the ground pass so a full-coverage pixel is exactly what the
   // ground pass would give for that reflectance.
-  const uint8_t* gripper_mask = im.gripper_mask.data();
+  const uint8_t* gripper_mask = gripper->mask.empty() ? nullptr : gripper->mask.data();
   auto blend = [&](int u, int v, float a, const float obj[3]) {
     uint8_t* px = rgb->ptr<uint8_t>(v) + 3 * u;
     const int16_t* nz = im.noise.data() + im.row_noise_offset[v] + 3 * u;
@@ -1274,14 +1334,16 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
           a = s > 0.0f ? 1.0f : 0.0f;
         }
         if (a <= 0.0f) continue;
-        if (gripper_mask[static_cast<size_t>(box.v0 + y) * w + box.u0 + x]) continue;
+        if (gripper_mask && gripper_mask[static_cast<size_t>(box.v0 + y) * w + box.u0 + x]) {
+          continue;
+        }
         blend(box.u0 + x, box.v0 + y, a, obj);
       }
     }
   }
 
   // ---- Gripper (nearest, fixed in the camera frame). ----
-  for (const auto& px : im.gripper) blend(px.u, px.v, px.coverage, px.rgb);
+  for (const auto& px : gripper->edges) blend(px.u, px.v, px.coverage, px.rgb);
 
   ++counters_.frames_rendered;
   return true;

@@ -73,16 +73,21 @@ struct Scene {
 std::string ValidateScene(const Scene& scene);
 
 // ---- Options ----------------------------------------------------------------------------------
-// The gripper below the MAV as seen by the camera, in the camera optical frame: a thin shaft
-// and, at its lower end, the round electropermanent magnet, both cylinders. The defaults put
-// the gripper 0.13 m off the optical axis towards +y_C (image bottom): the magnet face appears
-// centred near the bottom edge, the shaft leaves through the bottom border.
+// The gripper below the MAV as seen by the camera, in the camera optical frame C: the round
+// electropermanent magnet (a cylinder whose lower face is the contact face) on a thin shaft that
+// goes up along -axis_C into the body. The defaults match sim/world's defaults (camera optical
+// centre at p_BC = (0.10, 0, -0.10) m, magnet face at p_BG = (0, 0, -0.32) m in the body, nadir
+// mounting with image up = body forward): the face is 0.22 m below the camera and 0.10 m
+// towards +y_C (image bottom), so the magnet appears near the bottom of the image and the shaft
+// leaves through the bottom border. A retractable shaft is rendered per frame by
+// Render(..., gripper_retraction_m): the whole gripper moves up by that much along -axis_C.
 struct GripperGeometry {
-  Eigen::Vector3d shaft_top_C{0.0, 0.13, 0.02};     // [m] upper end of the shaft axis
-  Eigen::Vector3d shaft_bottom_C{0.0, 0.13, 0.22};  // [m] lower end of the shaft = magnet top
-  double shaft_radius_m = 0.012;                    // [m], 0.001..0.5
-  double magnet_height_m = 0.04;                    // [m], magnet cylinder along the shaft axis
-  double magnet_radius_m = 0.035;                   // [m], 0.001..0.5
+  Eigen::Vector3d magnet_face_C{0.0, 0.10, 0.22};  // [m] centre of the lower (contact) face
+  Eigen::Vector3d axis_C{0.0, 0.0, 1.0};           // shaft direction, body -> face (normalized)
+  double magnet_radius_m = 0.035;                  // [m], 0.001..0.5
+  double magnet_height_m = 0.04;                   // [m], 0.001..0.5, along the axis
+  double shaft_radius_m = 0.012;                   // [m], 0.001..0.5
+  double shaft_length_m = 0.18;                    // [m], 0.001..2, above the magnet
   std::string shaft_color = "dark_grey";
   std::string magnet_color = "metal";
 };
@@ -114,7 +119,7 @@ struct RenderOptions {
 struct RenderCounters {
   uint64_t frames_rendered = 0;
   uint64_t frames_rejected = 0;   // non-finite pose, camera at or below the ground, null image
-  uint64_t objects_rejected = 0;  // invalid discs / distractors skipped
+  uint64_t objects_rejected = 0;  // invalid discs / distractors skipped, bad retraction values
 };
 
 // ---- Renderer ---------------------------------------------------------------------------------
@@ -133,8 +138,10 @@ public:
   // the noise; the same (pose, scene, seed) gives identical bytes. Returns false (and leaves a
   // black image, counting the frame as rejected) for a non-finite pose or a camera at or below
   // z = 0.
+  // gripper_retraction_m [m], 0..0.5: how far the shaft is pushed up (the gripper moves by that
+  // along -axis_C); the gripper's image is precomputed per retraction (1 mm steps, cached).
   bool Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_t frame_seed,
-              cv::Mat* rgb);
+              cv::Mat* rgb, double gripper_retraction_m = 0.0);
 
   // World point on the ground plane seen at pixel (u, v): exact (ray map + intersection) or as
   // the ground pass approximates it (block-wise interpolation of the exact ground points at a
