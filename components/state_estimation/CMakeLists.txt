@@ -2,3 +2,8 @@
 magpie_add_library(magpie_state_estimation
   SOURCES src/ekf.cpp src/estimator.cpp src/options.cpp src/types.cpp
   PUBLIC_LIBS Eigen3::Eigen)
+
+# Evaluation on the simulator's vehicle and sensor models (sim/world).
+magpie_add_executable(magpie_eval_estimation
+  SOURCES tools/eval_estimation.cpp
+  LIBS magpie_state_estimation magpie_sim_world magpie_common ${OpenCV_LIBS})

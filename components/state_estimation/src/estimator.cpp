@@ -547,19 +547,26 @@ void Estimator::TryInitialise() {
       fail();
       continue;
     }
-    // Closest magnetometer sample within init_mag_max_age_s of the fix.
-    const Measurement* mag = nullptr;
-    int64_t best = Nanos(options_.init_mag_max_age_s) + 1;
+    // Magnetometer direction: mean of the unit samples over the accelerometer window, once a
+    // sample at or after the fix has arrived (so the result does not depend on arrival order);
+    // after init_mag_max_age_s of waiting, whatever lies within that age of the fix.
+    Vector3d m_sum = Vector3d::Zero();
+    bool have_after = false;
     for (const Measurement& m : log_) {
       if (m.kind != Kind::kMag) continue;
-      const int64_t age = std::abs(m.stamp_ns - t);
-      if (age < best) {
-        best = age;
-        mag = &m;
+      if (m.stamp_ns >= t) have_after = true;
+      if (m.stamp_ns >= window_start && m.stamp_ns <= t) m_sum += m.mag.m_B.normalized();
+    }
+    const bool waited = newest - t >= Nanos(options_.init_mag_max_age_s);
+    if (!have_after && !waited) return;  // the next magnetometer sample may still come
+    if (m_sum.isZero()) {
+      for (const Measurement& m : log_) {
+        if (m.kind == Kind::kMag && std::abs(m.stamp_ns - t) <= Nanos(options_.init_mag_max_age_s)) {
+          m_sum += m.mag.m_B.normalized();
+        }
       }
     }
-    if (mag == nullptr) {
-      if (newest - t < Nanos(options_.init_mag_max_age_s)) return;  // a sample may still come
+    if (m_sum.isZero()) {
       fail();
       continue;
     }
@@ -569,7 +576,7 @@ void Estimator::TryInitialise() {
     const Matrix3d R_tilt = (Eigen::AngleAxisd(pitch, Vector3d::UnitY()) *
                              Eigen::AngleAxisd(roll, Vector3d::UnitX()))
                                 .toRotationMatrix();
-    const Vector3d m_tilt = R_tilt * mag->mag.m_B;
+    const Vector3d m_tilt = R_tilt * m_sum;
     if (std::hypot(m_tilt.x(), m_tilt.y()) < options_.mag_min_horizontal * m_tilt.norm()) {
       fail();
       continue;

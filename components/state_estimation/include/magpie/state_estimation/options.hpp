@@ -31,7 +31,9 @@ struct EstimatorOptions {
   double init_accel_window_s = 0.2;        // accelerometer averaging for roll/pitch [s], (0, 2]
   double init_max_accel_deviation = 0.5;   // | |mean f| - g | allowed at init [m/s^2], (0, 5]
   double init_max_rate = 0.2;              // |mean w| allowed at init [rad/s], (0, 2]
-  double init_mag_max_age_s = 0.5;         // mag sample must be this close to the fix [s], (0, 5]
+  // Heading from the mean magnetometer direction over the accelerometer window; if no sample
+  // at/after the fix has arrived after this long, samples within this age of the fix [s], (0, 5]
+  double init_mag_max_age_s = 0.5;
   double init_velocity_sigma = 0.1;        // [m/s], (0, 10]
   double init_roll_pitch_sigma = 0.02;     // [rad], (0, 1]
   double init_yaw_sigma = 0.1;             // [rad], (0, 3.2]
@@ -80,7 +82,10 @@ struct EstimatorOptions {
   // --- Magnetometer ---
   double mag_declination_rad = 0.0;    // magnetic north east of true north [rad], [-pi, pi]
   double mag_heading_sigma_rad = 0.05;  // heading measurement sigma [rad], (0, 3.2]
-  bool mag_update_enabled = true;      // fuse heading after initialisation
+  // Fuse heading after initialisation too. Off by default: hard-iron and motor fields bias the
+  // heading by a few 10 mrad, constant in time, and a 50 Hz stream treated as white noise then
+  // overrides the yaw GNSS+VIO observe (in a GNSS outage this rotates the VIO drift into W).
+  bool mag_update_enabled = false;
   double mag_gate_chi2 = 10.83;        // 1-DoF gate (99.9 %), (0, 1e4]
   double mag_min_horizontal = 0.1;     // min horizontal fraction of |m| to use heading, (0, 1)
 
