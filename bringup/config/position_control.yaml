@@ -16,6 +16,8 @@ position_control:
   yaw_gain_ps: 1.5            # yaw rate per rad of yaw error, (0, 20]
   max_yaw_rate_radps: 1.0     # (0, 10]
   reference_extrapolation_s: 2.0  # p + v t without trajectory, t up to this, [0, 60]
+  max_speed_mps: 0.0          # default approach speed limit (PositionReference.max_speed = 0),
+                              # 0 = none (the tilt bound limits), [0, 30]
   hold_last_command_s: 0.1    # solver failure: repeat last good command this long, [0, 5]
   odometry_timeout_s: 0.1     # odometry older than this is lost (MRS: 0.1 s), (0, 5]
   odometry_hover_s: 1.0       # then hover level this long before descending, [0, 60]

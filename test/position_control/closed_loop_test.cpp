@@ -36,6 +36,18 @@ TEST(ClosedLoop, StepResponseWithinBoundsAndInputsNeverExceeded) {
   EXPECT_GT(r.max_pitch_cmd_rad, 0.2);  // the step really excites the vehicle
 }
 
+TEST(ClosedLoop, ReferenceMaxSpeedLimitsTheApproach) {
+  ClosedLoop loop(ClosedLoopOptions{});
+  LoopAgent& a = loop.AddAgent(1, 0, Eigen::Vector3d(0, 0, 2), DefaultControllerOptions());
+  a.reference.p_W = Eigen::Vector3d(6, 3, 3);
+  a.reference.max_speed_mps = 1.0;
+  double max_speed = 0.0;
+  loop.Run(12.0, [&](double) { max_speed = std::max(max_speed, a.vehicle->state().v_WB_W.norm()); });
+  EXPECT_LT(max_speed, 1.15);
+  EXPECT_GT(max_speed, 0.9);
+  EXPECT_LT((a.vehicle->state().p_WB - a.reference.p_W).norm(), 0.05);
+}
+
 TEST(ClosedLoop, OffsetFreeWithObserverUnderWindAndPayload) {
   const OffsetResult r = RunOffset(DefaultControllerOptions(), 0.3, Eigen::Vector3d(3, 0, 0));
   EXPECT_LE(r.offset_error_m, 0.05);
@@ -62,6 +74,36 @@ TEST(ClosedLoop, SameGoalWithoutAvoidanceCollides) {
   // Negative control: proves the scenario can fail.
   const SameGoalResult r = RunSameGoal(DefaultControllerOptions(), false);
   EXPECT_LT(r.min_separation_m, 1.0);
+}
+
+TEST(ClosedLoop, HigherPriorityDisplacesLowerPriorityFromTheSpot) {
+  // The lower-priority MAV is already on the spot when the higher-priority one arrives.
+  ClosedLoop loop(ClosedLoopOptions{});
+  const Eigen::Vector3d goal(0, 0, 2);
+  LoopAgent& low = loop.AddAgent(2, 0, goal, DefaultControllerOptions());
+  LoopAgent& high = loop.AddAgent(1, 1, Eigen::Vector3d(-4, 0.3, 2), DefaultControllerOptions());
+  high.reference.p_W = goal;
+  double min_sep = 1e9;
+  loop.Run(15.0, [&](double) { min_sep = std::min(min_sep, loop.MinSeparation()); });
+  EXPECT_GE(min_sep, 1.0);
+  EXPECT_LT((high.vehicle->state().p_WB - goal).norm(), 0.1);
+  EXPECT_NEAR((low.vehicle->state().p_WB - high.vehicle->state().p_WB).norm(), 1.4, 0.05);
+}
+
+TEST(ClosedLoop, AvoidanceHoldsInWindWithPayload) {
+  ClosedLoopOptions lo;
+  lo.wind_W_mps = Eigen::Vector3d(0, 3, 0);
+  ClosedLoop loop(lo);
+  const Eigen::Vector3d goal(0, 0, 2);
+  LoopAgent& high = loop.AddAgent(1, 1, goal, DefaultControllerOptions());
+  LoopAgent& low = loop.AddAgent(2, 0, Eigen::Vector3d(4, 0, 2), DefaultControllerOptions());
+  low.reference.p_W = goal;
+  low.payload_mass_kg = 1.0;
+  double min_sep = 1e9;
+  loop.Run(15.0, [&](double) { min_sep = std::min(min_sep, loop.MinSeparation()); });
+  EXPECT_GE(min_sep, 1.0);
+  EXPECT_LT((high.vehicle->state().p_WB - goal).norm(), 0.05);
+  EXPECT_FALSE(low.vehicle->state().crashed);
 }
 
 TEST(ClosedLoop, FourMavsSwapCornersKeepingDistance) {

@@ -66,6 +66,7 @@ std::string PositionControllerOptions::Validate() const {
   if (!InRange(reference_extrapolation_s, 0, 60)) {
     err << "reference_extrapolation_s must be in [0, 60] s; ";
   }
+  if (!InRange(max_speed_mps, 0, 30)) err << "max_speed_mps must be in [0, 30] m/s; ";
   if (!InRange(hold_last_command_s, 0, 5)) err << "hold_last_command_s must be in [0, 5] s; ";
   if (!(std::isfinite(odometry_timeout_s) && odometry_timeout_s > 0 && odometry_timeout_s <= 5)) {
     err << "odometry_timeout_s must be in (0, 5] s; ";
@@ -112,7 +113,8 @@ bool PositionController::SetOdometry(const Odometry& odom) {
 }
 
 bool PositionController::SetReference(const PositionReference& ref) {
-  bool ok = ref.p_W.allFinite() && ref.v_W.allFinite() && std::isfinite(ref.yaw_rad);
+  bool ok = ref.p_W.allFinite() && ref.v_W.allFinite() && std::isfinite(ref.yaw_rad) &&
+            std::isfinite(ref.max_speed_mps) && ref.max_speed_mps >= 0.0;
   for (size_t i = 0; ok && i < ref.trajectory.size(); ++i) {
     const auto& pt = ref.trajectory[i];
     ok = pt.p_W.allFinite() && pt.v_W.allFinite() &&
@@ -162,8 +164,9 @@ AttitudeThrustCommand PositionController::Hover(int64_t stamp_ns) const {
   return Clamp(c);
 }
 
-void PositionController::BuildReferences(int64_t stamp_ns) {
+void PositionController::BuildReferences(int64_t stamp_ns, const Eigen::Vector3d& p0_W) {
   const PositionReference& ref = *reference_;
+  const double v_max = ref.max_speed_mps > 0.0 ? ref.max_speed_mps : options_.max_speed_mps;
   const int N = nmpc_.horizon_nodes();
   const double dt = options_.nmpc.node_dt_s;
   for (int k = 0; k <= N; ++k) {
@@ -193,6 +196,18 @@ void PositionController::BuildReferences(int64_t stamp_ns) {
       const double t = std::clamp(tau, 0.0, options_.reference_extrapolation_s);
       p = ref.p_W + t * ref.v_W;
       v = tau < options_.reference_extrapolation_s ? ref.v_W : Eigen::Vector3d::Zero();
+      if (v_max > 0.0) {
+        // Carrot: a point leaving the current position towards p at v_max.
+        const Eigen::Vector3d to_goal = p - p0_W;
+        const double reach = v_max * k * dt;
+        const double dist = to_goal.norm();
+        if (dist > reach) {
+          // The velocity reference tapers over the last v_max * 1 s so that it vanishes where
+          // the carrot meets the goal (no velocity kick close to the goal).
+          p = p0_W + to_goal * (reach / dist);
+          v = to_goal * (std::min(v_max, dist - reach) / dist);
+        }
+      }
     }
     p_ref_.col(k) = p;
     v_ref_.col(k) = v;
@@ -307,7 +322,7 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
   }
   st.active_obstacles = static_cast<int>(obstacles_.size());
 
-  BuildReferences(stamp_ns);
+  BuildReferences(stamp_ns, x0.head<3>());
   const double elapsed_s =
       solved_before_ ? kNsToS * static_cast<double>(stamp_ns - last_solve_stamp_ns_) : 0.0;
   NmpcResult res;

@@ -50,6 +50,7 @@ struct PositionControllerOptions {
   double yaw_gain_ps = 1.5;         // yaw rate per yaw error, (0, 20] 1/s
   double max_yaw_rate_radps = 1.0;  // (0, 10] rad/s
   double reference_extrapolation_s = 2.0;  // p_W + v_W * t for t up to this, [0, 60] s
+  double max_speed_mps = 0.0;       // default approach speed limit, 0 = none, [0, 30] m/s
   double hold_last_command_s = 0.1;  // solver failure: repeat last good command, [0, 5] s
   double odometry_timeout_s = 0.1;   // odometry older than this is lost, (0, 5] s
   double odometry_hover_s = 1.0;     // level hover before descending, [0, 60] s
@@ -87,7 +88,7 @@ class PositionController {
  private:
   AttitudeThrustCommand Hover(int64_t stamp_ns) const;
   AttitudeThrustCommand Clamp(AttitudeThrustCommand c) const;
-  void BuildReferences(int64_t stamp_ns);
+  void BuildReferences(int64_t stamp_ns, const Eigen::Vector3d& p0_W);
   double HoverThrustN() const;
 
   PositionControllerOptions options_;

@@ -35,6 +35,9 @@ struct PositionReference {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // m
   Eigen::Vector3d v_W = Eigen::Vector3d::Zero();  // m/s
   double yaw_rad = 0.0;                           // heading about W z, ENU (0 = facing east)
+  // Approach speed limit without a trajectory: the NMPC tracks a point moving from the current
+  // position towards the reference at this speed. 0 = PositionControllerOptions::max_speed_mps.
+  double max_speed_mps = 0.0;
   std::vector<TrajectoryPoint> trajectory;        // optional, may be empty
 };
 
