@@ -9,6 +9,7 @@ magpie_add_library(magpie_sim_world
     src/multicopter.cpp
     src/objects.cpp
     src/obstacles.cpp
+    src/report.cpp
     src/scenario.cpp
     src/sensors.cpp
     src/wind.cpp

@@ -1,6 +1,7 @@
 #include "magpie/sim/world.hpp"
 
 #include "magpie/sim/hover_controller.hpp"
+#include "magpie/sim/report.hpp"
 
 #include <cstdio>
 
@@ -480,6 +481,36 @@ TEST(World, ShaftRetractsSoTheCarriedDiscNeverGoesBelowTheGround) {
   EXPECT_GE(o.p_W.z(), o.spec.thickness_m - 1e-12);
   const double nominal_face_z = w.vehicle_state(0).p_WB.z() + GripperOptions().p_BG_m.z();
   EXPECT_LT(nominal_face_z, 0.0);  // the extended shaft would reach below the ground
+}
+
+TEST(World, ReportJsonCarriesScoreAndAchievedRates) {
+  const auto r = LoadScenarioFile(kDir + "two_agents_small.yaml");
+  ASSERT_TRUE(r.ok());
+  World w(*r.scenario);
+  SensorSamples s;
+  for (int k = 0; k < 100; ++k) {
+    w.Step(0.1);
+    for (int i = 0; i < w.num_agents(); ++i) {
+      s.clear();
+      w.TakeSensorSamples(i, &s);
+    }
+  }
+  EXPECT_EQ(w.sensor_counts(0).imu, 2000);
+  EXPECT_EQ(w.sensor_counts(1).gps, 50);  // 5 Hz override: stamps 0 .. 9.8 s delivered
+  const std::string json = ReportJson(w);
+  EXPECT_NE(json.find("\"scenario\": \"two_agents_small\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"objects_total\": 5"), std::string::npos);
+  EXPECT_NE(json.find("\"delivered\": 0"), std::string::npos);
+  EXPECT_NE(json.find("\"mav2\": {"), std::string::npos);
+  EXPECT_NE(json.find("\"imu\": 200,"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"gps\": 5,"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"min_separation_airborne_m\": null"), std::string::npos);  // on ground
+  int depth = 0;
+  for (const char c : json) {
+    depth += (c == '{' || c == '[') - (c == '}' || c == ']');
+    ASSERT_GE(depth, 0);
+  }
+  EXPECT_EQ(depth, 0);
 }
 
 }  // namespace

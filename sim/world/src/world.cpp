@@ -70,6 +70,7 @@ struct World::Agent {
   Eigen::Isometry3d T_BC;
   AttitudeThrustInput input;
   FerrousContact contact;  // of the last step, for the Hall sensors
+  SensorCounts counts;
   bool crash_recorded = false;
   bool in_obstacle_contact = false;
   std::vector<bool> in_vehicle_contact;
@@ -105,6 +106,7 @@ World::World(const Scenario& scenario, uint64_t seed)
   score_.min_separation_airborne_m = kInf;
   UpdateContacts();  // initial separation
   for (auto& a : agents_) a->crash_recorded = a->vehicle.state().crashed;
+  SampleSensors();  // the t = 0 samples, so every sensor's stamps sit on its rate grid
 }
 
 World::~World() = default;
@@ -211,13 +213,25 @@ bool World::ExportOctomap(const std::string& path, std::string* error, double re
 void World::TakeSensorSamples(int agent, SensorSamples* out) {
   if (agent < 0 || agent >= num_agents()) return;
   Agent& a = *agents_[agent];
+  const int64_t before[6] = {
+      static_cast<int64_t>(out->imu.size()),     static_cast<int64_t>(out->magnetometer.size()),
+      static_cast<int64_t>(out->vio.size()),     static_cast<int64_t>(out->gps.size()),
+      static_cast<int64_t>(out->battery.size()), static_cast<int64_t>(out->gripper.size())};
   a.imu.Pop(now_ns_, &out->imu);
   a.magnetometer.Pop(now_ns_, &out->magnetometer);
   a.vio.Pop(now_ns_, &out->vio);
   a.gps.Pop(now_ns_, &out->gps);
   a.battery_sensor.Pop(now_ns_, &out->battery);
   a.gripper.Pop(now_ns_, &out->gripper);
+  a.counts.imu += static_cast<int64_t>(out->imu.size()) - before[0];
+  a.counts.magnetometer += static_cast<int64_t>(out->magnetometer.size()) - before[1];
+  a.counts.vio += static_cast<int64_t>(out->vio.size()) - before[2];
+  a.counts.gps += static_cast<int64_t>(out->gps.size()) - before[3];
+  a.counts.battery += static_cast<int64_t>(out->battery.size()) - before[4];
+  a.counts.gripper += static_cast<int64_t>(out->gripper.size()) - before[5];
 }
+
+const SensorCounts& World::sensor_counts(int agent) const { return agents_.at(agent)->counts; }
 
 void World::Step(double dt_s) {
   if (!std::isfinite(dt_s) || dt_s <= 0.0 || dt_s > 1e6) return;

@@ -43,6 +43,11 @@ struct SensorSamples {
   size_t total() const;
 };
 
+// Samples handed out by TakeSensorSamples so far, per sensor (for achieved-rate reports).
+struct SensorCounts {
+  int64_t imu = 0, magnetometer = 0, vio = 0, gps = 0, battery = 0, gripper = 0;
+};
+
 // What a camera renderer needs about one disc.
 struct RenderDisc {
   int id = 0;
@@ -128,6 +133,7 @@ public:
 
   // Sensor samples whose deliver_ns <= now, appended to *out, oldest first per sensor.
   void TakeSensorSamples(int agent, SensorSamples* out);
+  const SensorCounts& sensor_counts(int agent) const;
 
   // On-demand faults (also scheduled by scenario events).
   void SetGpsMode(int agent, GpsFixMode mode);
