@@ -1,5 +1,7 @@
 #include "magpie/sim/scenario.hpp"
 
+#include <filesystem>
+
 #include <gtest/gtest.h>
 
 namespace magpie::sim {
@@ -78,6 +80,17 @@ TEST(Scenario, SmallScenariosLoad) {
   EXPECT_DOUBLE_EQ(b.scenario->events[3].duration_s, 5.0);
   EXPECT_DOUBLE_EQ(b.scenario->agents[1].sensors.gps.rate_hz, 5.0);  // per-agent override
   EXPECT_DOUBLE_EQ(b.scenario->agents[0].sensors.gps.rate_hz, 10.0);
+}
+
+TEST(Scenario, EveryShippedScenarioLoads) {
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(kDir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    const auto r = LoadScenarioFile(entry.path().string());
+    EXPECT_TRUE(r.ok()) << r.ErrorText();
+    ++count;
+  }
+  EXPECT_GE(count, 6);
 }
 
 TEST(Scenario, SeedPlacesRandomObjectsAndOverrideChangesThem) {
