@@ -9,6 +9,8 @@
 #include <queue>
 #include <sstream>
 #include <unordered_map>
+#include <unordered_set>
+#include <array>
 
 namespace magpie::planning {
 
@@ -60,28 +62,62 @@ ObstacleMap::ObstacleMap(const octomap::OcTree& tree, const ObstacleMapOptions& 
   if (!error_.empty()) return;
   const double v = options_.voxel_size_m;
   const double inflate = options_.clearance_m + 0.5 * std::sqrt(3.0) * v;
+  // Pass 1: the grid voxels (also just outside the box, within the inflation reach) that an
+  // occupied leaf overlaps. Many fine leaves fall into one planning voxel: inflating each voxel
+  // once instead of each leaf is ~10x cheaper, and a voxel's cube contains the leaf parts inside
+  // it, so the result is only more conservative.
+  const long reach = static_cast<long>(std::ceil(inflate / v)) + 1;
+  const long ex = nx_ + 2 * reach, ey = ny_ + 2 * reach;
+  std::unordered_set<long> core;
   for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
     if (!tree.isNodeOccupied(*it)) continue;
     const octomap::point3d c3 = it.getCoordinate();
     const Eigen::Vector3d c(c3.x(), c3.y(), c3.z());
     const double half = 0.5 * it.getSize();
-    const Eigen::Vector3d lo = (c.array() - half - inflate - options_.min_W.array()) / v;
-    const Eigen::Vector3d hi = (c.array() + half + inflate - options_.min_W.array()) / v;
-    const long x0 = std::max<long>(0, static_cast<long>(std::floor(lo.x())));
-    const long y0 = std::max<long>(0, static_cast<long>(std::floor(lo.y())));
-    const long z0 = std::max<long>(0, static_cast<long>(std::floor(lo.z())));
-    const long x1 = std::min<long>(nx_ - 1, static_cast<long>(std::floor(hi.x())));
-    const long y1 = std::min<long>(ny_ - 1, static_cast<long>(std::floor(hi.y())));
-    const long z1 = std::min<long>(nz_ - 1, static_cast<long>(std::floor(hi.z())));
-    for (long iz = z0; iz <= z1; ++iz) {
-      for (long iy = y0; iy <= y1; ++iy) {
-        for (long ix = x0; ix <= x1; ++ix) {
-          const Eigen::Vector3d q = Center(ix, iy, iz);
-          // Distance from the voxel centre to the leaf cube.
-          const Eigen::Vector3d out = ((q - c).cwiseAbs().array() - half).max(0.0);
-          if (out.norm() <= inflate) blocked_[static_cast<size_t>(Index(ix, iy, iz))] = 1;
+    const Eigen::Vector3d lo = (c.array() - half - options_.min_W.array()) / v;
+    const Eigen::Vector3d hi = (c.array() + half - options_.min_W.array()) / v;
+    long i0[3], i1[3];
+    const long n[3] = {nx_, ny_, nz_};
+    bool relevant = true;
+    for (int k = 0; k < 3; ++k) {
+      i0[k] = std::max<long>(-reach, static_cast<long>(std::floor(lo[k])));
+      i1[k] = std::min<long>(n[k] - 1 + reach, static_cast<long>(std::ceil(hi[k])) - 1);
+      relevant = relevant && i0[k] <= i1[k];
+    }
+    if (!relevant) continue;
+    for (long iz = i0[2]; iz <= i1[2]; ++iz) {
+      for (long iy = i0[1]; iy <= i1[1]; ++iy) {
+        for (long ix = i0[0]; ix <= i1[0]; ++ix) {
+          core.insert((ix + reach) + ex * ((iy + reach) + ey * (iz + reach)));
         }
       }
+    }
+  }
+  // Pass 2: every voxel centre within `inflate` of a core voxel's cube is blocked.
+  std::vector<std::array<long, 3>> ball;
+  for (long dz = -reach; dz <= reach; ++dz) {
+    for (long dy = -reach; dy <= reach; ++dy) {
+      for (long dx = -reach; dx <= reach; ++dx) {
+        const Eigen::Vector3d d = (Eigen::Vector3d(static_cast<double>(std::abs(dx)),
+                                                   static_cast<double>(std::abs(dy)),
+                                                   static_cast<double>(std::abs(dz))) *
+                                       v -
+                                   Eigen::Vector3d::Constant(0.5 * v))
+                                      .cwiseMax(0.0);
+        if (d.norm() <= inflate) ball.push_back({dx, dy, dz});
+      }
+    }
+  }
+  std::vector<long> sorted(core.begin(), core.end());
+  std::sort(sorted.begin(), sorted.end());  // deterministic order (the result is the same anyway)
+  for (const long key : sorted) {
+    const long cx = key % ex - reach;
+    const long cy = (key / ex) % ey - reach;
+    const long cz = key / (ex * ey) - reach;
+    for (const auto& d : ball) {
+      const long ix = cx + d[0], iy = cy + d[1], iz = cz + d[2];
+      if (ix < 0 || iy < 0 || iz < 0 || ix >= nx_ || iy >= ny_ || iz >= nz_) continue;
+      blocked_[static_cast<size_t>(Index(ix, iy, iz))] = 1;
     }
   }
   if (options_.unknown_is_occupied) {

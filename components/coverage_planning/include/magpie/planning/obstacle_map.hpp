@@ -2,9 +2,11 @@
 //
 // The map is the OctoMap of static obstacles (octomap::OcTree, e.g. the `.bt` the simulator
 // exports or a surveyed one). For planning it is rasterised once into a voxel grid over a bounding
-// box, with every voxel whose centre lies within clearance_m + (sqrt(3)/2) voxel_size_m of an
-// occupied octree leaf (a cube) marked blocked. The extra half-diagonal makes the check
-// conservative: any point inside a free voxel keeps at least clearance_m from every occupied leaf.
+// box: every planning voxel that an occupied octree leaf overlaps is a "core" voxel, and every
+// voxel whose centre lies within clearance_m + (sqrt(3)/2) voxel_size_m of a core voxel's cube is
+// blocked. The core cube contains the leaf parts inside it and the extra half-diagonal covers the
+// voxel's extent, so the check is conservative: any point inside a free voxel keeps at least
+// clearance_m from every occupied leaf (in exchange, up to about one voxel more than needed).
 // Straight segments are checked voxel by voxel (3D DDA, every voxel the segment touches); where a
 // segment is blocked, A* on the 26-connected grid (Euclidean cost and heuristic) finds a free path,
 // which is then shortcut-smoothed (greedy: from each kept point, jump to the farthest later point
