@@ -39,7 +39,8 @@ struct ObstacleMapOptions {
   bool unknown_is_occupied = false;  // treat unmapped space as blocked
   double snap_radius_m = 2.0;  // a blocked start/goal is moved to the nearest free voxel within
                                // this distance, [0, 20] m
-  int max_expansions = 2000000;  // A* node budget, [1000, 1e8]
+  int max_expansions = 1000000;  // A* node budget, [1000, 1e8]; bounds the worst-case search
+                                 // time (~2.7 M expansions/s measured: 1e6 ~ 0.4 s)
   long max_voxels = 50000000;    // grid size limit, [1000, 2e8]
 
   std::string Validate() const;
