@@ -111,6 +111,9 @@ void ExpectDiscGeometry(const CameraModel& cam, const Eigen::Isometry3d& T_WC, c
   EXPECT_NEAR(got.area / want.area, 1.0, 0.004) << what;
   // ... and the projected centre within a small tolerance (perspective and distortion shift
   // the region centroid from the image of the centre by a few hundredths of a pixel here).
+  std::printf("%-22s centroid - exact %.4f px, centroid - Project(center) %.4f px, area %.5f\n",
+              what, (got.centroid - want.centroid).norm(), (got.centroid - *centre).norm(),
+              got.area / want.area);
   EXPECT_LT((got.centroid - *centre).norm(), project_tol_px)
       << what << ": rendered " << got.centroid.transpose() << " Project(center) "
       << centre->transpose();
