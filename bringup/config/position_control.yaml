@@ -56,7 +56,7 @@ position_control:
     attitude_std_rad: 0.02    # (0, 1]
     accel_noise_mps2: 0.5     # unmodelled acceleration, (0, 50]
     attitude_noise_rad: 0.05  # (0, 10]
-    force_random_walk_n: 2.0  # how fast F_ext may change, N/sqrt(s), (0, 1000]
+    force_random_walk_n: 5.0  # how fast F_ext may change, N/sqrt(s), (0, 1000]
     initial_force_std_n: 5.0  # (0, 1000]
     max_force_n: 30.0         # |F_ext| clamp, (0, 1000]
     max_upward_force_n: 5.0   # upward F_ext clamp (ground reaction before take-off), [0, 1000]

@@ -114,6 +114,36 @@ TEST(ClosedLoop, FourMavsSwapCornersKeepingDistance) {
   EXPECT_LT(neg.min_separation_m, 1.0);
 }
 
+TEST(ClosedLoop, DodgesNonCooperativeIntruder) {
+  // An agent with avoidance off (and right of way) flies at 4 m/s straight through our hover
+  // point: we must get out of its way and come back.
+  ClosedLoop loop(ClosedLoopOptions{});
+  PositionControllerOptions blind = DefaultControllerOptions();
+  blind.enable_avoidance = false;
+  LoopAgent& me = loop.AddAgent(2, 0, Eigen::Vector3d(0, 0, 2), DefaultControllerOptions());
+  LoopAgent& intruder = loop.AddAgent(1, 5, Eigen::Vector3d(-8, 0, 2), blind);
+  intruder.reference.p_W = Eigen::Vector3d(8, 0, 2);
+  intruder.reference.max_speed_mps = 4.0;
+  double min_sep = 1e9;
+  loop.Run(15.0, [&](double) { min_sep = std::min(min_sep, loop.MinSeparation()); });
+  EXPECT_GE(min_sep, 1.0);
+  EXPECT_LT((me.vehicle->state().p_WB - me.reference.p_W).norm(), 0.05);
+  EXPECT_LT((intruder.vehicle->state().p_WB - intruder.reference.p_W).norm(), 0.1);
+}
+
+TEST(ClosedLoop, RecoversFromPayloadPickupMidFlight) {
+  ClosedLoop loop(ClosedLoopOptions{});
+  LoopAgent& a = loop.AddAgent(1, 0, Eigen::Vector3d(0, 0, 2), DefaultControllerOptions());
+  loop.Run(3.0);
+  a.payload_mass_kg = 0.3 * a.vehicle->params().mass_kg;  // grasps a 1.08 kg object
+  double max_err = 0.0;
+  loop.Run(5.0, [&](double) {
+    max_err = std::max(max_err, (a.vehicle->state().p_WB - a.reference.p_W).norm());
+  });
+  EXPECT_LT(max_err, 0.25);
+  EXPECT_LT((a.vehicle->state().p_WB - a.reference.p_W).norm(), 0.02);
+}
+
 TEST(ClosedLoop, NoisyOdometryHoverStaysBounded) {
   ClosedLoopOptions lo;
   lo.odometry_position_noise_m = 0.02;

@@ -19,7 +19,7 @@ struct DisturbanceObserverOptions {
   double attitude_std_rad = 0.02;     // odometry roll/pitch noise, (0, 1] rad
   double accel_noise_mps2 = 0.5;      // unmodelled acceleration, (0, 50] m/s^2/sqrt(Hz)
   double attitude_noise_rad = 0.05;   // unmodelled attitude motion, (0, 10] rad/sqrt(s)
-  double force_random_walk_n = 2.0;   // F_ext random walk, (0, 1000] N/sqrt(s)
+  double force_random_walk_n = 5.0;   // F_ext random walk, (0, 1000] N/sqrt(s)
   double initial_force_std_n = 5.0;   // prior on F_ext, (0, 1000] N
   double max_force_n = 30.0;          // |F_ext| is clamped to this, (0, 1000] N
   // Upward F_ext is clamped to this: a vehicle resting on the ground (ground reaction) must not
