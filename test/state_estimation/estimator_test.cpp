@@ -173,19 +173,15 @@ TEST(Estimator, DelayedOutOfOrderGnssMatchesUndelayed) {
   double max_dyaw = 0.0;
   for (const auto& [stamp, ea] : ha) {
     const auto it = hb.find(stamp);
-    if (stamp < ToNs(2.0) || it == hb.end()) continue;
+    if (it == hb.end()) continue;
     max_dp = std::max(max_dp, (it->second.p_WB - ea.p_WB).norm());
-    // Yaw is unobservable during the initial 3 s hover (no magnetometer updates): there the two
-    // runs differ by up to ~0.02 rad (see docs/estimation.md, open points); compare it once the
-    // motion has made it observable.
-    if (stamp >= ToNs(6.0)) {
-      max_dyaw = std::max(max_dyaw, synth::YawError(it->second.q_WB, ea.q_WB));
-    }
+    max_dyaw = std::max(max_dyaw, synth::YawError(it->second.q_WB, ea.q_WB));
     ++compared;
   }
+  // Same samples, same fusion order (by stamp, then kind): the same result to rounding.
   EXPECT_GT(compared, 5000);
-  EXPECT_LT(max_dp, 5e-3);
-  EXPECT_LT(max_dyaw, 1e-3);
+  EXPECT_LT(max_dp, 1e-6);
+  EXPECT_LT(max_dyaw, 1e-6);
   // And the real-time output of the late run (missing <= 0.2 s of fixes) stays close.
   EXPECT_LT((a.GetEstimate()->p_WB - b.GetEstimate()->p_WB).norm(), 0.05);
 }

@@ -105,6 +105,7 @@ struct SensorConfig {
   double gnss_delay_min_s = 0.0;     // uniform in [min, max] -> out of order when wide
   double gnss_delay_max_s = 0.0;
   double vio_delay_s = 0.0;
+  double vio_phase_s = 0.0;          // VIO stamps k / rate + phase
   double vio_pos_sigma = 0.01;       // [m]
   double vio_rot_sigma = 0.002;      // [rad]
   double vio_drift = 0.005;          // VIO frame random walk [m/sqrt(s)]
@@ -174,7 +175,7 @@ inline std::vector<Event> Generate(const Trajectory& traj, const SensorConfig& c
   }
   Eigen::Vector3d drift = Eigen::Vector3d::Zero();
   for (int k = 1; k <= static_cast<int>(c.duration_s * c.vio_rate_hz); ++k) {
-    const double t = k / c.vio_rate_hz;
+    const double t = k / c.vio_rate_hz + c.vio_phase_s;
     drift += noise3(c.vio_drift / std::sqrt(c.vio_rate_hz));
     const Eigen::Matrix3d R_OW =
         Eigen::AngleAxisd(c.yaw_WO, Eigen::Vector3d::UnitZ()).toRotationMatrix().transpose();

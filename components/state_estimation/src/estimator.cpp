@@ -210,8 +210,14 @@ bool Estimator::AddMag(const MagSample& s) {
 void Estimator::InsertMeasurement(Measurement m) {
   m.seq = next_seq_++;
   const int64_t stamp = m.stamp_ns;
-  auto it = std::upper_bound(log_.begin(), log_.end(), stamp,
-                             [](int64_t t, const Measurement& e) { return t < e.stamp_ns; });
+  // Order by (stamp, kind): measurements sharing a stamp are then fused in the same order
+  // whatever order they arrived in, so a late run reproduces a prompt one exactly (EKF
+  // sequential updates do not commute in the weakly observable directions).
+  const auto kind = static_cast<int>(m.kind);
+  auto it = std::upper_bound(log_.begin(), log_.end(), std::make_pair(stamp, kind),
+                             [](const std::pair<int64_t, int>& key, const Measurement& e) {
+                               return key < std::make_pair(e.stamp_ns, static_cast<int>(e.kind));
+                             });
   log_.insert(it, std::move(m));
   if (!initialised_) {
     TryInitialise();

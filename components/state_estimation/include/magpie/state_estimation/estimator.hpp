@@ -172,7 +172,7 @@ class Estimator {
   bool initialised_ = false;
   int64_t init_stamp_ns_ = 0;
   std::deque<Node> nodes_;
-  std::deque<Measurement> log_;  // sorted by (stamp_ns, seq)
+  std::deque<Measurement> log_;  // sorted by (stamp_ns, kind, seq)
   uint64_t next_seq_ = 0;
   double last_imu_dt_s_ = 0.005;
 
