@@ -83,6 +83,11 @@ class Sim {
         continue;
       }
       o.p.head<2>() += o.v.head<2>() * kTickS;
+      for (int k = 0; k < 2; ++k) {  // moving objects bounce off the arena's walls
+        if ((o.p[k] < arena_min && o.v[k] < 0) || (o.p[k] > arena_max && o.v[k] > 0)) {
+          o.v[k] = -o.v[k];
+        }
+      }
       const bool touching =
           (g.head<2>() - o.p.head<2>()).norm() < 0.15 && g.z() <= o.p.z() + 0.05;
       if (touching) {
@@ -170,6 +175,8 @@ class Sim {
   int forced_contacts = -1;
   int contacts = 0;
   double hidden_below_m = 0.0;  // the camera loses the object when the gripper is this low
+  double arena_min = -1e9;      // square arena for moving objects, m (default: unbounded)
+  double arena_max = 1e9;
 };
 
 // ---- Idle, commands -----------------------------------------------------------------------------
@@ -750,6 +757,8 @@ TEST(MissionLogic, DeliversEveryObjectInTheRegionThenLands) {
   moving.v = Eigen::Vector3d(1.0 / 3.6, 0, 0);  // 1 km/h
   moving.color = "yellow";
   sim.objects.push_back(moving);
+  sim.arena_min = 0.0;
+  sim.arena_max = 20.0;
   sim.Step(Command::kStart);
   ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 900));
   EXPECT_EQ(sim.logic->status().objects_delivered, 4);

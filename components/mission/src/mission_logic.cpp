@@ -388,7 +388,7 @@ void MissionLogic::AdvanceExplore() {
 }
 
 PositionReference MissionLogic::Carrot(const Eigen::Vector3d& from, const Eigen::Vector3d& to,
-                                       double yaw) const {
+                                       double yaw) {
   PositionReference ref;
   ref.valid = true;
   ref.stamp_ns = now_ns_;
@@ -400,13 +400,18 @@ PositionReference MissionLogic::Carrot(const Eigen::Vector3d& from, const Eigen:
     return ref;
   }
   const Eigen::Vector3d dir = seg / len;
-  const double s = std::clamp((vehicle_.p_WB - from).dot(dir), 0.0, len);
-  const double ahead = std::min(len, s + options_.lookahead_m);
-  ref.p_W = from + ahead * dir;
-  const double remaining = (to - vehicle_.p_WB).norm();
-  const double speed =
-      std::min(options_.cruise_speed_mps, std::sqrt(2.0 * options_.cruise_accel_mps2 * remaining));
-  ref.v_W = ahead < len ? Eigen::Vector3d(speed * dir) : Eigen::Vector3d::Zero();
+  const double s_vehicle = std::clamp((vehicle_.p_WB - from).dot(dir), 0.0, len);
+  if (!(from == carrot_from_ && to == carrot_to_)) {
+    // A new segment: start the reference where the vehicle is along it.
+    carrot_from_ = from;
+    carrot_to_ = to;
+    carrot_s_ = s_vehicle;
+  }
+  const double speed = std::min(options_.cruise_speed_mps,
+                                std::sqrt(2.0 * options_.cruise_accel_mps2 * (len - carrot_s_)));
+  carrot_s_ = std::min({len, carrot_s_ + speed * dt_s_, s_vehicle + options_.lookahead_m});
+  ref.p_W = from + carrot_s_ * dir;
+  ref.v_W = carrot_s_ < len ? Eigen::Vector3d(speed * dir) : Eigen::Vector3d::Zero();
   return ref;
 }
 

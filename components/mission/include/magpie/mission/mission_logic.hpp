@@ -8,6 +8,7 @@
 // States, exits and timeouts: see docs/mission.md (table) and the comments in mission_logic.cpp.
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -132,8 +133,9 @@ class MissionLogic {
   std::vector<Eigen::Vector3d> Transit(const Eigen::Vector3d& from, const Eigen::Vector3d& to);
   bool ExploreTarget(Eigen::Vector3d* target, double* yaw) const;
   void AdvanceExplore();
-  PositionReference Carrot(const Eigen::Vector3d& from, const Eigen::Vector3d& to,
-                           double yaw) const;
+  // Reference moving along the segment from -> to at cruise speed (slowing down with
+  // cruise_accel_mps2 towards `to`), never more than lookahead_m ahead of the vehicle's projection.
+  PositionReference Carrot(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double yaw);
   PositionReference Hold(const Eigen::Vector3d& p, double yaw) const;
 
   MissionOptions options_;
@@ -164,6 +166,9 @@ class MissionLogic {
   std::vector<Eigen::Vector3d> route_;
   size_t route_index_ = 0;
   Eigen::Vector3d segment_start_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d carrot_from_ = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Vector3d carrot_to_ = Eigen::Vector3d::Constant(std::nan(""));
+  double carrot_s_ = 0.0;  // arc length of the reference along the current segment, m
   int revisit_id_ = -1;
 
   // Target object and claim.
