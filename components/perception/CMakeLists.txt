@@ -16,3 +16,12 @@ target_include_directories(magpie_perception PUBLIC ${OpenCV_INCLUDE_DIRS})
 magpie_add_executable(magpie_tune_colors
   SOURCES tools/tune_colors.cpp
   LIBS magpie_perception yaml-cpp ${OpenCV_LIBS})
+
+# The evaluation renders frames with the simulator's camera renderer (sim/render).
+if(EXISTS ${MAGPIE_SOURCE_DIR}/sim/render/CMakeLists.txt)
+  magpie_add_executable(magpie_eval_detection
+    SOURCES tools/eval_detection.cpp
+    LIBS magpie_perception magpie_sim_render yaml-cpp ${OpenCV_LIBS})
+  target_compile_definitions(magpie_eval_detection PRIVATE
+                             MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}")
+endif()

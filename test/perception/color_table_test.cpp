@@ -24,14 +24,41 @@ TEST(ColorTable, ParsesYaml) {
   ASSERT_EQ(ParseColorTableYaml(kTable, "test.yaml", &t), "");
   ASSERT_EQ(t.classes.size(), 3u);
   EXPECT_EQ(t.classes[1].name, "blue");
-  EXPECT_DOUBLE_EQ(t.classes[1].b_min, -128.0);
+  EXPECT_DOUBLE_EQ(t.classes[1].boxes[0].b_min, -128.0);
   EXPECT_EQ(t.classes[2].shape, Shape::kSquare);
   EXPECT_EQ(t.Find("white"), 2);
   // Round trip through the writer used by magpie_tune_colors.
   ColorTable back;
   ASSERT_EQ(ParseColorTableYaml(ColorTableToYaml(t), "back.yaml", &back), "");
   EXPECT_EQ(back.classes.size(), 3u);
-  EXPECT_DOUBLE_EQ(back.classes[0].a_min, 35.0);
+  EXPECT_DOUBLE_EQ(back.classes[0].boxes[0].a_min, 35.0);
+}
+
+TEST(ColorTable, SeveralBoxesPerColour) {
+  const char* text = R"(colors:
+  - name: green
+    diameter_m: 0.2
+    boxes:
+      - {L: [20, 40], a: [-60, -30], b: [20, 60]}
+      - {L: [40, 70], a: [-80, -45], b: [30, 70]}
+)";
+  ColorTable t;
+  ASSERT_EQ(ParseColorTableYaml(text, "boxes.yaml", &t), "");
+  ASSERT_EQ(t.classes[0].boxes.size(), 2u);
+  EXPECT_TRUE(t.classes[0].Contains(30, -35, 30));
+  EXPECT_FALSE(t.classes[0].Contains(50, -35, 40));  // bright dull green (grass) is out
+  EXPECT_TRUE(t.classes[0].Contains(50, -50, 40));
+  ColorTable back;
+  ASSERT_EQ(ParseColorTableYaml(ColorTableToYaml(t), "back.yaml", &back), "");
+  ASSERT_EQ(back.classes[0].boxes.size(), 2u);
+  EXPECT_DOUBLE_EQ(back.classes[0].boxes[1].a_max, -45.0);
+  std::string e = ParseColorTableYaml(
+      "colors:\n  - {name: g, L: [1, 2], a: [1, 2], b: [1, 2], boxes: [{L: [1, 2], a: [1, 2], "
+      "b: [1, 2]}]}\n", "both.yaml", &t);
+  EXPECT_NE(e.find("not both"), std::string::npos) << e;
+  e = ParseColorTableYaml("colors:\n  - {name: g, boxes: [{L: [1, 2], a: [1, 200], b: [1, 2]}]}\n",
+                          "bad.yaml", &t);
+  EXPECT_NE(e.find("boxes[0].a"), std::string::npos) << e;
 }
 
 TEST(ColorTable, ErrorsNameFileKeyAndExpectedValue) {
@@ -82,7 +109,9 @@ TEST(ColorLut, FullResolutionLutIsExact) {
   for (int i = 0; i < rgb.cols; ++i) {
     int expected = 0;
     for (size_t k = 0; k < t.classes.size() && expected == 0; ++k) {
-      if (InBox(ToLab8Box(t.classes[k]), lab.at<cv::Vec3b>(0, i))) expected = static_cast<int>(k) + 1;
+      for (const LabBox& box : t.classes[k].boxes) {
+        if (InBox(ToLab8Box(box), lab.at<cv::Vec3b>(0, i))) expected = static_cast<int>(k) + 1;
+      }
     }
     const cv::Vec3b c = rgb.at<cv::Vec3b>(0, i);
     ASSERT_EQ(lut.Classify(c[0], c[1], c[2]), expected) << i;

@@ -40,11 +40,23 @@ const char* ShapeName(Shape shape) {
   return "unknown";
 }
 
-std::string ColorClass::Validate() const {
-  if (name.empty()) return "name: empty, expected a non-empty colour name";
+std::string LabBox::Validate() const {
   if (auto e = CheckRange("L", l_min, l_max, 0.0, 100.0); !e.empty()) return e;
   if (auto e = CheckRange("a", a_min, a_max, -128.0, 127.0); !e.empty()) return e;
   if (auto e = CheckRange("b", b_min, b_max, -128.0, 127.0); !e.empty()) return e;
+  return "";
+}
+
+std::string ColorClass::Validate() const {
+  if (name.empty()) return "name: empty, expected a non-empty colour name";
+  if (boxes.empty() || boxes.size() > 16) {
+    return "boxes: " + std::to_string(boxes.size()) + " Lab boxes, expected 1..16";
+  }
+  for (size_t i = 0; i < boxes.size(); ++i) {
+    if (auto e = boxes[i].Validate(); !e.empty()) {
+      return boxes.size() == 1 ? e : "boxes[" + std::to_string(i) + "]." + e;
+    }
+  }
   if (!(diameter_m > 0.0 && diameter_m <= 10.0)) {
     return "diameter_m: " + Num(diameter_m) + " expected in (0, 10]";
   }
@@ -98,6 +110,24 @@ std::string ParseColorTableYaml(const std::string& text, const std::string& sour
     const std::string where = source + ": colors[" + std::to_string(i) + "]";
     if (!c.IsMap()) return where + ": expected a map {name, L, a, b, diameter_m, shape}";
     ColorClass cc;
+    LabBox single;
+    bool has_single = false;
+    // Reads an interval key of a box map into box; "" or an error naming key.
+    auto read_interval = [&](const std::string& key, const YAML::Node& v, const std::string& at,
+                             LabBox* box) -> std::string {
+      if (!v.IsSequence() || v.size() != 2) return at + "." + key + ": expected a list [min, max]";
+      double lo, hi;
+      try {
+        lo = v[0].as<double>();
+        hi = v[1].as<double>();
+      } catch (const std::exception&) {
+        return at + "." + key + ": expected numbers [min, max]";
+      }
+      if (key == "L") { box->l_min = lo; box->l_max = hi; }
+      if (key == "a") { box->a_min = lo; box->a_max = hi; }
+      if (key == "b") { box->b_min = lo; box->b_max = hi; }
+      return "";
+    };
     for (const auto& kv : c) {
       const std::string key = kv.first.as<std::string>();
       const YAML::Node v = kv.second;
@@ -105,13 +135,27 @@ std::string ParseColorTableYaml(const std::string& text, const std::string& sour
         if (key == "name") {
           cc.name = v.as<std::string>();
         } else if (key == "L" || key == "a" || key == "b") {
-          if (!v.IsSequence() || v.size() != 2) {
-            return where + "." + key + ": expected a list [min, max]";
+          if (auto e = read_interval(key, v, where, &single); !e.empty()) return e;
+          has_single = true;
+        } else if (key == "boxes") {
+          if (!v.IsSequence() || v.size() == 0) {
+            return where + ".boxes: expected a non-empty list of {L, a, b}";
           }
-          const double lo = v[0].as<double>(), hi = v[1].as<double>();
-          if (key == "L") { cc.l_min = lo; cc.l_max = hi; }
-          if (key == "a") { cc.a_min = lo; cc.a_max = hi; }
-          if (key == "b") { cc.b_min = lo; cc.b_max = hi; }
+          for (size_t k = 0; k < v.size(); ++k) {
+            const std::string at = where + ".boxes[" + std::to_string(k) + "]";
+            if (!v[k].IsMap()) return at + ": expected a map {L, a, b}";
+            LabBox box;
+            for (const auto& bk : v[k]) {
+              const std::string bkey = bk.first.as<std::string>();
+              if (bkey != "L" && bkey != "a" && bkey != "b") {
+                return at + "." + bkey + ": unknown key, expected L, a, b";
+              }
+              if (auto e = read_interval(bkey, bk.second, at, &box); !e.empty()) return e;
+            }
+            if (!v[k]["L"] || !v[k]["a"] || !v[k]["b"]) return at + ": L, a and b are all required";
+            if (auto e = box.Validate(); !e.empty()) return at + "." + e;
+            cc.boxes.push_back(box);
+          }
         } else if (key == "diameter_m") {
           cc.diameter_m = v.as<double>();
         } else if (key == "shape") {
@@ -121,7 +165,8 @@ std::string ParseColorTableYaml(const std::string& text, const std::string& sour
           else if (s == "any") cc.shape = Shape::kUnknown;
           else return where + ".shape: '" + s + "' expected disc, square or any";
         } else {
-          return where + "." + key + ": unknown key, expected name, L, a, b, diameter_m, shape";
+          return where + "." + key +
+                 ": unknown key, expected name, L, a, b, boxes, diameter_m, shape";
         }
       } catch (const std::exception&) {
         return where + "." + key + ": wrong type, expected " +
@@ -129,7 +174,12 @@ std::string ParseColorTableYaml(const std::string& text, const std::string& sour
       }
     }
     if (!c["name"]) return where + ".name: missing, expected a colour name";
-    if (!c["L"] || !c["a"] || !c["b"]) return where + ": L, a and b are all required";
+    if (has_single && !cc.boxes.empty()) return where + ": give either L, a, b or boxes, not both";
+    if (has_single) {
+      if (!c["L"] || !c["a"] || !c["b"]) return where + ": L, a and b are all required";
+      cc.boxes.push_back(single);
+    }
+    if (cc.boxes.empty()) return where + ": L, a and b (or boxes) are required";
     if (auto e = cc.Validate(); !e.empty()) return where + "." + e;
     out.classes.push_back(cc);
   }
@@ -151,11 +201,22 @@ std::string ColorTableToYaml(const ColorTable& table) {
   s << "# Colour classes: CIE L*a*b* boxes (L* 0..100, a*/b* -128..127), expected diameter\n"
        "# and shape. Loaded by magpie::perception::LoadColorTableYaml.\n"
        "colors:\n";
+  auto box_text = [](const LabBox& b) {
+    std::ostringstream t;
+    t << "L: [" << b.l_min << ", " << b.l_max << "], a: [" << b.a_min << ", " << b.a_max
+      << "], b: [" << b.b_min << ", " << b.b_max << "]";
+    return t.str();
+  };
   for (const auto& c : table.classes) {
-    s << "  - {name: " << c.name << ", L: [" << c.l_min << ", " << c.l_max << "], a: ["
-      << c.a_min << ", " << c.a_max << "], b: [" << c.b_min << ", " << c.b_max
-      << "], diameter_m: " << c.diameter_m << ", shape: "
-      << (c.shape == Shape::kUnknown ? "any" : ShapeName(c.shape)) << "}\n";
+    const std::string tail = ", diameter_m: " + Num(c.diameter_m) + ", shape: " +
+                             (c.shape == Shape::kUnknown ? "any" : ShapeName(c.shape));
+    if (c.boxes.size() == 1) {
+      s << "  - {name: " << c.name << ", " << box_text(c.boxes[0]) << tail << "}\n";
+    } else {
+      s << "  - name: " << c.name << "\n    diameter_m: " << c.diameter_m << "\n    shape: "
+        << (c.shape == Shape::kUnknown ? "any" : ShapeName(c.shape)) << "\n    boxes:\n";
+      for (const LabBox& b : c.boxes) s << "      - {" << box_text(b) << "}\n";
+    }
   }
   return s.str();
 }
@@ -171,7 +232,7 @@ void RgbToLab8(std::uint8_t r, std::uint8_t g, std::uint8_t b, double* l, double
   *bb = v[2] - 128.0;
 }
 
-Lab8Box ToLab8Box(const ColorClass& c) {
+Lab8Box ToLab8Box(const LabBox& c) {
   constexpr double kEps = 1e-9;
   Lab8Box box;
   box.l_lo = Clamp8(std::ceil(c.l_min * 255.0 / 100.0 - kEps));
@@ -203,8 +264,14 @@ ColorLut::ColorLut(const ColorTable& table, const ColorLutOptions& options) {
   std::vector<int> offsets(samples);
   for (int k = 0; k < samples; ++k) offsets[k] = ((2 * k + 1) * bin_width) / (2 * samples);
   std::vector<Lab8Box> boxes;
-  for (const auto& c : table.classes) boxes.push_back(ToLab8Box(c));
-  const int num_classes = static_cast<int>(boxes.size()) + 1;
+  std::vector<int> box_class;
+  for (size_t k = 0; k < table.classes.size(); ++k) {
+    for (const LabBox& b : table.classes[k].boxes) {
+      boxes.push_back(ToLab8Box(b));
+      box_class.push_back(static_cast<int>(k) + 1);
+    }
+  }
+  const int num_classes = static_cast<int>(table.classes.size()) + 1;
 
   lut_.assign(static_cast<size_t>(bins) * bins * bins, 0);
   // One cvtColor call per red bin plane: bins^2 * samples^3 colours.
@@ -239,7 +306,7 @@ ColorLut::ColorLut(const ColorTable& table, const ColorLutOptions& options) {
             const Lab8Box& x = boxes[c];
             if (v[0] >= x.l_lo && v[0] <= x.l_hi && v[1] >= x.a_lo && v[1] <= x.a_hi &&
                 v[2] >= x.b_lo && v[2] <= x.b_hi) {
-              cls = static_cast<int>(c) + 1;
+              cls = box_class[c];
               break;
             }
           }

@@ -90,6 +90,9 @@ std::string DetectorOptions::Validate() const {
   if (max_candidates < 1 || max_candidates > 10000) {
     return "max_candidates: " + std::to_string(max_candidates) + " expected in [1, 10000]";
   }
+  if (!occlusion_mask.empty() && occlusion_mask.type() != CV_8U) {
+    return "occlusion_mask: expected an 8-bit single-channel (CV_8U) image or empty";
+  }
   return "";
 }
 
@@ -129,6 +132,12 @@ Detector::Detector(const ColorTable& colors, const CameraIntrinsics& camera,
     error_ = "options: " + e3;
   } else if (!T_BC_.matrix().allFinite()) {
     error_ = "T_BC: expected a finite rigid transform";
+  } else if (!options_.occlusion_mask.empty() &&
+             (options_.occlusion_mask.cols != camera_.width ||
+              options_.occlusion_mask.rows != camera_.height)) {
+    error_ = "options: occlusion_mask: " + std::to_string(options_.occlusion_mask.cols) + "x" +
+             std::to_string(options_.occlusion_mask.rows) + " expected the camera size " +
+             std::to_string(camera_.width) + "x" + std::to_string(camera_.height);
   }
   if (ok()) lut_ = ColorLut(colors_, options_.lut);
 }
@@ -377,14 +386,29 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
   // or blurred edge mixes the two linearly). Moments of alpha give an edge-unbiased ellipse.
   cv::Mat interior, outer, ring_outer;
   const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
+  if (!options_.occlusion_mask.empty()) {
+    cv::Mat near;
+    cv::dilate(blob, near, kernel, cv::Point(-1, -1), 2, cv::BORDER_CONSTANT, 0);
+    if (cv::countNonZero(near & options_.occlusion_mask(e)) > 0) {
+      d->reject = RejectReason::kTruncated;
+      d->ellipse_center_px = d->center_px =
+          Eigen::Vector2d(d->bbox.x + 0.5 * (d->bbox.width - 1), d->bbox.y + 0.5 * (d->bbox.height - 1));
+      return false;
+    }
+  }
   if (band > 0) {
     // The deep interior (band + 1 inside the mask) is certainly covered; nearer the edge the
-    // mask itself depends on noise, so those pixels get a colour-derived coverage too.
+    // mask itself depends on noise, so those pixels get a colour-derived coverage too. Small
+    // blobs have no deep interior: then 1 px inside the mask (the edge ramp is ~1 px wide).
     cv::erode(blob, interior, kernel, cv::Point(-1, -1), band + 1, cv::BORDER_CONSTANT, 0);
+    if (cv::countNonZero(interior) < 3) {
+      cv::erode(blob, interior, kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, 0);
+    }
     cv::dilate(blob, outer, kernel, cv::Point(-1, -1), band, cv::BORDER_CONSTANT, 0);
     cv::dilate(outer, ring_outer, kernel, cv::Point(-1, -1), 2, cv::BORDER_CONSTANT, 0);
   }
   Eigen::Vector3d obj = Eigen::Vector3d::Zero(), bg = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d bg_outer = Eigen::Matrix3d::Zero();
   int n_obj = 0, n_bg = 0;
   auto pixel = [&](int x, int y) {
     const std::uint8_t* row = image.data + image.step * static_cast<size_t>(e.y + y);
@@ -403,31 +427,32 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
           obj += pixel(x, y);
           ++n_obj;
         } else if (ro[x] && !ou[x]) {
-          bg += pixel(x, y);
+          const Eigen::Vector3d p = pixel(x, y);
+          bg += p;
+          bg_outer += p * p.transpose();
           ++n_bg;
         }
       }
     }
-    if (n_obj < 3 || n_bg < 3) use_alpha = false;
+    if (n_obj < 3 || n_bg < 6) use_alpha = false;
   }
+  // Edge pixels mix the object and the local background linearly: c = alpha obj + (1 - alpha)
+  // bg_local + noise. The local background varies (ground texture, mostly along its own colour
+  // direction, i.e. luminance, plus sensor noise); its covariance S is measured on the ring
+  // around the blob. alpha is estimated along w = (S + I)^-1 (obj - bg), the direction in which
+  // the object differs most from the background's variability (Fisher's discriminant; for pure
+  // luminance texture it is the chroma difference, for a flat background the plain difference).
   Eigen::Vector3d contrast = Eigen::Vector3d::Zero();
   double contrast2 = 0.0;
   if (use_alpha) {
     obj /= n_obj;
     bg /= n_bg;
-    // Project on the part of (object - background) orthogonal to the background colour: ground
-    // texture, shadows and vignetting scale the background's RGB (luminance), which then does
-    // not move alpha. Falls back to the full difference when the object is (nearly) a brighter
-    // or darker version of the background (e.g. white on grey).
+    const Eigen::Matrix3d bg_cov = bg_outer / n_bg - bg * bg.transpose();
     const Eigen::Vector3d diff = obj - bg;
-    contrast = diff;
-    if (bg.norm() > 10.0) {
-      const Eigen::Vector3d bg_dir = bg.normalized();
-      const Eigen::Vector3d chroma = diff - diff.dot(bg_dir) * bg_dir;
-      if (chroma.squaredNorm() > 0.25 * diff.squaredNorm()) contrast = chroma;
-    }
+    contrast = (bg_cov + Eigen::Matrix3d::Identity()).ldlt().solve(diff);
     contrast2 = contrast.dot(diff);  // alpha = 1 at the object colour, 0 at the background
-    if (!(contrast2 > 100.0)) use_alpha = false;  // < 10 levels: colour mixing is meaningless
+    // Separation below ~3 background standard deviations: colour mixing is meaningless.
+    if (!(contrast2 > 9.0) || !contrast.allFinite()) use_alpha = false;
   }
   double m00 = 0, m10 = 0, m01 = 0, m20 = 0, m11 = 0, m02 = 0;
   for (int y = 0; y < e.height; ++y) {
@@ -533,12 +558,27 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
   const Eigen::Matrix3d R_WC = T_WC.linear();
   const Eigen::Vector3d n_C = ObjectNormalInCamera(R_WC);  // n_O = R_CW z_W
 
-  // Step 4: tilt-aspect consistency. A small disc on a plane with normal n seen along the unit
-  // ray r images as an ellipse with axis ratio |n . r|.
+  // Step 4: tilt-aspect consistency. A small disc of radius rho at P (ray direction, normalised
+  // coordinates (x, y, 1)) on a plane with unit basis e1, e2 (perpendicular to n) images to the
+  // ellipse rho^2 A A^T with A = [J e1, J e2], J v = (v_xy P_z - P_xy v_z) / P_z^2 (the
+  // derivative of the perspective division). Its axis ratio depends on the ray direction only,
+  // and combines the object's tilt to the ray with the image plane's (off-axis stretch).
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig_n(cov_n);
   const double ratio_measured =
       std::sqrt(std::max(eig_n.eigenvalues()[0], 0.0) / std::max(eig_n.eigenvalues()[1], 1e-30));
-  const double ratio_predicted = std::abs(n_C.dot(Eigen::Vector3d(c_n.x(), c_n.y(), 1.0).normalized()));
+  const Eigen::Vector3d ray(c_n.x(), c_n.y(), 1.0);
+  const Eigen::Vector3d n_unit = n_C.normalized();
+  const Eigen::Vector3d e1 = n_unit.unitOrthogonal();
+  const Eigen::Vector3d e2 = n_unit.cross(e1);
+  auto image_derivative = [&](const Eigen::Vector3d& v) {
+    return Eigen::Vector2d(v.x() * ray.z() - ray.x() * v.z(), v.y() * ray.z() - ray.y() * v.z());
+  };
+  Eigen::Matrix2d a_map;
+  a_map.col(0) = image_derivative(e1);
+  a_map.col(1) = image_derivative(e2);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig_pred(a_map * a_map.transpose());
+  const double ratio_predicted = std::sqrt(std::max(eig_pred.eigenvalues()[0], 0.0) /
+                                           std::max(eig_pred.eigenvalues()[1], 1e-30));
   if (std::abs(ratio_measured - ratio_predicted) >
       options_.aspect_tolerance + 1.5 / d->major_px) {
     d->reject = RejectReason::kAspect;
@@ -553,7 +593,10 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
   // re-centre it on the projection of the estimated 3D centre (the perspective image of the
   // centre is not the ellipse centre; the offset is second order and 2-3 iterations converge).
   Eigen::Vector2d dir(n_C.y(), -n_C.x());
-  if (dir.norm() < 1e-9) dir = eig_n.eigenvectors().col(1);  // nadir view: image is a circle
+  // Nadir view (n_O along the optical axis): the disc is parallel to the image plane and every
+  // diameter qualifies. Take a fixed one: choosing the measured major axis would pick the
+  // largest of the noisy diameters and bias the size up (and the depth down).
+  if (dir.norm() < 1e-9) dir = Eigen::Vector2d::UnitX();
   dir.normalize();
   const double diameter_m = color.diameter_m;
   Eigen::Vector2d q = c_n, u1 = c_n, u2 = c_n;
@@ -610,7 +653,18 @@ void BaselineDetect(const cv::Mat& rgb, const ColorTable& colors, double min_are
   const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
   std::vector<std::vector<cv::Point>> contours;
   for (size_t k = 0; k < colors.classes.size(); ++k) {
-    const Lab8Box box = ToLab8Box(colors.classes[k]);
+    // One inRange per colour over the bounding box of the colour's Lab boxes: the plain
+    // pipeline as usually written (and its cheapest form, so the speed-up is not flattered).
+    LabBox hull = colors.classes[k].boxes[0];
+    for (const LabBox& b : colors.classes[k].boxes) {
+      hull.l_min = std::min(hull.l_min, b.l_min);
+      hull.l_max = std::max(hull.l_max, b.l_max);
+      hull.a_min = std::min(hull.a_min, b.a_min);
+      hull.a_max = std::max(hull.a_max, b.a_max);
+      hull.b_min = std::min(hull.b_min, b.b_min);
+      hull.b_max = std::max(hull.b_max, b.b_max);
+    }
+    const Lab8Box box = ToLab8Box(hull);
     cv::inRange(lab, cv::Scalar(box.l_lo, box.a_lo, box.b_lo),
                 cv::Scalar(box.l_hi, box.a_hi, box.b_hi), mask);
     cv::morphologyEx(mask, mask, cv::MORPH_OPEN, kernel);

@@ -1,7 +1,8 @@
 // magpie_tune_colors: the on-site colour tuning tool (the paper's team found one mandatory).
 //
 //   magpie_tune_colors --input FILE|DIR|VIDEO [--colors colors.yaml] [--out DIR]
-//       [--fit NAME:x,y,w,h[:x,y,w,h...]]... [--fit-margin LAB] [--fit-diameter M]
+//       [--fit NAME:x,y,w,h[:x,y,w,h...]]... [--fit-margin LAB] [--fit-slices N]
+//       [--fit-diameter M]
 //       [--fit-shape disc|square|any] [--write-colors FILE]
 //       [--camera-info camera.yaml (--pose x,y,z,roll,pitch,yaw | --altitude H)] [--json FILE]
 //       [--max-frames N] [--stride N]
@@ -11,8 +12,10 @@
 // writes <stem>_mask.png (class map) and <stem>_overlay.png (mask tint, accepted detections in
 // green with their diameter chord, rejected ones in red with the reason).
 // --fit NAME:rects: Lab boxes fitted to the pixels inside the rectangles (pixels, in every
-// input image): the 0.5 % .. 99.5 % quantiles of L*, a*, b* widened by --fit-margin; the class
-// replaces or extends the table, which is written to --write-colors (or printed).
+// input image): the 0.5 % .. 99.5 % quantiles of L*, a*, b* widened by --fit-margin; with
+// --fit-slices N the samples are split into N slices of equal count along L*, one box each (a
+// stack that follows the colour's chroma as brightness changes). The class replaces or extends
+// the table, which is written to --write-colors (or printed).
 // With --camera-info and a pose, every accepted detection is written as a JSON line to --json:
 // {"frame", "image", "color", "shape", "center_px", "u1_px", "u2_px", "p_C", "p_W"}.
 // --pose is the MAV body pose (ENU metres, FLU body, roll/pitch/yaw in radians, ZYX) with the
@@ -130,6 +133,7 @@ int main(int argc, char** argv) {
   std::string input, colors_path, out_dir, write_colors, camera_info, json_path;
   std::vector<FitRequest> fits;
   double fit_margin = 5.0, fit_diameter = 0.2, altitude = -1.0;
+  int fit_slices = 1;
   std::string fit_shape = "disc";
   std::vector<double> pose;
   int max_frames = 1 << 30, stride = 4;
@@ -171,6 +175,8 @@ int main(int argc, char** argv) {
       fits.push_back(f);
     } else if (a == "--fit-margin" && value(&v)) {
       fit_margin = std::atof(v.c_str());
+    } else if (a == "--fit-slices" && value(&v)) {
+      fit_slices = std::clamp(std::atoi(v.c_str()), 1, 16);
     } else if (a == "--fit-diameter" && value(&v)) {
       fit_diameter = std::atof(v.c_str());
     } else if (a == "--fit-shape" && value(&v)) {
@@ -258,12 +264,37 @@ int main(int argc, char** argv) {
     const int existing = table.Find(f.name);
     if (existing >= 0) c = table.classes[static_cast<size_t>(existing)];
     c.name = f.name;
-    c.l_min = std::clamp(Quantile(&l, 0.005) - fit_margin, 0.0, 100.0);
-    c.l_max = std::clamp(Quantile(&l, 0.995) + fit_margin, 0.0, 100.0);
-    c.a_min = std::clamp(Quantile(&a, 0.005) - fit_margin, -128.0, 127.0);
-    c.a_max = std::clamp(Quantile(&a, 0.995) + fit_margin, -128.0, 127.0);
-    c.b_min = std::clamp(Quantile(&b, 0.005) - fit_margin, -128.0, 127.0);
-    c.b_max = std::clamp(Quantile(&b, 0.995) + fit_margin, -128.0, 127.0);
+    c.boxes.clear();
+    // Slices of equal sample count along L*: each gets its own a*/b* range, so the class follows
+    // the colour's chroma-brightness line instead of one big box.
+    std::vector<size_t> order(l.size());
+    for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return l[x] < l[y]; });
+    const int slices = std::max(1, std::min(fit_slices, static_cast<int>(l.size() / 50)));
+    for (int sl = 0; sl < slices; ++sl) {
+      const size_t k0 = order.size() * static_cast<size_t>(sl) / static_cast<size_t>(slices);
+      const size_t k1 = order.size() * static_cast<size_t>(sl + 1) / static_cast<size_t>(slices);
+      std::vector<double> ls, as, bs;
+      for (size_t k = k0; k < k1; ++k) {
+        ls.push_back(l[order[k]]);
+        as.push_back(a[order[k]]);
+        bs.push_back(b[order[k]]);
+      }
+      LabBox box;
+      // Outer ends at the 0.5 % / 99.5 % quantiles, inner slice borders exact (no gaps).
+      const double lo = sl == 0 ? Quantile(&ls, 0.005) : ls.front();
+      const double hi = sl == slices - 1 ? Quantile(&ls, 0.995) : ls.back();
+      box.l_min = std::clamp(lo - (sl == 0 ? fit_margin : 0.5), 0.0, 100.0);
+      box.l_max = std::clamp(hi + (sl == slices - 1 ? fit_margin : 0.5), 0.0, 100.0);
+      box.a_min = std::clamp(Quantile(&as, 0.005) - fit_margin, -128.0, 127.0);
+      box.a_max = std::clamp(Quantile(&as, 0.995) + fit_margin, -128.0, 127.0);
+      box.b_min = std::clamp(Quantile(&bs, 0.005) - fit_margin, -128.0, 127.0);
+      box.b_max = std::clamp(Quantile(&bs, 0.995) + fit_margin, -128.0, 127.0);
+      c.boxes.push_back(box);
+      std::printf("fit %s slice %d/%d from %zu px: L [%.1f, %.1f] a [%.1f, %.1f] b [%.1f, %.1f]\n",
+                  f.name.c_str(), sl + 1, slices, ls.size(), box.l_min, box.l_max, box.a_min,
+                  box.a_max, box.b_min, box.b_max);
+    }
     if (existing < 0) {
       c.diameter_m = fit_diameter;
       c.shape = fit_shape == "disc" ? Shape::kDisc
@@ -272,8 +303,6 @@ int main(int argc, char** argv) {
     } else {
       table.classes[static_cast<size_t>(existing)] = c;
     }
-    std::printf("fit %s from %zu px: L [%.1f, %.1f] a [%.1f, %.1f] b [%.1f, %.1f]\n",
-                f.name.c_str(), l.size(), c.l_min, c.l_max, c.a_min, c.a_max, c.b_min, c.b_max);
   }
   if (std::string e = table.Validate(); !e.empty()) {
     std::fprintf(stderr, "colour table: %s\n", e.c_str());
@@ -289,11 +318,15 @@ int main(int argc, char** argv) {
   }
   for (size_t k = 0; k < table.classes.size(); ++k) {
     for (size_t j = 0; j < k; ++j) {
-      const ColorClass &p = table.classes[j], &q = table.classes[k];
-      if (p.l_min <= q.l_max && q.l_min <= p.l_max && p.a_min <= q.a_max && q.a_min <= p.a_max &&
-          p.b_min <= q.b_max && q.b_min <= p.b_max) {
-        std::printf("warning: boxes of %s and %s overlap; %s wins there (file order)\n",
-                    p.name.c_str(), q.name.c_str(), p.name.c_str());
+      for (const LabBox& p : table.classes[j].boxes) {
+        for (const LabBox& q : table.classes[k].boxes) {
+          if (p.l_min <= q.l_max && q.l_min <= p.l_max && p.a_min <= q.a_max &&
+              q.a_min <= p.a_max && p.b_min <= q.b_max && q.b_min <= p.b_max) {
+            std::printf("warning: boxes of %s and %s overlap; %s wins there (file order)\n",
+                        table.classes[j].name.c_str(), table.classes[k].name.c_str(),
+                        table.classes[j].name.c_str());
+          }
+        }
       }
     }
   }

@@ -12,18 +12,36 @@ namespace magpie::perception {
 enum class Shape : std::uint8_t { kUnknown = 0, kDisc, kSquare };
 const char* ShapeName(Shape shape);
 
-// One colour class. Lab in CIE units: L* in [0, 100], a*, b* in [-128, 127]. A pixel belongs to
-// the class if all three values lie in the closed intervals. The first class (file order) that
+// A box in CIE L*a*b* (CIE units: L* in [0, 100], a*, b* in [-128, 127]), closed intervals.
+struct LabBox {
+  double l_min = 0.0, l_max = 100.0;     // L* [0, 100], l_min <= l_max
+  double a_min = -128.0, a_max = 127.0;  // a* [-128, 127], a_min <= a_max
+  double b_min = -128.0, b_max = 127.0;  // b* [-128, 127], b_min <= b_max
+
+  std::string Validate() const;
+  bool Contains(double l, double a, double b) const {
+    return l >= l_min && l <= l_max && a >= a_min && a <= a_max && b >= b_min && b <= b_max;
+  }
+};
+
+// One colour class: the union of one or more Lab boxes. One box is the paper's thresholding;
+// a stack of boxes sliced along L* (as magpie_tune_colors --fit-slices fits them) follows a
+// colour whose chroma grows with brightness (shading, vignetting) without swallowing a duller
+// background of similar hue (a green disc on bright grass). The first class (file order) that
 // contains a colour wins.
 struct ColorClass {
   std::string name;            // unique, non-empty (e.g. "red")
-  double l_min = 0.0, l_max = 100.0;    // L* [0, 100], l_min <= l_max
-  double a_min = -128.0, a_max = 127.0;  // a* [-128, 127], a_min <= a_max
-  double b_min = -128.0, b_max = 127.0;  // b* [-128, 127], b_min <= b_max
+  std::vector<LabBox> boxes;   // 1..16 boxes
   double diameter_m = 0.2;     // expected object diameter [m], (0, 10]
   Shape shape = Shape::kDisc;  // the shape objects of this colour have (kUnknown: any shape)
 
   std::string Validate() const;
+  bool Contains(double l, double a, double b) const {
+    for (const LabBox& x : boxes) {
+      if (x.Contains(l, a, b)) return true;
+    }
+    return false;
+  }
 };
 
 struct ColorTable {
@@ -38,6 +56,9 @@ struct ColorTable {
 // Loads
 //   colors:
 //     - {name: red, L: [lo, hi], a: [lo, hi], b: [lo, hi], diameter_m: 0.2, shape: disc}
+//     - name: green                       # or several boxes
+//       boxes: [{L: [lo, hi], a: [lo, hi], b: [lo, hi]}, ...]
+//       diameter_m: 0.2
 // Unknown keys are errors. Returns "" on success, else "<file>: <key>: <problem>, expected ...".
 std::string LoadColorTableYaml(const std::string& path, ColorTable* table);
 std::string ParseColorTableYaml(const std::string& text, const std::string& source_name,
@@ -54,7 +75,7 @@ void RgbToLab8(std::uint8_t r, std::uint8_t g, std::uint8_t b, double* l, double
 struct Lab8Box {
   int l_lo, l_hi, a_lo, a_hi, b_lo, b_hi;
 };
-Lab8Box ToLab8Box(const ColorClass& color);
+Lab8Box ToLab8Box(const LabBox& box);
 
 // RGB -> class id lookup, quantised to `bits` per channel ((1<<bits)^3 entries).
 struct ColorLutOptions {

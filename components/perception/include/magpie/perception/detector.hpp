@@ -31,7 +31,7 @@ struct DetectorOptions {
   ColorLutOptions lut;               // LUT quantisation (bits 6 = 64^3)
   int candidate_stride = 4;          // [1, 16] px: classify every stride-th pixel of every
                                      // stride-th row to find candidates (1 = full image)
-  double min_diameter_px = 6.0;      // [1, 1000] smallest accepted ellipse minor axis [px]
+  double min_diameter_px = 4.0;      // [1, 1000] smallest accepted ellipse minor axis [px]
   int border_margin_px = 2;          // [0, 100] blobs closer to the image border are
                                      // rejected as not fully in view
   int subpixel_band_px = 1;          // [0, 3] width of the edge band whose pixels get a
@@ -47,6 +47,10 @@ struct DetectorOptions {
   double object_height_m = 0.0;      // height of the object's top face above ground [m], >= 0
   int refine_iterations = 3;         // [0, 10] re-centring of the diameter chord
   int max_candidates = 64;           // [1, 10000] candidates refined per frame (largest first)
+  // Pixels where objects are hidden (e.g. the gripper's footprint in the image): CV_8U of the
+  // camera's size, non-zero = occluded; blobs within 2 px of it are rejected as not fully in
+  // view (kTruncated). Empty: none.
+  cv::Mat occlusion_mask;
 
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }
@@ -55,7 +59,7 @@ struct DetectorOptions {
 enum class RejectReason : std::uint8_t {
   kNone = 0,
   kTooSmall,        // minor axis < min_diameter_px
-  kTruncated,       // touches the image border: not fully in view
+  kTruncated,       // touches the image border or the occlusion mask: not fully in view
   kShape,           // classification: not a disc nor a square
   kShapeColor,      // shape inconsistent with the colour's expected shape
   kAspect,          // ellipse aspect inconsistent with the plane's tilt
@@ -152,8 +156,9 @@ class Detector {
 // Wraps a continuous CV_8UC3 cv::Mat as an ImageView (no copy).
 ImageView ViewOf(const cv::Mat& image, const std::string& encoding);
 
-// The plain OpenCV pipeline used as the speed baseline: full-image cvtColor to Lab, cv::inRange
-// per colour, 3x3 morphological opening, findContours, moments. Reports blob centroids only.
+// The plain OpenCV pipeline used as the speed baseline: full-image cvtColor to Lab, one
+// cv::inRange per colour (over the bounding box of the colour's Lab boxes), 3x3 morphological
+// opening, findContours, moments. Reports blob centroids only.
 struct BaselineBlob {
   int color_index;
   Eigen::Vector2d centroid_px;
