@@ -69,8 +69,8 @@ Moments ExactDiscMoments(const CameraModel& cam, const Eigen::Isometry3d& T_WC, 
     const Eigen::Vector3d p_W = disc.center_W + rho * (std::cos(phi) * e1 + std::sin(phi) * e2);
     return *cam.Project(T_CW * p_W);
   };
-  const int nr = 200;
-  const int nphi = 400;
+  const int nr = 120;
+  const int nphi = 240;
   const double dr = radius / nr;
   const double dphi = 2.0 * M_PI / nphi;
   Moments m;
@@ -93,9 +93,9 @@ Moments ExactDiscMoments(const CameraModel& cam, const Eigen::Isometry3d& T_WC, 
 
 // project_tol_px: allowed distance between the mask centroid and Project(center); the region
 // centroid of a circle seen obliquely is not the image of its centre (shift ~ f (R/Z)^2 tan).
-void ExpectDiscGeometry(const CameraModel& cam, const Eigen::Isometry3d& T_WC, const Disc& disc,
+void ExpectDiscGeometry(Renderer& renderer, const Eigen::Isometry3d& T_WC, const Disc& disc,
                         const char* what, double project_tol_px = 0.1) {
-  Renderer renderer(cam, GeometryOptions());
+  const CameraModel& cam = renderer.camera();
   Scene scene;
   scene.discs.push_back(disc);
   cv::Mat rgb;
@@ -120,39 +120,39 @@ void ExpectDiscGeometry(const CameraModel& cam, const Eigen::Isometry3d& T_WC, c
 }
 
 TEST(Renderer, DiscCentroidMatchesProjectionNadir) {
-  const CameraModel cam = CameraModel::Default();
+  Renderer renderer(CameraModel::Default(), GeometryOptions());
   const Eigen::Isometry3d T_WC = DownPose({0.0, 0.0, 5.0});
   Disc disc;
   disc.color = "white";
   disc.center_W = {0.013, -0.021, 0.0};  // near the centre
-  ExpectDiscGeometry(cam, T_WC, disc, "nadir centre");
+  ExpectDiscGeometry(renderer, T_WC, disc, "nadir centre");
   disc.center_W = {3.1, -2.2, 0.0};  // towards a corner, where the distortion is strongest
-  ExpectDiscGeometry(cam, T_WC, disc, "nadir corner");
+  ExpectDiscGeometry(renderer, T_WC, disc, "nadir corner");
 }
 
 TEST(Renderer, DiscCentroidMatchesProjectionTilted15Deg) {
-  const CameraModel cam = CameraModel::Default();
+  Renderer renderer(CameraModel::Default(), GeometryOptions());
   const Eigen::Isometry3d T_WC = DownPose({0.2, -0.1, 5.0}, 15.0 * M_PI / 180.0, 0.3);
   Disc disc;
   disc.color = "white";
   disc.center_W = {0.5, -1.5, 0.0};
-  ExpectDiscGeometry(cam, T_WC, disc, "tilt 15");
+  ExpectDiscGeometry(renderer, T_WC, disc, "tilt 15");
   disc.center_W = {-2.4, -2.4, 0.0};
-  ExpectDiscGeometry(cam, T_WC, disc, "tilt 15 off-axis");
+  ExpectDiscGeometry(renderer, T_WC, disc, "tilt 15 off-axis");
   // A carried disc, lifted and itself tilted, 1.1 m from the camera: the oblique view shifts the
   // region centroid ~1.4 px from Project(center); the exact region moments still match.
   disc.center_W = {0.25, -0.2, 3.9};
   disc.normal_W = {0.2, 0.1, 1.0};
-  ExpectDiscGeometry(cam, T_WC, disc, "lifted tilted disc", 2.0);
+  ExpectDiscGeometry(renderer, T_WC, disc, "lifted tilted disc", 2.0);
 }
 
 TEST(Renderer, DiscCentroidAtHighResolution) {
-  const CameraModel cam = CameraModel::Default(2048, 1536);
+  Renderer renderer(CameraModel::Default(2048, 1536), GeometryOptions());
   Disc disc;
   disc.color = "white";
   disc.center_W = {1.7, 1.1, 0.0};
   // Same metric tolerance as at 1024 px: 0.2 px here.
-  ExpectDiscGeometry(cam, DownPose({0.0, 0.0, 5.0}, 0.26), disc, "2048 tilt", 0.2);
+  ExpectDiscGeometry(renderer, DownPose({0.0, 0.0, 5.0}, 0.26), disc, "2048 tilt", 0.2);
 }
 
 TEST(Renderer, SameSeedGivesIdenticalBytes) {

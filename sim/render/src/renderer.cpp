@@ -169,31 +169,39 @@ GroundTexture MakeGroundTexture(int n, int num_levels, const Eigen::Vector3d& al
     std::vector<float> lattice(static_cast<size_t>(cells) * cells);
     for (auto& x : lattice) x = static_cast<float>(2.0 * rng.Uniform() - 1.0);
     const double amp = std::pow(period / 2.0, 0.2);
+    // Lattice cell and smoothstep weight of every column (the same for rows).
+    std::vector<int> c0(n);
+    std::vector<int> c1(n);
+    std::vector<float> f(n);
+    for (int x = 0; x < n; ++x) {
+      const int ix = x / period;
+      double fx = static_cast<double>(x - ix * period) / period;
+      c0[x] = ix % cells;
+      c1[x] = (ix + 1) % cells;
+      f[x] = static_cast<float>(fx * fx * (3.0 - 2.0 * fx));
+    }
+    const auto famp = static_cast<float>(amp);
     for (int y = 0; y < n; ++y) {
-      const double gy = static_cast<double>(y) / period;
-      const int iy = static_cast<int>(gy);
-      double fy = gy - iy;
-      fy = fy * fy * (3.0 - 2.0 * fy);
-      const int y0 = iy % cells;
-      const int y1 = (iy + 1) % cells;
+      const float* row0 = lattice.data() + static_cast<size_t>(c0[y]) * cells;
+      const float* row1 = lattice.data() + static_cast<size_t>(c1[y]) * cells;
+      const float fy = f[y];
+      float* out = lum.data() + static_cast<size_t>(y) * n;
       for (int x = 0; x < n; ++x) {
-        const double gx = static_cast<double>(x) / period;
-        const int ix = static_cast<int>(gx);
-        double fx = gx - ix;
-        fx = fx * fx * (3.0 - 2.0 * fx);
-        const int x0 = ix % cells;
-        const int x1 = (ix + 1) % cells;
-        const double a = lattice[y0 * cells + x0] + fx * (lattice[y0 * cells + x1] -
-                                                          lattice[y0 * cells + x0]);
-        const double b = lattice[y1 * cells + x0] + fx * (lattice[y1 * cells + x1] -
-                                                          lattice[y1 * cells + x0]);
-        lum[static_cast<size_t>(y) * n + x] += static_cast<float>(amp * (a + fy * (b - a)));
+        const float a = row0[c0[x]] + f[x] * (row0[c1[x]] - row0[c0[x]]);
+        const float b = row1[c0[x]] + f[x] * (row1[c1[x]] - row1[c0[x]]);
+        out[x] += famp * (a + fy * (b - a));
       }
     }
   }
   // Per-texel grain.
   const double grain = 0.6;
-  for (auto& l : lum) l += static_cast<float>(grain * rng.Gaussian());
+  // Approximately Gaussian (sum of four 16-bit uniforms, unit variance): one draw per texel.
+  for (auto& l : lum) {
+    const uint64_t r = rng.Next();
+    const double sum = static_cast<double>((r & 0xFFFF) + ((r >> 16) & 0xFFFF) +
+                                           ((r >> 32) & 0xFFFF) + (r >> 48)) / 65536.0;
+    l += static_cast<float>(grain * (sum - 2.0) * 1.7320508075688772);
+  }
   // Normalize to the requested relative std (measured, not estimated).
   double mean = 0.0;
   for (float l : lum) mean += l;
