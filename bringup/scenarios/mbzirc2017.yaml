@@ -41,3 +41,8 @@ gripper: {paint_failure_probability: 0.2}           # the paint layer defeated t
 sensors:
   gps: {refix_time_s: 5.0}                          # RTK float for 5 s after an outage
   vio: {drift_altitude_scale_m: 10.0}               # VIO drift doubles at 10 m altitude
+distractors:                                        # painted lines and litter for the camera
+  - {kind: stripe, color: white, position: [45, 30], size_m: 60.0, aspect: 0.005, yaw_rad: 1.5708}
+  - {kind: rectangle, color: dark_grey, position: [20, 10], size_m: 1.2, aspect: 0.6}
+  - {random: {count: 30, kinds: [square, triangle, rectangle], colors: [white, grey, brown, black],
+              size_m: [0.1, 0.6]}}

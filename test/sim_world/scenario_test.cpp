@@ -66,6 +66,9 @@ TEST(Scenario, ShippedMbzircScenarioLoads) {
   EXPECT_EQ(s.boxes.size(), 1u);
   EXPECT_DOUBLE_EQ(s.wind.mean_mps.x(), 2.0);
   EXPECT_DOUBLE_EQ(s.agents[0].gripper.paint_failure_probability, 0.2);
+  ASSERT_EQ(s.distractors.size(), 32u);
+  EXPECT_EQ(s.distractors[0].kind, DistractorKind::kStripe);
+  for (const auto& d : s.distractors) EXPECT_TRUE(Contains(s.boundary, d.position));
 }
 
 TEST(Scenario, SmallScenariosLoad) {
@@ -231,6 +234,15 @@ TEST(ScenarioErrors, RegionCountMustMatchAgents) {
 TEST(ScenarioErrors, ObstacleWithoutShape) {
   ExpectError(Load(std::string(kBase) + "obstacles: [{sphere: {center: [1, 1, 1]}}]\n"),
               "obstacles[0].sphere", "one of: box, cylinder");
+}
+
+TEST(ScenarioErrors, DistractorWithUnknownColour) {
+  ExpectError(
+      Load(std::string(kBase) + "distractors: [{kind: square, color: mauve, position: [3, 3]}]\n"),
+      "distractors[0].color", "one of: red, green, blue, yellow, orange, white");
+  ExpectError(Load(std::string(kBase) +
+                   "distractors: [{random: {count: 3, kinds: [hexagon], colors: [white]}}]\n"),
+              "distractors[0].random.kinds[0]", "one of: square, rectangle, triangle, stripe");
 }
 
 TEST(ScenarioErrors, DuplicateKey) {

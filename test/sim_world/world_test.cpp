@@ -481,6 +481,8 @@ TEST(World, ShaftRetractsSoTheCarriedDiscNeverGoesBelowTheGround) {
   EXPECT_GE(o.p_W.z(), o.spec.thickness_m - 1e-12);
   const double nominal_face_z = w.vehicle_state(0).p_WB.z() + GripperOptions().p_BG_m.z();
   EXPECT_LT(nominal_face_z, 0.0);  // the extended shaft would reach below the ground
+  EXPECT_NEAR(w.gripper_retraction_m(0), o.spec.thickness_m - nominal_face_z, 1e-9);
+  EXPECT_LE(w.gripper_retraction_m(0), GripperOptions().shaft_travel_m);
 }
 
 TEST(World, ReportJsonCarriesScoreAndAchievedRates) {

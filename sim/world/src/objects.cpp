@@ -35,6 +35,28 @@ const char* ObjectStatusName(ObjectStatus status) {
   return "on_ground";
 }
 
+const char* DistractorKindName(DistractorKind kind) {
+  switch (kind) {
+    case DistractorKind::kSquare:
+      return "square";
+    case DistractorKind::kRectangle:
+      return "rectangle";
+    case DistractorKind::kTriangle:
+      return "triangle";
+    case DistractorKind::kStripe:
+      return "stripe";
+  }
+  return "square";
+}
+
+const std::vector<std::string>& KnownDistractorColors() {
+  // Kept in sync with sim/render's ColorTable().
+  static const std::vector<std::string> kColors{
+      "red",       "green", "blue",  "yellow", "orange", "white",   "light_grey", "grey",
+      "dark_grey", "black", "metal", "brown",  "sand",   "asphalt", "grass",      "concrete"};
+  return kColors;
+}
+
 const std::vector<std::string>& KnownColors() {
   static const std::vector<std::string> kColors{"red", "green", "blue", "yellow", "orange"};
   return kColors;

@@ -340,9 +340,26 @@ public:
       return false;
     }
     r_.Map(root, "",
-           {"name", "seed", "time_limit_s", "physics_rate_hz", "geodetic_origin", "arena",
-            "drop_zone", "agents", "objects", "moving_objects", "obstacles", "octomap_resolution_m",
-            "environment", "vehicle", "battery", "sensors", "gripper", "camera", "events"},
+           {"name",
+            "seed",
+            "time_limit_s",
+            "physics_rate_hz",
+            "geodetic_origin",
+            "arena",
+            "drop_zone",
+            "agents",
+            "objects",
+            "distractors",
+            "moving_objects",
+            "obstacles",
+            "octomap_resolution_m",
+            "environment",
+            "vehicle",
+            "battery",
+            "sensors",
+            "gripper",
+            "camera",
+            "events"},
            {"name", "arena", "drop_zone", "agents", "objects"});
     if (root["name"]) r_.String(root["name"], "name", &s->name);
     if (root["seed"]) {
@@ -373,6 +390,7 @@ public:
     ReadEnvironment(root["environment"], s);
     if (root["objects"])
       ReadObjects(root["objects"], s);  // after the arena, agents and obstacles (placement)
+    ReadDistractors(root["distractors"], s);
     ReadEvents(root["events"], s);
     if (!s->regions.empty() && s->regions.size() != s->agents.size()) {
       r_.Error(root["arena"]["regions"], "arena.regions",
@@ -529,6 +547,111 @@ private:
         }
         if (ok) s->cylinders.push_back(cyl);
       }
+    }
+  }
+
+  void ReadDistractors(const YAML::Node& n, Scenario* s) {
+    if (!n) return;
+    if (!n.IsSequence()) {
+      r_.Error(n, "distractors", "got " + Show(n) + ", expected a list of distractors");
+      return;
+    }
+    if (s->boundary.size() < 3) return;
+    const std::vector<std::string> kinds{"square", "rectangle", "triangle", "stripe"};
+    auto kind_of = [&](const std::string& k) {
+      return static_cast<DistractorKind>(std::find(kinds.begin(), kinds.end(), k) - kinds.begin());
+    };
+    common::Rng rng(common::DeriveSeed(s->seed, "scenario/random_distractors"));
+    Eigen::Vector2d lo, hi;
+    Bounds(s->boundary, &lo, &hi);
+    for (size_t i = 0; i < n.size(); ++i) {
+      const std::string path = Index("distractors", i);
+      const YAML::Node d = n[i];
+      if (d.IsMap() && d["random"]) {
+        if (!r_.Map(d, path, {"random"})) continue;
+        ReadRandomDistractors(d["random"], Child(path, "random"), kinds, lo, hi, rng, s);
+        continue;
+      }
+      if (!r_.Map(d, path, {"kind", "color", "position", "size_m", "aspect", "yaw_rad"},
+                  {"kind", "position"})) {
+        continue;
+      }
+      DistractorSpec spec;
+      std::string kind;
+      bool ok = r_.Choice(d["kind"], Child(path, "kind"), kinds, &kind);
+      spec.kind = kind_of(kind);
+      if (d["color"]) {
+        ok &= r_.Choice(d["color"], Child(path, "color"), KnownDistractorColors(), &spec.color);
+      }
+      ok &= r_.Vec<2>(d["position"], Child(path, "position"), &spec.position);
+      if (d["size_m"]) {
+        ok &= r_.Double(d["size_m"], Child(path, "size_m"), &spec.size_m, 1e-3, 100.0);
+      }
+      if (d["aspect"]) ok &= r_.Double(d["aspect"], Child(path, "aspect"), &spec.aspect, 1e-3, 1.0);
+      if (d["yaw_rad"]) {
+        ok &= r_.Double(d["yaw_rad"], Child(path, "yaw_rad"), &spec.yaw_rad, -kPi, kPi);
+      }
+      if (ok) s->distractors.push_back(spec);
+    }
+  }
+
+  bool NameList(const YAML::Node& list, const std::string& path,
+                const std::vector<std::string>& options, std::vector<std::string>* out) {
+    if (!list.IsSequence() || list.size() == 0) {
+      r_.Error(list, path,
+               "got " + Show(list) + ", expected a non-empty list of: " + Join(options));
+      return false;
+    }
+    bool ok = true;
+    for (size_t k = 0; k < list.size(); ++k) {
+      std::string v;
+      if (r_.Choice(list[k], Index(path, k), options, &v)) {
+        out->push_back(v);
+      } else {
+        ok = false;
+      }
+    }
+    return ok;
+  }
+
+  void ReadRandomDistractors(const YAML::Node& rn, const std::string& rp,
+                             const std::vector<std::string>& kinds, const Eigen::Vector2d& lo,
+                             const Eigen::Vector2d& hi, common::Rng& rng, Scenario* s) {
+    if (!r_.Map(rn, rp, {"count", "kinds", "colors", "size_m", "aspect"},
+                {"count", "kinds", "colors"})) {
+      return;
+    }
+    int64_t count = 0;
+    bool ok = r_.Int(rn["count"], Child(rp, "count"), &count, 0, 100000);
+    std::vector<std::string> kind_list, color_list;
+    ok &= NameList(rn["kinds"], Child(rp, "kinds"), kinds, &kind_list);
+    ok &= NameList(rn["colors"], Child(rp, "colors"), KnownDistractorColors(), &color_list);
+    Eigen::Vector2d size_range(0.2, 1.0);
+    if (rn["size_m"] && r_.Vec<2>(rn["size_m"], Child(rp, "size_m"), &size_range, 1e-3, 100.0)) {
+      if (size_range.x() > size_range.y()) {
+        r_.Error(rn["size_m"], Child(rp, "size_m"), "min > max, expected [min, max]");
+        ok = false;
+      }
+    } else if (rn["size_m"]) {
+      ok = false;
+    }
+    double aspect = 0.5;
+    if (rn["aspect"]) ok &= r_.Double(rn["aspect"], Child(rp, "aspect"), &aspect, 1e-3, 1.0);
+    if (!ok) return;
+    for (int64_t k = 0; k < count; ++k) {
+      DistractorSpec spec;
+      const std::string& kind = kind_list[static_cast<size_t>(k) % kind_list.size()];
+      spec.kind =
+          static_cast<DistractorKind>(std::find(kinds.begin(), kinds.end(), kind) - kinds.begin());
+      spec.color = color_list[static_cast<size_t>(k) % color_list.size()];
+      spec.size_m = rng.Uniform(size_range.x(), size_range.y());
+      spec.aspect = spec.kind == DistractorKind::kStripe ? std::min(aspect, 0.1) : aspect;
+      spec.yaw_rad = rng.Uniform(-kPi, kPi);
+      for (int attempt = 0; attempt < 1000; ++attempt) {
+        spec.position = Eigen::Vector2d(rng.Uniform(lo.x(), hi.x()), rng.Uniform(lo.y(), hi.y()));
+        if (Contains(s->boundary, spec.position)) break;
+      }
+      s->distractors.push_back(spec);
     }
   }
 

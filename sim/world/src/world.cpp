@@ -155,7 +155,7 @@ Eigen::Isometry3d World::T_WC(int agent) const {
   return t_wb * agents_.at(agent)->T_BC;
 }
 
-Eigen::Vector3d World::p_WG(int agent) const {
+double World::gripper_retraction_m(int agent) const {
   const auto& a = *agents_.at(agent);
   const auto& s = a.vehicle.state();
   const Eigen::Matrix3d r_wb = s.q_WB.toRotationMatrix();
@@ -172,12 +172,16 @@ Eigen::Vector3d World::p_WG(int agent) const {
       }
     }
   }
-  const Eigen::Vector3d up_b = r_wb.col(2);
-  double retraction = 0.0;
-  if (nominal.z() < surface && up_b.z() > 0.1) {
-    retraction = std::min(a.gripper.options().shaft_travel_m, (surface - nominal.z()) / up_b.z());
-  }
-  return nominal + retraction * up_b;
+  const double up_z = r_wb(2, 2);
+  if (nominal.z() >= surface || up_z <= 0.1) return 0.0;
+  return std::min(a.gripper.options().shaft_travel_m, (surface - nominal.z()) / up_z);
+}
+
+Eigen::Vector3d World::p_WG(int agent) const {
+  const auto& a = *agents_.at(agent);
+  const auto& s = a.vehicle.state();
+  const Eigen::Matrix3d r_wb = s.q_WB.toRotationMatrix();
+  return s.p_WB + r_wb * a.gripper.options().p_BG_m + gripper_retraction_m(agent) * r_wb.col(2);
 }
 
 std::vector<RenderDisc> World::RenderDiscs() const {

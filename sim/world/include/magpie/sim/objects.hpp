@@ -25,6 +25,22 @@ const char* ObjectKindName(ObjectKind kind);
 bool IsKnownColor(const std::string& color);
 const std::vector<std::string>& KnownColors();
 
+// Flat clutter on the ground that the camera sees but nobody can pick (painted marks, boards):
+// what sim/render draws as Distractor. Colours: KnownDistractorColors() (the renderer's colour
+// table names).
+enum class DistractorKind { kSquare, kRectangle, kTriangle, kStripe };
+const char* DistractorKindName(DistractorKind kind);
+const std::vector<std::string>& KnownDistractorColors();
+
+struct DistractorSpec {
+  DistractorKind kind = DistractorKind::kSquare;
+  std::string color = "white";
+  Eigen::Vector2d position = Eigen::Vector2d::Zero();  // centre (triangle: centroid) in W [m]
+  double size_m = 0.3;   // square side; rectangle/stripe length; triangle side, (0, 100]
+  double aspect = 0.5;   // width / length (rectangle, stripe), (0, 1]
+  double yaw_rad = 0.0;  // length axis from W x, [-pi, pi]
+};
+
 struct ObjectSpec {
   ObjectKind kind = ObjectKind::kStatic;
   std::string color = "red";

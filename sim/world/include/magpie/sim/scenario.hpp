@@ -83,7 +83,8 @@ struct Scenario {
   std::vector<Polygon2d> regions;  // optional manual split, one per agent
   DropZone drop_zone;
   std::vector<AgentSpec> agents;
-  std::vector<ObjectSpec> objects;  // random ones already placed from the seed
+  std::vector<ObjectSpec> objects;          // random ones already placed from the seed
+  std::vector<DistractorSpec> distractors;  // camera clutter (random ones placed)
   MovingObjectOptions moving_objects;
   std::vector<BoxObstacle> boxes;
   std::vector<CylinderObstacle> cylinders;

@@ -161,6 +161,10 @@ public:
   // would be below the ground, the disc under it, or (when holding a disc) the disc's bottom.
   Eigen::Vector3d p_WG(int agent) const;
   std::vector<RenderDisc> RenderDiscs() const;
+  // How far the gripper shaft is pushed up (0 .. shaft_travel_m) [m], for drawing it.
+  double gripper_retraction_m(int agent) const;
+  // Flat clutter for the camera (never picked, never collides).
+  const std::vector<DistractorSpec>& distractors() const { return scenario_.distractors; }
 
   const Score& score() const { return score_; }
 
