@@ -169,6 +169,25 @@ TEST(PositionController, BadAgentStatesAreDroppedAndCounted) {
   EXPECT_EQ(out.status.active_obstacles, 1);  // only agent 5
   EXPECT_TRUE(out.status.solver_ok);
   EXPECT_TRUE(std::isfinite(out.status.min_predicted_distance_m));
+  EXPECT_FALSE(out.status.separation_violation_predicted);  // agent 5 is 2.8 m away
+}
+
+TEST(PositionController, FlagsPredictedSeparationViolation) {
+  PositionControllerOptions o = DefaultControllerOptions();
+  o.own_id = 1;
+  PositionController c(o);
+  ASSERT_TRUE(c.SetReference(Hold({0, 0, 2})));
+  const int64_t t = 1000 * kMs;
+  ASSERT_TRUE(c.SetOdometry(Hovering(t)));
+  AgentObstacle a;
+  a.id = 2;
+  a.stamp_ns = t;
+  a.p_W = Eigen::Vector3d(0.3, 0, 2);  // already far too close
+  c.SetAgentStates({a});
+  const ControlOutput out = c.Compute(t);
+  EXPECT_TRUE(out.status.solver_ok);
+  EXPECT_TRUE(out.status.separation_violation_predicted);
+  EXPECT_LT(out.command.pitch_rad, -0.1);  // gets away from it (towards -x)
 }
 
 TEST(PositionController, OutputNeverExceedsBoundsForWildReferences) {

@@ -222,6 +222,7 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
   st.active_obstacles = 0;
   st.cost = 0.0;
   st.min_predicted_distance_m = std::numeric_limits<double>::infinity();
+  st.separation_violation_predicted = false;
   const auto& model = options_.model;
 
   // Agents: validate everything that arrived since the last tick against this tick's time.
@@ -341,6 +342,7 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
     st.qp_iterations = res.qp_iterations;
     st.cost = res.cost;
     st.min_predicted_distance_m = res.min_distance_m;
+    st.separation_violation_predicted = res.min_distance_m < options_.min_distance_m;
     last_good_ = cmd;
     last_good_stamp_ns_ = stamp_ns;
     have_good_ = true;

@@ -80,6 +80,9 @@ struct ControllerStatus {
   int active_obstacles = 0;     // valid agent obstacles used in the last solve
   double cost = 0.0;            // NMPC Gauss-Newton cost after the step
   double min_predicted_distance_m = 0.0;  // min over horizon and obstacles (inf if none)
+  // The plan comes closer than min_distance_m to an agent (soft constraint giving way, e.g. an
+  // agent approaching faster than we can escape): a warning for the mission / operator.
+  bool separation_violation_predicted = false;
   Eigen::Vector3d f_ext_W_n = Eigen::Vector3d::Zero();  // estimated external force, N
   // Counters.
   uint64_t solver_failures = 0;
