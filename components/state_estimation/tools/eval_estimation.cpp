@@ -318,7 +318,8 @@ int main(int argc, char** argv) {
       {"vio lost", kVioLost0, kVioLost1, cv::Scalar(255, 200, 230)},
       {"rtk float", kFloat0, kFloat1, cv::Scalar(200, 240, 200)}};
 
-  Stats all, nominal, outage, outlier, vio_fail, flt;
+  Stats all, nominal, outage, outlier, vio_fail, flt, gnss_raw;
+  double vio_detect_s = -1.0;  // divergence start -> first VioLost/Degraded output
   std::vector<double> plot_t, plot_err, plot_sigma, health_t;
   std::vector<int> health_v;
   int64_t init_ns = -1;
@@ -332,6 +333,7 @@ int main(int argc, char** argv) {
   std::optional<est::Estimate> latest;
   // Truth history for comparing estimates stamped in the past (IMU latency).
   std::vector<std::pair<int64_t, Vector3d>> truth_hist;
+  std::vector<std::pair<int64_t, Vector3d>> truth_q_hist;  // true antenna position
 
   const int steps = static_cast<int>(t_end / kStep);
   bool jump1 = false, jump2 = false;
@@ -363,6 +365,7 @@ int main(int argc, char** argv) {
     truth.w_B = s.w_B;
     truth.specific_force_B = copter.specific_force_B();
     truth_hist.emplace_back(now, s.p_WB);
+    truth_q_hist.emplace_back(now, s.p_WB + s.q_WB * so.gps.antenna_offset_B_m);
     imu.Update(truth);
     mag.Update(truth);
     vio.Update(truth);
@@ -404,6 +407,10 @@ int main(int argc, char** argv) {
         if ((te >= kVioDiv0 && te < kVioDiv1 + 5.0) || (te >= kVioLost0 && te < kVioLost1 + 5.0)) {
           vio_fail.Add(err);
         }
+        if (vio_detect_s < 0.0 && te >= kVioDiv0 &&
+            (e->health == est::Health::kVioLost || e->health == est::Health::kDegraded)) {
+          vio_detect_s = te - kVioDiv0;
+        }
         plot_t.push_back(te);
         plot_err.push_back(err);
         plot_sigma.push_back(3.0 * std::sqrt(e->pose_covariance.topLeftCorner<3, 3>().trace()));
@@ -442,6 +449,16 @@ int main(int argc, char** argv) {
       g.stamp_ns = m.stamp_ns;
       g.p_WA = enu.GeodeticToEnu(m.position);  // NavSatFix -> W with the geodesy library
       g.covariance = m.position_std_enu_m.cwiseAbs2().asDiagonal();
+      // Raw RTK-fix error of the antenna position vs truth (context for rmse_m).
+      const double tg = m.stamp_ns * 1e-9;
+      const bool in_jump = (tg >= kJump1 && tg < kJump1 + kJump1Len) ||
+                           (tg >= kJump2 && tg < kJump2 + kJump2Len);
+      auto it = std::lower_bound(truth_q_hist.begin(), truth_q_hist.end(), m.stamp_ns,
+                                 [](const auto& a, int64_t v) { return a.first < v; });
+      if (m.mode == sim::GpsFixMode::kFix && !in_jump && it != truth_q_hist.end() &&
+          it->first == m.stamp_ns) {
+        gnss_raw.Add((g.p_WA - it->second).norm());
+      }
       g.fix_type = m.mode == sim::GpsFixMode::kFix     ? est::GnssFixType::kRtkFixed
                    : m.mode == sim::GpsFixMode::kFloat ? est::GnssFixType::kRtkFloat
                                                        : est::GnssFixType::kSingle;
@@ -477,6 +494,8 @@ int main(int argc, char** argv) {
       << "  \"outlier_max_error_m\": " << outlier.max << ",\n"
       << "  \"vio_failure_max_error_m\": " << vio_fail.max << ",\n"
       << "  \"rtk_float_max_error_m\": " << flt.max << ",\n"
+      << "  \"vio_failure_detect_s\": " << vio_detect_s << ",\n"
+      << "  \"gnss_raw_rmse_m\": " << gnss_raw.rmse() << ",\n"
       << "  \"gnss_gated\": " << c.Rejected(est::Input::kGnss, est::RejectReason::kGated) << ",\n"
       << "  \"gnss_recoveries\": " << c.gnss_recoveries << ",\n"
       << "  \"vio_failures\": " << c.vio_failures << ",\n"
@@ -489,7 +508,8 @@ int main(int argc, char** argv) {
   std::cout << "rmse_m=" << nominal.rmse() << " max_error_m=" << all.max
             << " outage_max_error_m=" << outage.max << " outlier_max_error_m=" << outlier.max
             << " vio_failure_max_error_m=" << vio_fail.max
-            << " rtk_float_max_error_m=" << flt.max << "\n"
+            << " rtk_float_max_error_m=" << flt.max << " vio_failure_detect_s=" << vio_detect_s
+            << " gnss_raw_rmse_m=" << gnss_raw.rmse() << "\n"
             << c.ToString();
   if (!plot.empty()) {
     health_t.push_back(plot_t.empty() ? 0.0 : plot_t.back());
