@@ -515,5 +515,28 @@ TEST(World, ReportJsonCarriesScoreAndAchievedRates) {
   EXPECT_EQ(depth, 0);
 }
 
+TEST(World, DeadHallSensorsReadZero) {
+  const std::string yaml = GripScenario(1.0) + "";
+  auto scenario = LoadOrDie(yaml);
+  scenario.agents[0].gripper.hall_dead_probability = 1.0;
+  World w(scenario);
+  w.SetAttitudeThrust(0, Hover(w, 0));
+  w.SetGripper(0, GripperCommand{true});
+  w.Step(1.0);
+  SensorSamples s;
+  w.TakeSensorSamples(0, &s);
+  ASSERT_FALSE(s.gripper.empty());
+  for (double h : s.gripper.back().hall_t)
+    EXPECT_NEAR(h, 0.0, 5 * GripperOptions().hall_noise_std_t);
+  int dead = 0;
+  GripperOptions half;
+  half.hall_dead_probability = 0.5;
+  for (uint64_t seed = 0; seed < 100; ++seed) {
+    Gripper g(half, seed);
+    for (bool d : g.hall_dead()) dead += d;
+  }
+  EXPECT_NEAR(dead / 400.0, 0.5, 0.08);
+}
+
 }  // namespace
 }  // namespace magpie::sim

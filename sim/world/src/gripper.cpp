@@ -37,6 +37,7 @@ std::string GripperOptions::Validate() const {
   c.Range("hall_delta_on_t", hall_delta_on_t, -0.1, 0.1);
   c.Range("hall_decay_m", hall_decay_m, 1e-4, 0.1);
   c.Range("hall_noise_std_t", hall_noise_std_t, 0.0, 0.01);
+  c.Range("hall_dead_probability", hall_dead_probability, 0.0, 1.0);
   c.Range("rate_hz", rate_hz, 1.0, 1000.0);
   c.Range("latency_s", latency_s, 0.0, 1.0);
   return c.str();
@@ -46,7 +47,10 @@ Gripper::Gripper(const GripperOptions& options, uint64_t seed)
     : options_(options.Validate().empty() ? options : GripperOptions()),
       schedule_(options_.rate_hz, 0.0),
       rng_(seed),
-      attempt_rng_(common::Mix64(seed)) {}
+      attempt_rng_(common::Mix64(seed)) {
+  common::Rng failures(common::Mix64(seed ^ 0x48414C4CULL));  // "HALL"
+  for (bool& dead : hall_dead_) dead = failures.Bernoulli(options_.hall_dead_probability);
+}
 
 void Gripper::Step(double dt_s) {
   if (!(dt_s > 0.0)) return;
@@ -131,7 +135,10 @@ void Gripper::UpdateSensor(int64_t stamp_ns, const FerrousContact& contact) {
   s.deliver_ns = stamp_ns + static_cast<int64_t>(std::llround(options_.latency_s * 1e9));
   s.magnet = magnet_;
   s.hall_t = HallReadings(contact);
-  for (double& h : s.hall_t) h += rng_.Gaussian(options_.hall_noise_std_t);
+  for (int i = 0; i < 4; ++i) {
+    if (hall_dead_[i]) s.hall_t[i] = 0.0;
+    s.hall_t[i] += rng_.Gaussian(options_.hall_noise_std_t);
+  }
   line_.Push(s);
 }
 

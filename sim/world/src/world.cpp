@@ -264,6 +264,7 @@ void World::ApplyEvents() {
   while (next_event_ < scenario_.events.size() &&
          std::llround(scenario_.events[next_event_].t_s * 1e9) <= now_ns_) {
     const ScenarioEvent& e = scenario_.events[next_event_++];
+    if (e.agent < 0 || e.agent >= num_agents() || !std::isfinite(e.duration_s)) continue;
     const int64_t end_ns = now_ns_ + std::llround(e.duration_s * 1e9);
     switch (e.type) {
       case ScenarioEvent::Type::kGpsMode:

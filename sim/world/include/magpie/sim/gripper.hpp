@@ -47,8 +47,11 @@ struct GripperOptions {
   double hall_delta_on_t = -6.0e-3;     // change with a disc in contact, magnet on [T]
   double hall_decay_m = 0.004;          // gap scale of the change [m], (0, 0.1]
   double hall_noise_std_t = 0.1e-3;     // [T], [0, 0.01]
-  double rate_hz = 50.0;                // gripper state report rate, [1, 1000]
-  double latency_s = 0.01;              // [0, 1]
+  // Chance that a Hall sensor is dead for the whole run (reads 0 T + noise: a broken wire, as
+  // ETH's contact sensing sometimes failed), drawn per sensor at start, [0, 1].
+  double hall_dead_probability = 0.0;
+  double rate_hz = 50.0;    // gripper state report rate, [1, 1000]
+  double latency_s = 0.01;  // [0, 1]
 
   std::string Validate() const;
   template <class V>
@@ -67,6 +70,7 @@ struct GripperOptions {
     v("hall_delta_on_t", hall_delta_on_t);
     v("hall_decay_m", hall_decay_m);
     v("hall_noise_std_t", hall_noise_std_t);
+    v("hall_dead_probability", hall_dead_probability);
     v("rate_hz", rate_hz);
     v("latency_s", latency_s);
   }
@@ -118,6 +122,8 @@ public:
   // Random stream for attachment attempts (separate from the sensor noise).
   common::Rng& attempt_rng() { return attempt_rng_; }
   const GripperOptions& options() const { return options_; }
+  // Which Hall sensors are dead (drawn at construction).
+  const std::array<bool, 4>& hall_dead() const { return hall_dead_; }
   int attempts() const { return attempts_; }
   int failed_attempts() const { return failed_attempts_; }
   void CountAttempt(bool failed) {
@@ -134,6 +140,7 @@ private:
   common::Rng rng_;
   common::Rng attempt_rng_;
   DelayLine<GripperSample> line_;
+  std::array<bool, 4> hall_dead_{};
   int held_object_ = -1;
   bool attempt_active_ = false;
   int attempts_ = 0;
