@@ -314,6 +314,42 @@ TEST(Estimator, StaleVioIsDetectedAndConsistentVioIsReadmitted) {
   EXPECT_GE(est.counters().vio_reanchors, 2u);
 }
 
+TEST(Estimator, VioRestartInNewFrameIsReanchoredAfterProbation) {
+  // At t = 15 s the VIO restarts in a new frame (rigid jump of 0.4 rad and 3 m): detected as
+  // inconsistent, excluded, re-anchored, and fused again after vio_recovery_s.
+  const Trajectory traj = synth::Circle(Eigen::Vector3d(0, 0, 5), 10.0, 0.3, 3.0);
+  SensorConfig c;
+  c.duration_s = 30.0;
+  c.gnss_delay_min_s = 0.1;
+  c.gnss_delay_max_s = 0.2;
+  const Eigen::Quaterniond q_jump(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()));
+  Faults f;
+  f.vio = [&](double t, VioSample* v) {
+    if (t > 15.0) {
+      v->p_OB = q_jump * v->p_OB + Eigen::Vector3d(3.0, -1.0, 0.2);
+      v->q_OB = q_jump * v->q_OB;
+    }
+    return true;
+  };
+  EstimatorOptions o = TestOptions();
+  Estimator est(o);
+  const std::vector<Sample> r = RunEvents(&est, Generate(traj, c, f), traj);
+  EXPECT_EQ(est.counters().vio_failures, 1u);
+  EXPECT_EQ(r.back().est.health, Health::kNominal);
+  double max_err = 0.0;
+  bool excluded = false;
+  for (const Sample& s : r) {
+    if (s.t > 15.0) max_err = std::max(max_err, s.Error());
+    if (s.t > 15.0 && s.t < 17.0 && s.est.health == Health::kVioLost) excluded = true;
+  }
+  EXPECT_TRUE(excluded);
+  EXPECT_LT(max_err, 0.1);
+  // The re-anchored offset matches the new frame: O' = jump * O, so yaw_WO' = yaw_WO - 0.4.
+  const Estimator::VioFrame frame = est.vio_frame();
+  ASSERT_TRUE(frame.anchored);
+  EXPECT_NEAR(std::remainder(frame.yaw_WO_rad - (c.yaw_WO - 0.4), 2 * M_PI), 0.0, 0.01);
+}
+
 TEST(Estimator, BothLostReportsDegraded) {
   const Trajectory traj = synth::Static(Eigen::Vector3d(0, 0, 2), 0.0);
   SensorConfig c;

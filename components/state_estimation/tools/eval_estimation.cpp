@@ -240,6 +240,7 @@ struct Stats {
 int main(int argc, char** argv) {
   uint64_t seed = 1;
   std::string report, plot;
+  bool mag_updates = false;  // --mag-updates: also fuse magnetometer heading in flight
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--seed" && i + 1 < argc) {
@@ -248,8 +249,11 @@ int main(int argc, char** argv) {
       report = argv[++i];
     } else if (a == "--plot" && i + 1 < argc) {
       plot = argv[++i];
+    } else if (a == "--mag-updates") {
+      mag_updates = true;
     } else {
-      std::cerr << "usage: magpie_eval_estimation --seed N --report FILE.json [--plot FILE.png]\n";
+      std::cerr << "usage: magpie_eval_estimation --seed N --report FILE.json [--plot FILE.png]"
+                   " [--mag-updates]\n";
       return 2;
     }
   }
@@ -292,6 +296,7 @@ int main(int argc, char** argv) {
   o.vio_yaw_drift = 2.0 * so.vio.yaw_random_walk;
   o.mag_declination_rad = so.magnetometer.declination_rad;
   o.mag_heading_sigma_rad = 0.05;
+  o.mag_update_enabled = mag_updates;
   o.init_accel_bias_sigma = 0.1;
   est::Estimator estimator(o);
 
