@@ -322,3 +322,44 @@ TEST(Baseline, FindsTheSameBlobs) {
 
 }  // namespace
 }  // namespace magpie::perception
+
+namespace magpie::perception {
+namespace {
+
+TEST(Detector, OcclusionMaskRejectsHiddenDiscs) {
+  const CameraIntrinsics cam = TestCamera(false);
+  DetectorOptions o;
+  o.occlusion_mask = cv::Mat::zeros(cam.height, cam.width, CV_8U);
+  cv::circle(o.occlusion_mask, cv::Point(512, 700), 60, cv::Scalar(255), cv::FILLED);
+  Detector det(TestTable(), cam, DownwardT_BC(), o);
+  ASSERT_TRUE(det.ok()) << det.error();
+  const Eigen::Isometry3d T_WB = BodyPose(Eigen::Vector3d(0, 0, 5), 0, 0, 0);
+  const Eigen::Isometry3d T_WC = T_WB * DownwardT_BC();
+  const cv::Mat img = Render(
+      cam, T_WC,
+      {Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {512, 630}, 0.0), 0.2, kRed),
+       Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {300, 300}, 0.0), 0.2, kRed)},
+      kGround, 3.0, 10);
+  const Result r = Detect(&det, img, T_WB);
+  ASSERT_EQ(r.accepted.size(), 1u);
+  EXPECT_LT((r.accepted[0].center_px - Eigen::Vector2d(300, 300)).norm(), 1.0);
+  ASSERT_EQ(r.rejected.size(), 1u);
+  EXPECT_EQ(r.rejected[0].reject, RejectReason::kTruncated);
+  DetectorOptions wrong;
+  wrong.occlusion_mask = cv::Mat::zeros(10, 10, CV_8U);
+  EXPECT_NE(Detector(TestTable(), cam, DownwardT_BC(), wrong).error().find("occlusion_mask"),
+            std::string::npos);
+}
+
+TEST(Detector, CovarianceGrowsAlongTheRay) {
+  Detection d;
+  d.p_C = Eigen::Vector3d(0.0, 0.0, 5.0);
+  d.major_px = 24.0;
+  const Eigen::Matrix3d cov = DetectionCovarianceWorld(d, Eigen::Matrix3d::Identity(), 600.0);
+  EXPECT_NEAR(std::sqrt(cov(2, 2)), 5.0 * 0.1 / 24.0, 1e-9);   // depth from the size
+  EXPECT_NEAR(std::sqrt(cov(0, 0)), 5.0 * 0.3 / 600.0, 1e-9);  // lateral from the centre
+  EXPECT_NEAR(cov(0, 2), 0.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace magpie::perception

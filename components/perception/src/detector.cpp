@@ -69,6 +69,9 @@ std::string DetectorOptions::Validate() const {
   if (!InRange(disc_residual_max, 0.0, 1.0)) {
     return "disc_residual_max: " + Num(disc_residual_max) + " expected in [0, 1]";
   }
+  if (!InRange(edge_variance_px2, 0.0, 4.0)) {
+    return "edge_variance_px2: " + Num(edge_variance_px2) + " expected in [0, 4]";
+  }
   if (!InRange(disc_solidity_min, 0.0, 1.0)) {
     return "disc_solidity_min: " + Num(disc_solidity_min) + " expected in [0, 1]";
   }
@@ -488,9 +491,10 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
   cov << m20 / m00 - c.x() * c.x(), m11 / m00 - c.x() * c.y(), m11 / m00 - c.x() * c.y(),
       m02 / m00 - c.y() * c.y();
   // A pixel's value is its coverage (box filter over the pixel): the moments about pixel centres
-  // are those of the shape convolved with a unit box, whose variance 1/12 px^2 per axis is
-  // removed here. A filled ellipse with semi-axes (a, b) has second moments a^2/4, b^2/4.
-  if (use_alpha) cov -= Eigen::Matrix2d::Identity() / 12.0;
+  // are those of the shape convolved with a unit box, whose variance 1/12 px^2 per axis (more
+  // with optical blur: edge_variance_px2) is removed here. A filled ellipse with semi-axes
+  // (a, b) has second moments a^2/4, b^2/4.
+  if (use_alpha) cov -= options_.edge_variance_px2 * Eigen::Matrix2d::Identity();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
   const double lambda_min = std::max(eig.eigenvalues()[0], 1e-9);
   const double lambda_max = std::max(eig.eigenvalues()[1], 1e-9);
@@ -643,6 +647,20 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
     return false;
   }
   return true;
+}
+
+Eigen::Matrix3d DetectionCovarianceWorld(const Detection& d, const Eigen::Matrix3d& R_WC,
+                                         double focal_px, double center_sigma_px,
+                                         double diameter_sigma_px) {
+  const double range = d.p_C.norm();
+  const double depth = std::max(d.p_C.z(), 1e-6);
+  const Eigen::Vector3d ray = d.p_C / std::max(range, 1e-9);
+  const double lateral = depth * center_sigma_px / std::max(focal_px, 1e-9);
+  const double along = range * diameter_sigma_px / std::max(d.major_px, 1e-3);
+  const Eigen::Matrix3d along_ray = ray * ray.transpose();
+  const Eigen::Matrix3d cov_C = along * along * along_ray +
+                                lateral * lateral * (Eigen::Matrix3d::Identity() - along_ray);
+  return R_WC * cov_C * R_WC.transpose();
 }
 
 void BaselineDetect(const cv::Mat& rgb, const ColorTable& colors, double min_area_px,

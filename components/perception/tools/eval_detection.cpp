@@ -3,7 +3,8 @@
 //
 //   magpie_eval_detection --seed N --frames K --resolution WxH --report FILE.json
 //       [--plot FILE.png] [--colors bringup/config/colors.yaml] [--altitude-min 3]
-//       [--altitude-max 10] [--tilt-deg 15] [--stride S] [--band B] [--samples DIR]
+//       [--altitude-max 10] [--tilt-deg 15] [--stride S] [--band B] [--edge-variance PX2]
+//       [--samples DIR]
 //       [--ground-contrast C] [--noise-sigma S] [--vignetting V]   (renderer overrides)
 //
 // Each frame: a random MAV pose (altitude uniform in [altitude-min, altitude-max] m, roll and
@@ -132,7 +133,7 @@ int Usage(const char* msg) {
 void WritePlot(const std::string& path, const std::vector<ErrorSample>& samples, int width,
                int height, const std::vector<std::pair<double, double>>& bands) {
   constexpr int kCellsX = 16, kCellsY = 12, kPanelW = 480, kPanelH = 360, kMarginL = 70,
-                kMarginT = 50, kMarginB = 60, kGap = 40, kBarW = 110;
+                kMarginT = 50, kMarginB = 60, kGap = 90, kBarW = 110;
   const int panels = static_cast<int>(bands.size());
   const int cols = std::min(panels, 2);
   const int rows = (panels + cols - 1) / cols;
@@ -184,7 +185,7 @@ void WritePlot(const std::string& path, const std::vector<ErrorSample>& samples,
     }
     cv::putText(img, "u [px]", cv::Point(ox + kPanelW / 2 - 20, oy + kPanelH + 42), font, 0.45,
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-    cv::putText(img, "v [px]", cv::Point(ox - 65, oy - 8), font, 0.45, cv::Scalar(0, 0, 0), 1,
+    cv::putText(img, "v [px]", cv::Point(ox - 65, oy - 24), font, 0.45, cv::Scalar(0, 0, 0), 1,
                 cv::LINE_AA);
     char title[96];
     std::snprintf(title, sizeof(title), "altitude %.1f - %.1f m", bands[p].first,
@@ -233,7 +234,7 @@ int main(int argc, char** argv) {
   int frames = 200, width = 1024, height = 768, stride = 0, band = -1;
   double altitude_min = 3.0, altitude_max = 10.0, tilt_deg = 15.0;
   // Renderer overrides for diagnostics (negative: the renderer's defaults).
-  double ground_contrast = -1.0, noise_sigma = -1.0, vignetting = -1.0;
+  double ground_contrast = -1.0, noise_sigma = -1.0, vignetting = -1.0, edge_variance = -1.0;
   std::string report, plot, samples_dir;
   std::string colors_path = std::string(MAGPIE_SOURCE_DIR) + "/bringup/config/colors.yaml";
   for (int i = 1; i < argc; ++i) {
@@ -262,6 +263,8 @@ int main(int argc, char** argv) {
       tilt_deg = std::atof(v.c_str());
     } else if (a == "--stride") {
       stride = std::atoi(v.c_str());
+    } else if (a == "--edge-variance") {
+      edge_variance = std::atof(v.c_str());
     } else if (a == "--band") {
       band = std::atoi(v.c_str());
     } else if (a == "--ground-contrast") {
@@ -346,6 +349,11 @@ int main(int argc, char** argv) {
   // The gripper's footprint is known on the real MAV too (fixed in the camera frame).
   options.occlusion_mask = gripper_mask;
   if (band >= 0) options.subpixel_band_px = band;
+  // The renderer anti-aliases with a linear coverage ramp 1 px wide across each edge
+  // (sim/render: coverage = clamp(0.5 + signed distance)); for a disc it adds 5/48 px^2 to the
+  // second moments instead of an ideal pixel's 1/12 (derivation in docs/perception.md). This
+  // is the simulated camera's edge-spread calibration, as a real camera's PSF would be.
+  options.edge_variance_px2 = edge_variance >= 0 ? edge_variance : 5.0 / 48.0;
   Detector detector(table, camera, T_BC, options);
   if (!detector.ok()) {
     std::fprintf(stderr, "detector: %s\n", detector.error().c_str());

@@ -36,6 +36,11 @@ struct DetectorOptions {
                                      // rejected as not fully in view
   int subpixel_band_px = 1;          // [0, 3] width of the edge band whose pixels get a
                                      // fractional coverage from colour (0: binary moments)
+  double edge_variance_px2 = 1.0 / 12.0;  // [0, 4] variance [px^2] the imaging adds to the
+                                     // blob's second moments per axis: 1/12 for ideal
+                                     // area-integrating pixels; add the optics' PSF variance
+                                     // on a real camera; 5/48 for a linear 1-px edge ramp (the
+                                     // simulator's anti-aliasing)
   double disc_residual_max = 0.045;  // [0, 1] max RMS of the normalised contour radius about
                                      // the moment ellipse for a disc (plus 0.25 / minor_px)
   double disc_solidity_min = 0.9;    // [0, 1] min contour area / convex hull area for a disc
@@ -152,6 +157,14 @@ class Detector {
   std::vector<int> labels_;
   std::vector<int> parent_;
 };
+
+// Position covariance [m^2] of a detection in the world frame, for the tracker: the centre is
+// uncertain by center_sigma_px across the viewing ray (sigma = Z * center_sigma_px / f) and the
+// depth by the relative diameter error along it (sigma = Z * diameter_sigma_px / major_px).
+// R_WC: camera orientation at the image; focal_px: mean focal length.
+Eigen::Matrix3d DetectionCovarianceWorld(const Detection& detection, const Eigen::Matrix3d& R_WC,
+                                         double focal_px, double center_sigma_px = 0.3,
+                                         double diameter_sigma_px = 0.1);
 
 // Wraps a continuous CV_8UC3 cv::Mat as an ImageView (no copy).
 ImageView ViewOf(const cv::Mat& image, const std::string& encoding);
