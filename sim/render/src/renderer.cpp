@@ -163,28 +163,33 @@ GroundTexture MakeGroundTexture(int n, int num_levels, const Eigen::Vector3d& al
                                 double contrast, uint64_t seed) {
   Rng rng(SplitMix64(seed ^ 0x5A17D5EEDull));
   std::vector<float> lum(static_cast<size_t>(n) * n, 0.0f);
-  // Octaves from coarse mottling (n/4 texels) to 2-texel grain; amplitude ~ period^0.2.
+  // Octaves from coarse mottling (n/4 texels) to 2-texel grain; amplitude ~ period^0.12.
+  // Each octave's lattice is shifted by a random offset so lattice points do not line up into a
+  // visible grid.
   for (int period = n / 4; period >= 2; period /= 2) {
     const int cells = n / period;
     std::vector<float> lattice(static_cast<size_t>(cells) * cells);
     for (auto& x : lattice) x = static_cast<float>(2.0 * rng.Uniform() - 1.0);
-    const double amp = std::pow(period / 2.0, 0.2);
+    const double amp = std::pow(period / 2.0, 0.12);
+    const int shift_x = static_cast<int>(rng.Next() % static_cast<uint64_t>(n));
+    const int shift_y = static_cast<int>(rng.Next() % static_cast<uint64_t>(n));
     // Lattice cell and smoothstep weight of every column (the same for rows).
-    std::vector<int> c0(n);
-    std::vector<int> c1(n);
-    std::vector<float> f(n);
-    for (int x = 0; x < n; ++x) {
+    std::vector<int> c0(2 * n);  // columns [0, n), then rows [n, 2n)
+    std::vector<int> c1(2 * n);
+    std::vector<float> f(2 * n);
+    for (int i = 0; i < 2 * n; ++i) {
+      const int x = (i % n + (i < n ? shift_x : shift_y)) % n;
       const int ix = x / period;
-      double fx = static_cast<double>(x - ix * period) / period;
-      c0[x] = ix % cells;
-      c1[x] = (ix + 1) % cells;
-      f[x] = static_cast<float>(fx * fx * (3.0 - 2.0 * fx));
+      const double fx = static_cast<double>(x - ix * period) / period;
+      c0[i] = ix % cells;
+      c1[i] = (ix + 1) % cells;
+      f[i] = static_cast<float>(fx * fx * (3.0 - 2.0 * fx));
     }
     const auto famp = static_cast<float>(amp);
     for (int y = 0; y < n; ++y) {
-      const float* row0 = lattice.data() + static_cast<size_t>(c0[y]) * cells;
-      const float* row1 = lattice.data() + static_cast<size_t>(c1[y]) * cells;
-      const float fy = f[y];
+      const float* row0 = lattice.data() + static_cast<size_t>(c0[n + y]) * cells;
+      const float* row1 = lattice.data() + static_cast<size_t>(c1[n + y]) * cells;
+      const float fy = f[n + y];
       float* out = lum.data() + static_cast<size_t>(y) * n;
       for (int x = 0; x < n; ++x) {
         const float a = row0[c0[x]] + f[x] * (row0[c1[x]] - row0[c0[x]]);
@@ -654,7 +659,7 @@ std::string RenderOptions::Validate() const {
 // ---- Renderer implementation ------------------------------------------------------------------
 struct Renderer::Impl {
   static constexpr int kNoisePoolSize = 1 << 17;
-  static constexpr int kLevels = 9;  // 1024 .. 4 texels
+  static constexpr int kLevels = RenderOptions::kTextureLog2 - 1;  // kTextureSize .. 4 texels
 
   std::shared_ptr<const RayMap> rays;
   // Ground node grid: pixel coordinates of the nodes and their exact undistorted rays.
@@ -894,7 +899,7 @@ inline int CellLevel(const Eigen::Vector2d& n00, const Eigen::Vector2d& n01,
                      const Eigen::Vector2d& n10, double span_u, double span_v, double texel0) {
   const double fp = std::max((n01 - n00).norm() / span_u, (n10 - n00).norm() / span_v);
   const double level = std::floor(std::log2(std::max(fp / texel0, 1e-9)) + 0.5);
-  return static_cast<int>(std::clamp(level, 0.0, 8.0));
+  return static_cast<int>(std::clamp(level, 0.0, RenderOptions::kTextureLog2 - 2.0));
 }
 
 // Quadratic through (0, p0), (s1, p1), (s1 + s2, p2) as p(q) = p0 + q d + q (q - 1) e / 2.
@@ -1106,7 +1111,7 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
         *dst[i] = static_cast<int64_t>(p[0][i] * kFix);
         *inc[i] = static_cast<int64_t>((p[1][i] - p[0][i]) * inv_span_v * kFix);
       }
-      c.log2n = 10 - level;
+      c.log2n = RenderOptions::kTextureLog2 - level;
       c.base = static_cast<uint32_t>(im.level_offset[level]);
       walk.push_back(c);
     }

@@ -100,7 +100,7 @@ struct RenderOptions {
   double exposure_gain = 1.0;  // pixel = 255 * gain * V * reflectance (+ noise), 0.05..8
   // [m] edge of one finest ground texel, 0.0005..1. The texture tile has kTextureSize texels,
   // so the ground pattern repeats every kTextureSize * ground_texel_m metres.
-  double ground_texel_m = 0.005;
+  double ground_texel_m = 0.01;
   std::string ground_color = "sand";  // a ColorTable() name ("sand", "asphalt", "grass", ...)
   double ground_contrast = 0.15;      // relative std of the ground luminance texture, 0..1
   uint64_t ground_seed = 1;           // seed of the procedural ground texture
@@ -108,7 +108,8 @@ struct RenderOptions {
   bool gripper_visible = true;
   GripperGeometry gripper;
 
-  static constexpr int kTextureSize = 1024;  // texels per side of the finest tile (power of 2)
+  static constexpr int kTextureLog2 = 10;                 // log2 of kTextureSize (<= 10)
+  static constexpr int kTextureSize = 1 << kTextureLog2;  // texels per side of the finest tile
 
   // Empty when valid, otherwise the first bad field with its expected range.
   std::string Validate() const;
