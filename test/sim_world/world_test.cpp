@@ -538,5 +538,33 @@ TEST(World, DeadHallSensorsReadZero) {
   EXPECT_NEAR(dead / 400.0, 0.5, 0.08);
 }
 
+TEST(World, SurvivesDegenerateProgrammaticScenarios) {
+  // Not from the loader: no boundary, no agents. Nothing to do, but nothing may crash.
+  Scenario empty;
+  World w(empty);
+  w.Step(1.0);
+  EXPECT_EQ(w.num_agents(), 0);
+  EXPECT_EQ(w.now_ns(), 1'000'000'000);
+  SensorSamples s;
+  w.TakeSensorSamples(0, &s);  // out of range: ignored
+  w.SetAttitudeThrust(3, AttitudeThrustInput{});
+  EXPECT_EQ(s.total(), 0u);
+  // An agent with a NaN start and an event for a missing agent.
+  Scenario bad = LoadOrDie(GripScenario(0.0));
+  bad.agents[0].start = Eigen::Vector3d(std::nan(""), 0.0, 1.0);
+  ScenarioEvent e;
+  e.agent = 7;
+  bad.events.push_back(e);
+  World wb(bad);
+  AttitudeThrustInput u;
+  u.thrust_n = std::nan("");
+  wb.SetAttitudeThrust(0, u);
+  wb.Step(1.0);
+  EXPECT_EQ(wb.now_ns(), 1'000'000'000);
+  EXPECT_GT(wb.vehicle(0).rejected_inputs(), 1);  // the NaN start and the NaN commands
+  EXPECT_TRUE(wb.vehicle_state(0).p_WB.allFinite());
+  EXPECT_FALSE(ReportJson(wb).empty());
+}
+
 }  // namespace
 }  // namespace magpie::sim

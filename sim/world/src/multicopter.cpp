@@ -138,6 +138,11 @@ Multicopter::Multicopter(const MulticopterParams& params, const MulticopterState
 
 void Multicopter::Reset(const MulticopterState& state) {
   state_ = state;
+  if (!state_.p_WB.allFinite() || !state_.v_WB_W.allFinite() || !state_.q_WB.coeffs().allFinite() ||
+      state_.q_WB.norm() < 1e-9 || !state_.w_B.allFinite()) {
+    ++rejected_inputs_;  // a non-finite state is replaced by resting at the origin
+    state_ = MulticopterState();
+  }
   state_.q_WB.normalize();
   const Eigen::Vector3d rpy = RollPitchYawOf(state_.q_WB);
   ref_roll_ = rpy.x();

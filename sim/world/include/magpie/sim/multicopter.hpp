@@ -169,7 +169,8 @@ public:
   // Marks the vehicle crashed (motors off). `reason` is kept for reports.
   void Crash(const std::string& reason);
   const std::string& crash_reason() const { return crash_reason_; }
-  // Puts the vehicle at a new state (e.g. a scenario reset); FCU reference follows.
+  // Puts the vehicle at a new state (e.g. a scenario reset); FCU reference follows. A
+  // non-finite state is rejected (counted) and replaced by resting at the origin.
   void Reset(const MulticopterState& state);
   // Overrides the velocity (e.g. after a vehicle-vehicle contact).
   void SetVelocity(const Eigen::Vector3d& v_WB_W) { state_.v_WB_W = v_WB_W; }
