@@ -50,6 +50,7 @@ position_control:
     pass_right_angle_rad: 0.35   # rotation of the constraint normal for approaching agents, [0, 0.8]
     pass_right_speed_mps: 1.0    # closing speed giving the full rotation, (0, 20]
     obstacle_vertical_scale: 1.0 # 1 = spheres, 0 = vertical cylinders, [0, 1]
+    hard_obstacle_constraints: true  # hard QP constraints when feasible, else soft (AL)
   observer:
     position_std_m: 0.05      # odometry noise, (0, 10]
     velocity_std_mps: 0.1     # (0, 10]

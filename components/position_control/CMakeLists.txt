@@ -7,6 +7,7 @@ magpie_add_library(magpie_position_control
     src/agent_filter.cpp
     src/position_controller.cpp
     src/options_yaml.cpp
+    src/dense_qp.cpp
   PUBLIC_LIBS Eigen3::Eigen
   PRIVATE_LIBS yaml-cpp)
 

@@ -58,6 +58,7 @@ void BM_ControllerTick(benchmark::State& state) {
   cpu_us.reserve(1 << 16);
   int max_qp = 0;
   int capped = 0;
+  int hard = 0;
   int64_t t_ns = 0;
   int tick = 0;
   for (auto _ : state) {
@@ -77,7 +78,8 @@ void BM_ControllerTick(benchmark::State& state) {
     const auto t1 = std::chrono::steady_clock::now();
     cpu_us.push_back(ThreadCpuUs() - c0);
     max_qp = std::max(max_qp, out.status.qp_iterations);
-    capped += out.status.qp_iterations >= o.nmpc.max_qp_iterations ? 1 : 0;
+    capped += !out.status.obstacles_hard && out.status.qp_iterations >= o.nmpc.max_qp_iterations;
+    hard += out.status.obstacles_hard ? 1 : 0;
     benchmark::DoNotOptimize(out);
     const double us = std::chrono::duration<double, std::micro>(t1 - t0).count();
     state.SetIterationTime(us * 1e-6);
@@ -97,6 +99,7 @@ void BM_ControllerTick(benchmark::State& state) {
   state.counters["max_qp_iterations"] = max_qp;
   state.counters["qp_capped_pct"] = times_us.empty() ? 0.0 : 100.0 * capped / times_us.size();
   state.counters["obstacles"] = n_obstacles;
+  state.counters["hard_pct"] = times_us.empty() ? 0.0 : 100.0 * hard / times_us.size();
 }
 
 BENCHMARK(BM_ControllerTick)->Arg(0)->Arg(2)->Arg(5)->UseManualTime()->Iterations(3000)

@@ -70,6 +70,18 @@ TEST(ClosedLoop, SameGoalLowerPriorityHoldsTheDistance) {
   EXPECT_NEAR(r.loser_final_distance_m, 1.4, 0.05);  // 1.0 + 0.1 safety + 0.3 yield
 }
 
+TEST(ClosedLoop, SoftOnlyConstraintsAlsoHoldTheDistance) {
+  // The augmented-Lagrangian path alone (what runs when the hard QP is infeasible).
+  PositionControllerOptions o = DefaultControllerOptions();
+  o.nmpc.hard_obstacle_constraints = false;
+  const SameGoalResult r = RunSameGoal(o, true);
+  EXPECT_GE(r.min_separation_m, 1.0);
+  EXPECT_NEAR(r.loser_final_distance_m, 1.4, 0.05);
+  const CrossingResult c = RunCrossing(o, true);
+  EXPECT_GE(c.min_separation_m, 1.0);
+  EXPECT_LT(c.max_goal_error_m, 0.1);
+}
+
 TEST(ClosedLoop, SameGoalWithoutAvoidanceCollides) {
   // Negative control: proves the scenario can fail.
   const SameGoalResult r = RunSameGoal(DefaultControllerOptions(), false);

@@ -21,6 +21,8 @@ TEST(OptionsYaml, BringupFileMatchesTheTunedDefaults) {
   EXPECT_DOUBLE_EQ(o.nmpc.obstacle_penalty, d.nmpc.obstacle_penalty);
   EXPECT_EQ(o.nmpc.q_position, d.nmpc.q_position);
   EXPECT_EQ(o.nmpc.r_input, d.nmpc.r_input);
+  EXPECT_EQ(o.nmpc.hard_obstacle_constraints, d.nmpc.hard_obstacle_constraints);
+  EXPECT_DOUBLE_EQ(o.observer.force_random_walk_n, d.observer.force_random_walk_n);
   EXPECT_DOUBLE_EQ(o.min_distance_m, 1.0);
   EXPECT_DOUBLE_EQ(o.yield_margin_m, d.yield_margin_m);
   EXPECT_DOUBLE_EQ(o.agents.lifespan_s, d.agents.lifespan_s);

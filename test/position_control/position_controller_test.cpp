@@ -170,6 +170,7 @@ TEST(PositionController, BadAgentStatesAreDroppedAndCounted) {
   EXPECT_TRUE(out.status.solver_ok);
   EXPECT_TRUE(std::isfinite(out.status.min_predicted_distance_m));
   EXPECT_FALSE(out.status.separation_violation_predicted);  // agent 5 is 2.8 m away
+  EXPECT_TRUE(out.status.obstacles_hard);  // feasible: hard QP constraints
 }
 
 TEST(PositionController, FlagsPredictedSeparationViolation) {
@@ -187,6 +188,7 @@ TEST(PositionController, FlagsPredictedSeparationViolation) {
   const ControlOutput out = c.Compute(t);
   EXPECT_TRUE(out.status.solver_ok);
   EXPECT_TRUE(out.status.separation_violation_predicted);
+  EXPECT_FALSE(out.status.obstacles_hard);  // infeasible within one node: soft fallback
   EXPECT_LT(out.command.pitch_rad, -0.1);  // gets away from it (towards -x)
 }
 

@@ -268,6 +268,36 @@ bool Nmpc::SolveBoxQp(int* iterations) {
   return d_.allFinite();
 }
 
+bool Nmpc::SolveHardQp(const std::vector<NmpcObstacle>& obstacles, int* iterations) {
+  const int N = n_;
+  const int m = 2 * nv_ + N * static_cast<int>(obstacles.size());
+  C_.setZero(m, nv_);
+  cd_.resize(m);
+  for (int i = 0; i < nv_; ++i) {
+    C_(2 * i, i) = 1.0;  // d_i >= lo_i
+    cd_[2 * i] = lo_[i];
+    C_(2 * i + 1, i) = -1.0;  // -d_i >= -hi_i
+    cd_[2 * i + 1] = -hi_[i];
+  }
+  // h_k + grad' dp_k <= 0 with dp_k = sum_i G_{k,i}[0:3] du_i  ->  -grad' G du >= h_k.
+  int row = 2 * nv_;
+  for (size_t j = 0; j < obstacles.size(); ++j) {
+    for (int k = 1; k <= N; ++k, ++row) {
+      Eigen::Vector3d grad;
+      double h = 0.0;
+      ConstraintAt(obstacles[j], j, k, &grad, &h);
+      for (int i = 0; i < k; ++i) {
+        C_.block<1, 3>(row, kNu * i).noalias() =
+            -grad.transpose() * G_[static_cast<size_t>(k - 1) * N + i].topRows<3>();
+      }
+      cd_[row] = h;
+    }
+  }
+  const DenseQp::Status st =
+      dense_qp_.Solve(H_, g_, C_, cd_, 4 * options_.max_qp_iterations, &d_, iterations);
+  return st == DenseQp::Status::kOptimal && d_.allFinite();
+}
+
 bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps2,
                  const Eigen::Matrix3Xd& p_ref, const Eigen::Matrix3Xd& v_ref,
                  const std::vector<NmpcObstacle>& obstacles, const InputVector& u_prev,
@@ -335,93 +365,103 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
     Rollout(x0, yaw, f_mps2, true);
     ComputeNormals(obstacles);
 
-    // Per-node Gauss-Newton quadratic of the state residuals.
-    for (int k = 1; k <= N; ++k) {
-      const double w = k == N ? options_.terminal_weight_factor : 1.0;
-      StateMatrix& Qk = Q_[k];
-      StateVector& qk = q_[k];
-      Qk.setZero();
-      qk.setZero();
-      for (int i = 0; i < 3; ++i) {
-        Qk(i, i) = w * wp[i];
-        qk[i] = w * wp[i] * (x_[k][i] - p_ref(i, k));
-        Qk(3 + i, 3 + i) = w * wv[i];
-        qk[3 + i] = w * wv[i] * (x_[k][3 + i] - v_ref(i, k));
-      }
-      for (int i = 0; i < 2; ++i) {
-        Qk(6 + i, 6 + i) = w * wa[i];
-        qk[6 + i] = w * wa[i] * (x_[k][6 + i] - att_eq_[k][i]);
-      }
-      for (size_t j = 0; j < obstacles.size(); ++j) {
-        const NmpcObstacle& ob = obstacles[j];
-        const Multipliers& m = MultipliersFor(ob.id);
-        Eigen::Vector3d nrm;
-        double h = 0.0;
-        ConstraintAt(ob, j, k, &nrm, &h);
-        const double psi = h + m.lambda[k - 1] / rho;
-        if (psi > 0.0) {
-          Qk.topLeftCorner<3, 3>().noalias() += rho * nrm * nrm.transpose();
-          qk.head<3>() += rho * psi * nrm;
+    // Builds the condensed QP (H_, g_, lo_, hi_); penalties: the obstacle terms in the cost.
+    auto build = [&](bool penalties) {
+      // Per-node Gauss-Newton quadratic of the state residuals.
+      for (int k = 1; k <= N; ++k) {
+        const double w = k == N ? options_.terminal_weight_factor : 1.0;
+        StateMatrix& Qk = Q_[k];
+        StateVector& qk = q_[k];
+        Qk.setZero();
+        qk.setZero();
+        for (int i = 0; i < 3; ++i) {
+          Qk(i, i) = w * wp[i];
+          qk[i] = w * wp[i] * (x_[k][i] - p_ref(i, k));
+          Qk(3 + i, 3 + i) = w * wv[i];
+          qk[3 + i] = w * wv[i] * (x_[k][3 + i] - v_ref(i, k));
+        }
+        for (int i = 0; i < 2; ++i) {
+          Qk(6 + i, 6 + i) = w * wa[i];
+          qk[6 + i] = w * wa[i] * (x_[k][6 + i] - att_eq_[k][i]);
+        }
+        for (size_t j = 0; penalties && j < obstacles.size(); ++j) {
+          const NmpcObstacle& ob = obstacles[j];
+          const Multipliers& m = MultipliersFor(ob.id);
+          Eigen::Vector3d nrm;
+          double h = 0.0;
+          ConstraintAt(ob, j, k, &nrm, &h);
+          const double psi = h + m.lambda[k - 1] / rho;
+          if (psi > 0.0) {
+            Qk.topLeftCorner<3, 3>().noalias() += rho * nrm * nrm.transpose();
+            qk.head<3>() += rho * psi * nrm;
+          }
         }
       }
-    }
 
-    // Backward recursion P_k = Q_k + A_k' P_{k+1} A_k, s_k = q_k + A_k' s_{k+1}.
-    P_[N] = Q_[N];
-    s_[N] = q_[N];
-    for (int k = N - 1; k >= 1; --k) {
-      P_[k].noalias() = A_[k].transpose() * P_[k + 1] * A_[k];
-      P_[k] += Q_[k];
-      s_[k].noalias() = A_[k].transpose() * s_[k + 1];
-      s_[k] += q_[k];
-    }
-    // Forward sensitivities G_{k+1,j} = A_k G_{k,j}, G_{j+1,j} = B_j.
-    for (int k = 0; k < N; ++k) {
-      G_[static_cast<size_t>(k) * N + k] = B_[k];
-      if (k + 1 < N) {
-        for (int j = 0; j <= k; ++j) {
-          G_[static_cast<size_t>(k + 1) * N + j].noalias() =
-              A_[k + 1] * G_[static_cast<size_t>(k) * N + j];
+      // Backward recursion P_k = Q_k + A_k' P_{k+1} A_k, s_k = q_k + A_k' s_{k+1}.
+      P_[N] = Q_[N];
+      s_[N] = q_[N];
+      for (int k = N - 1; k >= 1; --k) {
+        P_[k].noalias() = A_[k].transpose() * P_[k + 1] * A_[k];
+        P_[k] += Q_[k];
+        s_[k].noalias() = A_[k].transpose() * s_[k + 1];
+        s_[k] += q_[k];
+      }
+      // Forward sensitivities G_{k+1,j} = A_k G_{k,j}, G_{j+1,j} = B_j.
+      for (int k = 0; k < N; ++k) {
+        G_[static_cast<size_t>(k) * N + k] = B_[k];
+        if (k + 1 < N) {
+          for (int j = 0; j <= k; ++j) {
+            G_[static_cast<size_t>(k + 1) * N + j].noalias() =
+                A_[k + 1] * G_[static_cast<size_t>(k) * N + j];
+          }
         }
       }
-    }
-    // Condensed Hessian H_ij = B_i' P_{i+1} G_{i+1,j} (j <= i), gradient g_i = B_i' s_{i+1}.
-    for (int i = 0; i < N; ++i) {
-      const Eigen::Matrix<double, kNu, kNx> BtP = B_[i].transpose() * P_[i + 1];
-      for (int j = 0; j <= i; ++j) {
-        const Eigen::Matrix3d blk = BtP * G_[static_cast<size_t>(i) * N + j];
-        H_.block<3, 3>(kNu * i, kNu * j) = blk;
-        if (j != i) H_.block<3, 3>(kNu * j, kNu * i) = blk.transpose();
+      // Condensed Hessian H_ij = B_i' P_{i+1} G_{i+1,j} (j <= i), gradient g_i = B_i' s_{i+1}.
+      for (int i = 0; i < N; ++i) {
+        const Eigen::Matrix<double, kNu, kNx> BtP = B_[i].transpose() * P_[i + 1];
+        for (int j = 0; j <= i; ++j) {
+          const Eigen::Matrix3d blk = BtP * G_[static_cast<size_t>(i) * N + j];
+          H_.block<3, 3>(kNu * i, kNu * j) = blk;
+          if (j != i) H_.block<3, 3>(kNu * j, kNu * i) = blk.transpose();
+        }
+        g_.segment<3>(kNu * i).noalias() = B_[i].transpose() * s_[i + 1];
       }
-      g_.segment<3>(kNu * i).noalias() = B_[i].transpose() * s_[i + 1];
-    }
-    // Input cost and input-rate cost (block tridiagonal).
-    for (int i = 0; i < N; ++i) {
-      const InputVector& prev = i == 0 ? u_prev : u_[i - 1];
-      for (int c = 0; c < kNu; ++c) {
-        const int r = kNu * i + c;
-        H_(r, r) += R[c] + Rd[c];
-        g_[r] += R[c] * (u_[i][c] - u_eq_[i][c]) + Rd[c] * (u_[i][c] - prev[c]);
-        if (i + 1 < N) {
-          H_(r, r) += Rd[c];
-          g_[r] -= Rd[c] * (u_[i + 1][c] - u_[i][c]);
-          H_(r, r + kNu) -= Rd[c];
-          H_(r + kNu, r) -= Rd[c];
+      // Input cost and input-rate cost (block tridiagonal).
+      for (int i = 0; i < N; ++i) {
+        const InputVector& prev = i == 0 ? u_prev : u_[i - 1];
+        for (int c = 0; c < kNu; ++c) {
+          const int r = kNu * i + c;
+          H_(r, r) += R[c] + Rd[c];
+          g_[r] += R[c] * (u_[i][c] - u_eq_[i][c]) + Rd[c] * (u_[i][c] - prev[c]);
+          if (i + 1 < N) {
+            H_(r, r) += Rd[c];
+            g_[r] -= Rd[c] * (u_[i + 1][c] - u_[i][c]);
+            H_(r, r + kNu) -= Rd[c];
+            H_(r + kNu, r) -= Rd[c];
+          }
         }
       }
-    }
-    for (int k = 0; k < N; ++k) {
-      lo_.segment<3>(kNu * k) = input_lo_.segment<3>(kNu * k) - u_[k];
-      hi_.segment<3>(kNu * k) = input_hi_.segment<3>(kNu * k) - u_[k];
-    }
-    if (!H_.allFinite() || !g_.allFinite()) {
-      Reset();
-      return false;
-    }
+      for (int k = 0; k < N; ++k) {
+        lo_.segment<3>(kNu * k) = input_lo_.segment<3>(kNu * k) - u_[k];
+        hi_.segment<3>(kNu * k) = input_hi_.segment<3>(kNu * k) - u_[k];
+      }
+    };
+    bool solved = false;
     int qp_it = 0;
-    if (!SolveBoxQp(&qp_it)) {
-      Reset();
-      return false;
+    if (options_.hard_obstacle_constraints && !obstacles.empty()) {
+      // Hard: linearised obstacle constraints (and the bounds) in a general QP; if infeasible
+      // (e.g. an agent already too close to escape by the next node), fall back to soft.
+      build(false);
+      if (H_.allFinite() && g_.allFinite()) solved = SolveHardQp(obstacles, &qp_it);
+      result->hard_constraints = solved;
+    }
+    if (!solved) {
+      build(true);
+      if (!H_.allFinite() || !g_.allFinite() || !SolveBoxQp(&qp_it)) {
+        Reset();
+        return false;
+      }
     }
     qp_total += qp_it;
     for (int k = 0; k < N; ++k) u_[k] += d_.segment<3>(kNu * k);

@@ -74,6 +74,7 @@ std::map<std::string, Setter> Setters(PositionControllerOptions* o) {
   s["nmpc.pass_right_angle_rad"] = Scalar(&n->pass_right_angle_rad);
   s["nmpc.pass_right_speed_mps"] = Scalar(&n->pass_right_speed_mps);
   s["nmpc.obstacle_vertical_scale"] = Scalar(&n->obstacle_vertical_scale);
+  s["nmpc.hard_obstacle_constraints"] = Scalar(&n->hard_obstacle_constraints);
   DisturbanceObserverOptions* d = &o->observer;
   s["observer.position_std_m"] = Scalar(&d->position_std_m);
   s["observer.velocity_std_mps"] = Scalar(&d->velocity_std_mps);

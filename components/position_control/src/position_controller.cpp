@@ -220,6 +220,7 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
   st.solver_ok = false;
   st.qp_iterations = 0;
   st.active_obstacles = 0;
+  st.obstacles_hard = false;
   st.cost = 0.0;
   st.min_predicted_distance_m = std::numeric_limits<double>::infinity();
   st.separation_violation_predicted = false;
@@ -340,6 +341,7 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
     st.mode = ControlMode::kNominal;
     st.solver_ok = true;
     st.qp_iterations = res.qp_iterations;
+    st.obstacles_hard = res.hard_constraints;
     st.cost = res.cost;
     st.min_predicted_distance_m = res.min_distance_m;
     st.separation_violation_predicted = res.min_distance_m < options_.min_distance_m;

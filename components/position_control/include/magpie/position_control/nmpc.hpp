@@ -20,6 +20,7 @@
 
 #include <Eigen/Core>
 
+#include "magpie/position_control/dense_qp.hpp"
 #include "magpie/position_control/model.hpp"
 
 namespace magpie::control {
@@ -49,6 +50,9 @@ struct NmpcOptions {
   // Vertical scale of the keep-out shape: distance = |(dx, dy, s dz)|. 1 = sphere of radius
   // distance_m, 0 = infinite vertical cylinder (never dives under/over to avoid), [0, 1].
   double obstacle_vertical_scale = 1.0;
+  // Obstacle constraints as hard linear constraints of the QP (Goldfarb-Idnani dual active set)
+  // when that QP is feasible; otherwise (and when false) soft through the augmented Lagrangian.
+  bool hard_obstacle_constraints = true;
 
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }
@@ -68,6 +72,7 @@ struct NmpcResult {
   bool ok = false;          // finite solution
   InputVector u0 = InputVector::Zero();  // [roll_ref rad, pitch_ref rad, T m/s^2]
   int qp_iterations = 0;
+  bool hard_constraints = false;  // obstacles were hard constraints in the last QP
   double cost = 0.0;
   double min_distance_m = 0.0;  // predicted, over nodes and obstacles (inf without obstacles)
 };
@@ -117,6 +122,7 @@ class Nmpc {
   Eigen::Vector3d NormalAt(const NmpcObstacle& ob, int k) const;
   void ComputeNormals(const std::vector<NmpcObstacle>& obstacles);
   bool SolveBoxQp(int* iterations);
+  bool SolveHardQp(const std::vector<NmpcObstacle>& obstacles, int* iterations);
 
   NmpcOptions options_;
   ModelParams params_;
@@ -143,6 +149,9 @@ class Nmpc {
   Eigen::VectorXd g_, lo_, hi_, d_, grad_, step_, trial_, rhs_;
   Eigen::MatrixXd Hff_;
   std::vector<int> free_;
+  DenseQp dense_qp_;
+  Eigen::MatrixXd C_;
+  Eigen::VectorXd cd_;
   Eigen::VectorXd input_lo_, input_hi_;  // per variable bounds on u
 
   int inject_failures_ = 0;

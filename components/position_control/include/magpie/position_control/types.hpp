@@ -78,6 +78,7 @@ struct ControllerStatus {
   bool solver_ok = false;       // last NMPC solve converged to a finite solution
   int qp_iterations = 0;        // box-QP iterations of the last tick
   int active_obstacles = 0;     // valid agent obstacles used in the last solve
+  bool obstacles_hard = false;  // they were hard QP constraints (false: soft fallback / none)
   double cost = 0.0;            // NMPC Gauss-Newton cost after the step
   double min_predicted_distance_m = 0.0;  // min over horizon and obstacles (inf if none)
   // The plan comes closer than min_distance_m to an agent (soft constraint giving way, e.g. an
