@@ -238,6 +238,33 @@ TEST(Estimator, PersistentGnssOffsetIsFollowedAfterRecoveryTime) {
   EXPECT_EQ(r.back().est.health, Health::kNominal);  // VIO frame re-learnt around the new fix
 }
 
+TEST(Estimator, ScatteringMultipathNeverTriggersRecovery) {
+  // 8 s of fixes scattered 3-6 m around the truth (longer than gnss_recovery_time_s, but the
+  // innovations do not agree): all gated, no recovery, the estimate does not move.
+  const Trajectory traj = synth::Static(Eigen::Vector3d(0, 0, 2), 0.0);
+  SensorConfig c;
+  c.duration_s = 25.0;
+  int k = 0;
+  Faults f;
+  f.gnss = [&](double t, GnssSample* g) {
+    if (t > 10.0 && t < 18.0) {
+      const double a = 2.4 * (k++);
+      g->p_WA += (3.0 + 3.0 * ((k % 3) / 2.0)) * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0);
+    }
+    return true;
+  };
+  Estimator est(TestOptions());
+  const std::vector<Sample> r = RunEvents(&est, Generate(traj, c, f), traj);
+  double max_err = 0.0;
+  for (const Sample& s : r) {
+    if (s.t > 10.0) max_err = std::max(max_err, s.Error());
+  }
+  EXPECT_EQ(est.counters().gnss_recoveries, 0u);
+  EXPECT_GE(est.counters().Rejected(Input::kGnss, RejectReason::kGated), 79u);
+  EXPECT_LT(max_err, 0.05);
+  EXPECT_EQ(r.back().est.health, Health::kNominal);
+}
+
 TEST(Estimator, GnssOutageGrowsCovarianceAndRecovers) {
   const Trajectory traj = synth::Circle(Eigen::Vector3d(0, 0, 5), 10.0, 0.3, 3.0);
   SensorConfig c;

@@ -382,6 +382,7 @@ void Estimator::DecideGnss(Measurement* m, const NominalState& x, const StateCov
       last_gnss_fused_ns_ = m->stamp_ns;
     }
     gnss_rejected_innovations_.clear();
+    gnss_reject_since_ns_.reset();
   };
   if (r.singular) {
     Reject(Input::kGnss, RejectReason::kBadCovariance);
@@ -392,40 +393,31 @@ void Estimator::DecideGnss(Measurement* m, const NominalState& x, const StateCov
     accept(Decision::kFuse);
     return;
   }
-  // Gated. Keep the innovations of the continuous rejection period (last recovery_time_s).
+  // Gated. Track the start of the continuous rejection period and the innovations of its last
+  // gnss_recovery_time_s.
   const Vector3d innovation = m->gnss.p_WA - (x.p_WB + x.q_WB * options_.p_BA);
   const int64_t window = Nanos(options_.gnss_recovery_time_s);
-  const int64_t first_reject = gnss_rejected_innovations_.empty()
-                                   ? m->stamp_ns
-                                   : gnss_rejected_innovations_.front().first;
-  gnss_rejected_innovations_.emplace_back(m->stamp_ns, innovation);
-  // The oldest entry marks the start of the rejection period; it is kept separately.
-  const int64_t rejecting_for = m->stamp_ns - first_reject;
-  Vector3d mean = Vector3d::Zero();
-  int n = 0;
-  for (const auto& [t, v] : gnss_rejected_innovations_) {
-    if (t >= m->stamp_ns - window) {
-      mean += v;
-      ++n;
-    }
+  if (!gnss_reject_since_ns_ || m->stamp_ns < *gnss_reject_since_ns_) {
+    gnss_reject_since_ns_ = m->stamp_ns;
   }
+  gnss_rejected_innovations_.emplace_back(m->stamp_ns, innovation);
+  while (!gnss_rejected_innovations_.empty() &&
+         gnss_rejected_innovations_.front().first < m->stamp_ns - window) {
+    gnss_rejected_innovations_.pop_front();
+  }
+  Vector3d mean = Vector3d::Zero();
+  for (const auto& entry : gnss_rejected_innovations_) mean += entry.second;
+  const int n = static_cast<int>(gnss_rejected_innovations_.size());
   mean /= std::max(1, n);
   double spread = 0.0;
-  for (const auto& [t, v] : gnss_rejected_innovations_) {
-    if (t >= m->stamp_ns - window) spread = std::max(spread, (v - mean).norm());
+  for (const auto& entry : gnss_rejected_innovations_) {
+    spread = std::max(spread, (entry.second - mean).norm());
   }
-  if (rejecting_for >= window && n >= 3 && spread <= options_.gnss_recovery_max_spread_m) {
+  if (m->stamp_ns - *gnss_reject_since_ns_ >= window && n >= 3 &&
+      spread <= options_.gnss_recovery_max_spread_m) {
     ++counters_.gnss_recoveries;
     accept(Decision::kRecover);
     return;
-  }
-  // Bound memory: drop entries older than the window but keep the first one (period start).
-  while (gnss_rejected_innovations_.size() > 2 &&
-         gnss_rejected_innovations_[1].first < m->stamp_ns - window) {
-    const auto first = gnss_rejected_innovations_.front();
-    gnss_rejected_innovations_.pop_front();
-    gnss_rejected_innovations_.front().first =
-        std::min(gnss_rejected_innovations_.front().first, first.first);
   }
   Reject(Input::kGnss, RejectReason::kGated);
   m->decision = Decision::kSkip;

@@ -5,6 +5,7 @@
 // the estimate at the IMU stamp once initialised (from the first GNSS fix, a magnetometer sample
 // and the gravity direction). Late measurements are applied at their own stamp and the state is
 // re-propagated to the newest IMU stamp. Rejected samples are counted, never applied.
+// Not thread-safe: the caller (component adapter) serialises all calls.
 #pragma once
 
 #include <Eigen/Core>
@@ -178,7 +179,8 @@ class Estimator {
 
   // GNSS supervision.
   std::optional<int64_t> last_gnss_fused_ns_;
-  std::deque<std::pair<int64_t, Eigen::Vector3d>> gnss_rejected_innovations_;
+  std::optional<int64_t> gnss_reject_since_ns_;  // start of the continuous rejection period
+  std::deque<std::pair<int64_t, Eigen::Vector3d>> gnss_rejected_innovations_;  // its last window
 
   // VIO supervision.
   VioStatus vio_status_ = VioStatus::kNotAnchored;
