@@ -32,6 +32,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <map>
 #include <memory>
 #include <random>
@@ -332,7 +333,21 @@ int main(int argc, char** argv) {
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
     const std::string path = (fs::path(samples_dir) / "color_samples.png").string();
     cv::imwrite(path, bgr);
-    std::printf("wrote %s; fit with:\nmagpie_tune_colors --input %s", path.c_str(), path.c_str());
+    // The camera as a ROS camera_info YAML, so magpie_tune_colors can check the 3D positions
+    // (the samples are taken from --altitude 3, nadir, yaw 0).
+    const std::string info = (fs::path(samples_dir) / "camera_info.yaml").string();
+    {
+      std::ofstream ci(info);
+      ci << std::setprecision(12) << "image_width: " << width << "\nimage_height: " << height
+         << "\ncamera_name: sim_down\ncamera_matrix: {rows: 3, cols: 3, data: [" << camera.fx
+         << ", 0, " << camera.cx << ", 0, " << camera.fy << ", " << camera.cy
+         << ", 0, 0, 1]}\ndistortion_model: plumb_bob\ndistortion_coefficients: {rows: 1, "
+            "cols: 5, data: ["
+         << camera.k1 << ", " << camera.k2 << ", " << camera.p1 << ", " << camera.p2 << ", "
+         << camera.k3 << "]}\n";
+    }
+    std::printf("wrote %s and %s (discs at 3 m, nadir); fit with:\nmagpie_tune_colors --input %s",
+                path.c_str(), info.c_str(), path.c_str());
     for (const auto& [name, r] : rects) std::printf(" --fit %s%s", name.c_str(), r.c_str());
     std::printf(" --fit-margin 4 --fit-slices 4 --write-colors colors.yaml\n");
     if (report.empty()) return 0;
