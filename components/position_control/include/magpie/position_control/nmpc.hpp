@@ -8,10 +8,12 @@
 // (optionally rotated to pass on the right), the obstacle moving with constant velocity over the
 // horizon; the constraint n'(p_k - o_k) >= distance at every node implies |p_k - o_k| >=
 // distance. (Per-node normals fail head-on: an obstacle predicted to pass through us flips the
-// normal at later nodes, which then pull us through it.) The constraints enter through an
+// normal at later nodes, which then pull us through it.) With hard_obstacle_constraints the
+// linearised constraints join the input bounds in a general dense QP (DenseQp, Goldfarb-Idnani)
+// and are hard; when that QP is infeasible the tick falls back to soft constraints through an
 // augmented Lagrangian: a steep quadratic penalty plus a multiplier per obstacle and node that is
-// warm-started across ticks, so they are soft in transients and exact (hard) once the closed
-// loop settles against them.
+// warm-started across ticks, so they are soft in transients and exact once the closed loop
+// settles against them.
 #pragma once
 
 #include <cstdint>
