@@ -269,6 +269,20 @@ TEST(MissionLogic, ExploreSweepsRegionThenLands) {
   EXPECT_FALSE(sim.Step().reference.valid);
 }
 
+TEST(MissionLogic, RepeatsTheSweepForConfiguredPasses) {
+  MissionOptions o = Defaults();
+  o.sweep_passes = 2;
+  Sim sim(o);
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 400));
+  EXPECT_EQ(sim.Last().reason, "region done, no known objects");
+  int passes = 0;
+  for (const auto& t : sim.logic->status().recent_transitions) {
+    passes += t.reason == "sweep pass 2 of 2";
+  }
+  EXPECT_EQ(passes, 1);
+}
+
 TEST(MissionLogic, ExploreTimeout) {
   MissionOptions o = Defaults();
   o.timeouts.explore_s = 5.0;

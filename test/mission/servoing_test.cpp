@@ -89,11 +89,35 @@ TEST(Servoing, LeadsMovingTarget) {
   v.p_WB = Eigen::Vector3d(10, -2, 5);
   const int64_t now = 200000000;  // track is 0.2 s old
   const PositionReference ref = ServoApproachReference(o, v, track, now, 9.7, 0.0);
-  // Object now (+latency): x = 10 + 1.4 * 0.3 = 10.42; gripper-object distance ~2.04 m,
-  // t_go = 2.04 / 2 = 1.02 s, so the aim point is 1.4 * 1.02 m further ahead.
-  const double dxy = (Eigen::Vector2d(10, -2) - Eigen::Vector2d(10.42, 0)).norm();
-  const double expected_x = 10 + 1.4 * (0.2 + 0.1 + dxy / 2.0);
+  // Object now (+latency 0.1 s): (10.42, 0). The intercept time t solves
+  // |d + v t| = s t with d = (0.42, 2), v = (1.4, 0), s = 2: the aim point is 1.4 t further on and
+  // the MAV flying at 2 m/s for t reaches it.
+  const Eigen::Vector2d d(0.42, 2.0);
+  const Eigen::Vector2d v2(1.4, 0.0);
+  const double qa = v2.squaredNorm() - 4.0, qb = 2.0 * d.dot(v2), qc = d.squaredNorm();
+  const double t = (qb + std::sqrt(qb * qb - 4 * qa * qc)) / (-2 * qa);
+  EXPECT_NEAR((d + v2 * t).norm(), 2.0 * t, 1e-9);
+  const double expected_x = 10 + 1.4 * (0.2 + 0.1 + t);
   EXPECT_NEAR(GripperPosition(o, ref.p_W, 0.0).x(), expected_x, 1e-9);
+  // Coming towards a gripper that is ahead of it: the lead is shorter than for a gripper behind.
+  VehicleState ahead, behind;
+  ahead.p_WB = Eigen::Vector3d(12.42, 0, 5);
+  behind.p_WB = Eigen::Vector3d(8.42, 0, 5);
+  const double lead_ahead =
+      GripperPosition(o, ServoApproachReference(o, ahead, track, now, 9.7, 0.0).p_W, 0.0).x() -
+      10.42;
+  const double lead_behind =
+      GripperPosition(o, ServoApproachReference(o, behind, track, now, 9.7, 0.0).p_W, 0.0).x() -
+      10.42;
+  EXPECT_GT(lead_ahead, 0.0);
+  EXPECT_LT(lead_ahead, 2.0);  // never past the gripper
+  EXPECT_GT(lead_behind, lead_ahead);
+  // Centred over it: no lead beyond the latency.
+  VehicleState over;
+  over.p_WB = Eigen::Vector3d(10.42, 0, 5.35);
+  EXPECT_NEAR(
+      GripperPosition(o, ServoApproachReference(o, over, track, now, 9.7, 0.0).p_W, 0.0).x(),
+      10.42, 1e-9);
   EXPECT_NEAR(ref.v_W.x(), 1.4, 1e-12);  // velocity feed-forward
   EXPECT_NEAR(ref.v_W.z(), 0.0, 1e-12);
 }
@@ -109,7 +133,7 @@ TEST(Servoing, DescentRampsAndPausesOffCentre) {
   EXPECT_FALSE(paused);
   EXPECT_NEAR(z_ref, 1.6 - 0.4 * 0.5, 1e-12);
   EXPECT_NEAR(ref.v_W.z(), -0.4, 1e-12);
-  // 1 m off-centre at 1.5 m: outside the descent cone (0.2 + 1.5 tan 0.3 = 0.66 m): hold.
+  // 1 m off-centre at 1.5 m: outside the descent funnel (0.07 + 1.5 tan 0.3 = 0.53 m): hold.
   v.p_WB = Eigen::Vector3d(1.0, 0, 1.8);
   const double held = z_ref;
   ref = ServoDescentReference(o, v, track, 0, 0.5, 0.0, &z_ref, &paused);
@@ -117,6 +141,13 @@ TEST(Servoing, DescentRampsAndPausesOffCentre) {
   EXPECT_DOUBLE_EQ(z_ref, held);
   EXPECT_NEAR(ref.v_W.z(), 0.0, 1e-12);
   EXPECT_NEAR(ref.p_W.x(), 0.0, 1e-12);  // still centring
+  // Near the object the funnel is narrow: 0.15 m off at 0.2 m above it (> 0.07 + 0.2 tan 0.3)
+  // holds the descent.
+  v.p_WB = Eigen::Vector3d(0.15, 0, 0.1 + 0.2 + 0.3);
+  z_ref = 0.3;
+  ServoDescentReference(o, v, track, 0, 0.5, 0.0, &z_ref, &paused);
+  EXPECT_TRUE(paused);
+  EXPECT_DOUBLE_EQ(z_ref, 0.3);
   // Never below the object's top minus the push depth.
   v.p_WB = Eigen::Vector3d(0, 0, 0.5);
   for (int i = 0; i < 100; ++i) ServoDescentReference(o, v, track, 0, 0.5, 0.0, &z_ref, &paused);

@@ -134,6 +134,8 @@ std::string MissionOptions::Validate() const {
     bad("release_retries", release_retries, "[0, 10]");
   } else if (transition_log_size < 1 || transition_log_size > 1000) {
     bad("transition_log_size", transition_log_size, "[1, 1000]");
+  } else if (sweep_passes < 1 || sweep_passes > 100) {
+    bad("sweep_passes", sweep_passes, "[1, 100]");
   } else {
     const std::pair<const char*, double> entries[] = {
         {"timeouts.takeoff_s", timeouts.takeoff_s}, {"timeouts.explore_s", timeouts.explore_s},
@@ -626,6 +628,14 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
   }
   if (revisit_id_ >= 0) {
     segment_start_ = vehicle_.p_WB;
+    return;
+  }
+  if (sweep_pass_ < options_.sweep_passes && !sweep_.waypoints.empty()) {
+    ++sweep_pass_;
+    progress_ = planning::SweepProgress();
+    segment_start_ = vehicle_.p_WB;
+    Enter(mode_, "sweep pass " + std::to_string(sweep_pass_) + " of " +
+                     std::to_string(options_.sweep_passes));
     return;
   }
   Enter(Mode::kLand, "region done, no known objects");

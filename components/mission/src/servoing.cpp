@@ -36,6 +36,8 @@ std::string ServoOptions::Validate() const {
         << ", expected (0, 1.5] rad";
   } else if (!in(push_depth_m, 0.0, 1.0)) {
     err << "push_depth_m = " << push_depth_m << ", expected [0, 1] m";
+  } else if (!(contact_radius_m > 0.0 && contact_radius_m <= 1.0)) {
+    err << "contact_radius_m = " << contact_radius_m << ", expected (0, 1] m";
   } else if (!(remagnetize_period_s > 0.0 && remagnetize_period_s <= 10.0)) {
     err << "remagnetize_period_s = " << remagnetize_period_s << ", expected (0, 10] s";
   } else if (!in(latency_s, 0.0, 2.0)) {
@@ -87,8 +89,20 @@ PositionReference ServoApproachReference(const ServoOptions& o, const VehicleSta
   const Eigen::Vector3d p_WG = GripperPosition(o, vehicle.p_WB, vehicle.yaw_rad);
   const Eigen::Vector3d now_O = PredictObject(track, now_ns, o.latency_s);
   const double dxy = (p_WG.head<2>() - now_O.head<2>()).norm();
-  // Intercept: aim where the object will be when we get there.
-  const double t_go = std::min(dxy / o.approach_speed_mps, o.max_lead_s);
+  // Intercept: aim where the object will be when we get there, flying at approach speed s:
+  // |d + v t| = s t with d = p_O - p_G (horizontal). With s > |v| the one positive root is
+  // t = (b + sqrt(b^2 - 4 a c)) / (-2 a), a = v.v - s^2 < 0, b = 2 d.v, c = d.d. It shrinks to 0
+  // as the gripper centres, and is small when the object is coming towards the gripper, so the
+  // lead cannot push the MAV ahead of the object.
+  const Eigen::Vector2d d = now_O.head<2>() - p_WG.head<2>();
+  const Eigen::Vector2d v = track.v_WO_W.head<2>();
+  const double s = std::max(o.approach_speed_mps, 1.1 * v.norm());
+  const double a = v.squaredNorm() - s * s;
+  const double b = 2.0 * d.dot(v);
+  const double c = d.squaredNorm();
+  const double t_go =
+      std::clamp((b + std::sqrt(std::max(0.0, b * b - 4.0 * a * c))) / (-2.0 * a), 0.0,
+                 o.max_lead_s);
   const Eigen::Vector3d aim_O = PredictObject(track, now_ns, o.latency_s + t_go);
   Eigen::Vector3d target_G = aim_O;
   const double height = std::max(o.ball_height_m, ConeMinHeight(o, dxy));
@@ -112,8 +126,8 @@ PositionReference ServoDescentReference(const ServoOptions& o, const VehicleStat
   const Eigen::Vector3d p_WG = GripperPosition(o, vehicle.p_WB, vehicle.yaw_rad);
   const Eigen::Vector3d aim_O = PredictObject(track, now_ns, o.latency_s);
   const double dxy = (p_WG.head<2>() - aim_O.head<2>()).norm();
-  const double allowed =
-      o.ball_radius_m + std::max(0.0, p_WG.z() - aim_O.z()) * std::tan(o.descent_cone_half_angle_rad);
+  const double allowed = o.contact_radius_m + std::max(0.0, p_WG.z() - aim_O.z()) *
+                                                  std::tan(o.descent_cone_half_angle_rad);
   const bool off_centre = dxy > allowed;
   const double bottom = aim_O.z() - o.push_depth_m;
   bool descending = false;

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <Eigen/Geometry>
+
 #include "magpie/planning/region_split.hpp"
 #include "magpie/planning/sweep_planner.hpp"
 
@@ -151,14 +153,14 @@ CallbackReturn MissionComponent::OnConfigure() {
         const int64_t stamp = StampNs(m.header().stamp());
         for (const auto& t : m.tracks()) {
           if (!t.confirmed()) continue;
-          TrackedObject o;
-          o.track_id = t.id();
-          o.stamp_ns = stamp;
-          o.p_WO = ToEigen(t.position());
-          o.v_WO_W = ToEigen(t.velocity());
-          o.color = t.color();
-          o.time_since_update_s = t.time_since_update();
-          in_.tracks.push_back(o);
+          TrackedObject obj;
+          obj.track_id = t.id();
+          obj.stamp_ns = stamp;
+          obj.p_WO = ToEigen(t.position());
+          obj.v_WO_W = ToEigen(t.velocity());
+          obj.color = t.color();
+          obj.time_since_update_s = t.time_since_update();
+          in_.tracks.push_back(obj);
         }
       });
   gripper_sub_ = CreateSubscription<magpie_msgs::msg::GripperState>(

@@ -70,6 +70,8 @@ struct MissionOptions {
   double release_wait_s = 1.0;          // after an off pulse before checking, (0, 10] s
   int release_retries = 2;              // extra off pulses, [0, 10]
   int transition_log_size = 32;         // transitions kept in MissionStatus, [1, 1000]
+  int sweep_passes = 1;                 // fly the sweep this many times before "region done"
+                                        // (moving objects can slip past one pass), [1, 100]
   MissionTimeouts timeouts;
   ServoOptions servo;
   ClaimOptions claims;
@@ -170,6 +172,7 @@ class MissionLogic {
   Eigen::Vector3d carrot_to_ = Eigen::Vector3d::Constant(std::nan(""));
   double carrot_s_ = 0.0;  // arc length of the reference along the current segment, m
   int revisit_id_ = -1;
+  int sweep_pass_ = 1;  // the pass being flown
 
   // Target object and claim.
   int target_id_ = -1;

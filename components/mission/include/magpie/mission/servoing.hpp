@@ -9,10 +9,12 @@
 //    so the MAV descends as it centres.
 //  - Ball: centred when |p_WG - (p_WO + h_ball e_z)| <= r_ball.
 //  - Descent: magnet on, z_G_ref ramps down at descent_speed towards z_O - push_depth, paused
-//    while the gripper is off-centre: dxy > r_ball + (z_G - z_O) tan(theta_descent).
-//  - Lead: the object is predicted from its stamp to t_now + latency + t_go, with
-//    t_go = min(dxy / v_approach, max_lead) while approaching (intercepting a moving object) and
-//    t_go = 0 in the descent;
+//    while the gripper is off-centre: dxy > r_contact + (z_G - z_O) tan(theta_descent), a funnel
+//    that narrows to r_contact at the object so the magnet cannot come down beside it.
+//  - Lead: the object is predicted from its stamp to t_now + latency + t_go. While approaching,
+//    t_go is the intercept time for a MAV flying at s = max(v_approach, 1.1 |v_O|) towards the
+//    moving object, |d + v_O t| = s t with d = p_O - p_G (horizontal), capped at max_lead; it goes
+//    to 0 as the gripper centres. In the descent t_go = 0;
 //    the object's velocity is passed as feed-forward.
 #pragma once
 
@@ -24,7 +26,8 @@ namespace magpie::mission {
 
 struct ServoOptions {
   Eigen::Vector3d p_BG = Eigen::Vector3d(0.0, 0.0, -0.35);  // gripper contact point in body FLU, m
-  double cone_half_angle_rad = 0.6;   // theta, (0, 1.5] rad
+  double cone_half_angle_rad = 0.35;  // theta, (0, 1.5] rad; keep it below half the camera's
+                                      // narrower FOV, or the cone does not keep O in view
   double cone_apex_height_m = 0.5;    // h_min, apex above the object, [0, 20] m
   double ball_height_m = 1.5;         // h_ball, ball centre above the object, [0.2, 20] m
   double ball_radius_m = 0.2;         // r_ball, (0, 5] m
@@ -32,6 +35,8 @@ struct ServoOptions {
   double descent_speed_mps = 0.4;     // (0, 3] m/s
   double descent_cone_half_angle_rad = 0.3;  // theta_descent, (0, 1.5] rad
   double push_depth_m = 0.1;          // descend this far below the object's top, [0, 1] m
+  double contact_radius_m = 0.07;     // horizontal offset allowed at contact height (the magnet
+                                      // must land on the disc), (0, 1] m
   double remagnetize_period_s = 1.0;  // re-pulse the EPM this often while descending, (0, 10] s
   double latency_s = 0.0;             // extra lead beyond the track's age (which is always
                                       // compensated): controller/actuation lag, [0, 2] s
