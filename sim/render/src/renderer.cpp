@@ -680,7 +680,6 @@ struct Renderer::Impl {
   std::map<long, std::unique_ptr<GripperImage>> gripper_cache;  // by retraction [mm]
   // Scratch.
   std::vector<uint8_t> row_rgb;
-  std::vector<uint32_t> row_idx;  // per pixel of a row: offset into tex_all
   std::vector<float> sd;
   // Per-frame ground nodes in world (x, y) and validity.
   std::vector<Eigen::Vector2d> node_world;
@@ -797,8 +796,7 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
         std::clamp(std::lround(options.noise_sigma * rng.Gaussian()), -255l, 255l));
   }
   im.row_noise_offset.resize(h);
-  im.row_rgb.resize(3ull * w + 8);
-  im.row_idx.resize(w + 8);
+  im.row_rgb.resize(3ull * w + 32);  // block writes run up to 12 bytes past the row
 
   if (options.gripper_visible) {
     im.gripper_cache[0] = BuildGripperImage(camera, *im.rays, options.gripper, 0.0);
@@ -846,12 +844,13 @@ void ShadeRow(const uint8_t* src, const uint16_t* b, int a, const int16_t* noise
   }
 }
 
-// Texture offsets of one block of `count` pixels: base + ((y >> 22) & m) * n + ((x >> 22) & m)
+// Texels of one block of `count` pixels, at offsets base + ((y >> 22) & m) * n + ((x >> 22) & m)
 // for the 10.22 fixed-point quadratic walk x(q) = x0 + q d + q (q - 1) e / 2 (modulo 2^32: only
 // the bits that survive the mask matter, so coordinates wrap for free; n <= 1024 divides 2^10).
-// Writes up to 3 entries past count.
-inline void BlockOffsets(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint32_t ex,
-                         uint32_t ey, int log2n, uint32_t base, int count, uint32_t* out) {
+// Writes 3 bytes per pixel to out and up to 12 bytes past the block (overwritten by the next).
+inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint32_t ex,
+                       uint32_t ey, int log2n, uint32_t base, int count, const uint8_t* tex,
+                       const uint32_t* palette, uint8_t* out) {
   const uint32_t m = (1u << log2n) - 1u;
 #if defined(__SSE2__)
   // Lane i starts at pixel i: x(i) = x0 + i d + i (i - 1) e / 2, and advances by 4 pixels with
@@ -875,8 +874,19 @@ inline void BlockOffsets(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uin
   for (int q = 0; q < count; q += 4) {
     const __m128i ix = _mm_and_si128(_mm_srli_epi32(vx, 22), mx);
     const __m128i iy = _mm_and_si128(_mm_srl_epi32(vy, shift_y), my);
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + q),
-                     _mm_add_epi32(vb, _mm_or_si128(ix, iy)));
+    // Fetch right here (the loads are the bottleneck: no round trip through memory for the
+    // offsets): four palette texels packed into 12 bytes with two stores.
+    const __m128i off = _mm_add_epi32(vb, _mm_or_si128(ix, iy));
+    const auto lo = static_cast<uint64_t>(_mm_cvtsi128_si64(off));
+    const auto hi = static_cast<uint64_t>(_mm_cvtsi128_si64(_mm_unpackhi_epi64(off, off)));
+    const uint64_t t0 = palette[tex[static_cast<uint32_t>(lo)]];
+    const uint64_t t1 = palette[tex[lo >> 32]];
+    const uint64_t t2 = palette[tex[static_cast<uint32_t>(hi)]];
+    const uint32_t t3 = palette[tex[hi >> 32]];
+    const uint64_t first = t0 | (t1 << 24) | (t2 << 48);
+    const uint32_t second = static_cast<uint32_t>(t2 >> 16) | (t3 << 8);
+    std::memcpy(out + 3 * q, &first, 8);
+    std::memcpy(out + 3 * q + 8, &second, 4);
     vx = _mm_add_epi32(vx, sx);
     vy = _mm_add_epi32(vy, sy);
     sx = _mm_add_epi32(sx, gx);
@@ -884,7 +894,8 @@ inline void BlockOffsets(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uin
   }
 #else
   for (int q = 0; q < count; ++q) {
-    out[q] = base + ((((y0 >> 22) & m) << log2n) | ((x0 >> 22) & m));
+    const uint32_t texel = palette[tex[base + ((((y0 >> 22) & m) << log2n) | ((x0 >> 22) & m))]];
+    std::memcpy(out + 3 * q, &texel, 4);
     x0 += dx;
     y0 += dy;
     dx += ex;
@@ -1047,7 +1058,6 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
 
   const float* rays = im.rays->xy.data();
   uint8_t* row_rgb = im.row_rgb.data();
-  uint32_t* row_idx = im.row_idx.data();
   const uint8_t* tex_all = im.tex_all.data();
   const uint32_t* palette = im.tex.palette.data();
   std::vector<Impl::BlockWalk>& walk = im.walk;
@@ -1120,10 +1130,10 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
         const int u_begin = im.node_u[c.k0];
         const int u_end = (c.k1 + 1 == nu) ? im.node_u[c.k1] + 1 : im.node_u[c.k1];
         if (c.mode == 0) {
-          BlockOffsets(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
-                       static_cast<uint32_t>(c.dx >> 16), static_cast<uint32_t>(c.dy >> 16),
-                       static_cast<uint32_t>(c.ex >> 16), static_cast<uint32_t>(c.ey >> 16),
-                       c.log2n, c.base, u_end - u_begin, row_idx + u_begin);
+          BlockFetch(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
+                     static_cast<uint32_t>(c.dx >> 16), static_cast<uint32_t>(c.dy >> 16),
+                     static_cast<uint32_t>(c.ex >> 16), static_cast<uint32_t>(c.ey >> 16),
+                     c.log2n, c.base, u_end - u_begin, tex_all, palette, row_rgb + 3 * u_begin);
           c.x += c.r_x;
           c.y += c.r_y;
           c.dx += c.r_dx;
@@ -1131,7 +1141,8 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
           c.ex += c.r_ex;
           c.ey += c.r_ey;
         } else if (c.mode == 2) {
-          for (int u = u_begin; u < u_end; ++u) row_idx[u] = static_cast<uint32_t>(im.mean_pos);
+          const uint32_t texel = palette[kMeanEntry];
+          for (int u = u_begin; u < u_end; ++u) std::memcpy(row_rgb + 3 * u, &texel, 4);
         } else {
           // Exact per pixel: some ray of this cell misses the ground (horizon in view).
           const int n_l = RenderOptions::kTextureSize >> (Impl::kLevels - 1);
@@ -1146,27 +1157,9 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
               off = static_cast<uint32_t>(im.level_offset[Impl::kLevels - 1] +
                                           (ty & (n_l - 1)) * n_l + (tx & (n_l - 1)));
             }
-            row_idx[u] = off;
+            const uint32_t texel = palette[tex_all[off]];
+            std::memcpy(row_rgb + 3 * u, &texel, 4);
           }
-        }
-      }
-      // Fetch: one palette-indexed texel per pixel, stored as 4 bytes (one spare, overwritten).
-      {
-        int u = 0;
-        for (; u + 4 <= w; u += 4) {
-          // Four texels packed into 12 bytes with two stores.
-          const uint64_t t0 = palette[tex_all[row_idx[u]]];
-          const uint64_t t1 = palette[tex_all[row_idx[u + 1]]];
-          const uint64_t t2 = palette[tex_all[row_idx[u + 2]]];
-          const uint32_t t3 = palette[tex_all[row_idx[u + 3]]];
-          const uint64_t lo = t0 | (t1 << 24) | (t2 << 48);
-          const uint32_t hi = static_cast<uint32_t>(t2 >> 16) | (t3 << 8);
-          std::memcpy(row_rgb + 3 * u, &lo, 8);
-          std::memcpy(row_rgb + 3 * u + 8, &hi, 4);
-        }
-        for (; u < w; ++u) {
-          const uint32_t texel = palette[tex_all[row_idx[u]]];
-          std::memcpy(row_rgb + 3 * u, &texel, 4);
         }
       }
       // The gripper's fully covered pixels replace the ground before shading.
