@@ -906,11 +906,20 @@ inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint3
 
 // Mip level of a node cell: the texel closest to the pixel footprint (metres per pixel along the
 // cell's edges from its top-left node n00 to n01 (right) and n10 (below)).
+// Level L = round(log2(footprint / texel0)), clamped, by comparing squares against 2^(2L - 1)
+// (no libm call: this runs for every cell of every frame).
 inline int CellLevel(const Eigen::Vector2d& n00, const Eigen::Vector2d& n01,
                      const Eigen::Vector2d& n10, double span_u, double span_v, double texel0) {
-  const double fp = std::max((n01 - n00).norm() / span_u, (n10 - n00).norm() / span_v);
-  const double level = std::floor(std::log2(std::max(fp / texel0, 1e-9)) + 0.5);
-  return static_cast<int>(std::clamp(level, 0.0, RenderOptions::kTextureLog2 - 2.0));
+  const double fp2 = std::max((n01 - n00).squaredNorm() / (span_u * span_u),
+                              (n10 - n00).squaredNorm() / (span_v * span_v));
+  const double r2 = fp2 / (texel0 * texel0);
+  int level = 0;
+  double threshold = 2.0;  // (2^(L + 1/2))^2 for L = 0
+  while (level < RenderOptions::kTextureLog2 - 2 && r2 >= threshold) {
+    ++level;
+    threshold *= 4.0;
+  }
+  return level;
 }
 
 // Quadratic through (0, p0), (s1, p1), (s1 + s2, p2) as p(q) = p0 + q d + q (q - 1) e / 2.
