@@ -84,10 +84,19 @@ void BM_EstimatorStream(benchmark::State& state) {
     Estimator est{EstimatorOptions{}};
     for (const synth::Event& e : run.events) {
       switch (e.kind) {
-        case 0: benchmark::DoNotOptimize(est.AddImu(e.imu)); ++imu; break;
-        case 1: est.AddGnss(e.gnss); break;
-        case 2: est.AddVio(e.vio); break;
-        case 3: est.AddMag(e.mag); break;
+        case 0:
+          benchmark::DoNotOptimize(est.AddImu(e.imu));
+          ++imu;
+          break;
+        case 1:
+          est.AddGnss(e.gnss);
+          break;
+        case 2:
+          est.AddVio(e.vio);
+          break;
+        case 3:
+          est.AddMag(e.mag);
+          break;
       }
     }
   }

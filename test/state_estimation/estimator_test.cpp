@@ -1,7 +1,7 @@
 #include "magpie/state_estimation/estimator.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 
 #include <cmath>
 #include <limits>
@@ -443,10 +443,19 @@ TEST(Estimator, BadSamplesAreRejectedCountedAndNeverPropagated) {
   int injected = 0;
   for (const Event& e : events) {
     switch (e.kind) {
-      case 0: dirty.AddImu(e.imu); last_imu = e.imu.stamp_ns; break;
-      case 1: dirty.AddGnss(e.gnss); break;
-      case 2: dirty.AddVio(e.vio); break;
-      case 3: dirty.AddMag(e.mag); break;
+      case 0:
+        dirty.AddImu(e.imu);
+        last_imu = e.imu.stamp_ns;
+        break;
+      case 1:
+        dirty.AddGnss(e.gnss);
+        break;
+      case 2:
+        dirty.AddVio(e.vio);
+        break;
+      case 3:
+        dirty.AddMag(e.mag);
+        break;
     }
     if (e.kind != 0 || !dirty.initialised() || (++injected % 50) != 0) continue;
     // IMU.

@@ -48,8 +48,8 @@ inline Trajectory Static(const Eigen::Vector3d& p, double yaw) {
 }
 
 // Stands still for `hold_s`, then accelerates smoothly (over 2 s) to constant velocity v.
-inline Trajectory ConstantVelocity(const Eigen::Vector3d& p0, const Eigen::Vector3d& v,
-                                   double yaw, double hold_s) {
+inline Trajectory ConstantVelocity(const Eigen::Vector3d& p0, const Eigen::Vector3d& v, double yaw,
+                                   double hold_s) {
   Trajectory t;
   t.p_WB = [=](double s) -> Eigen::Vector3d {
     const double tau = s - hold_s;
@@ -97,22 +97,22 @@ struct SensorConfig {
   double gnss_rate_hz = 10.0;
   double vio_rate_hz = 20.0;
   double mag_rate_hz = 50.0;
-  double accel_sigma = 0.02;         // per-sample white noise [m/s^2]
-  double gyro_sigma = 0.002;         // [rad/s]
+  double accel_sigma = 0.02;  // per-sample white noise [m/s^2]
+  double gyro_sigma = 0.002;  // [rad/s]
   Eigen::Vector3d accel_bias = Eigen::Vector3d(0.05, -0.03, 0.04);
   Eigen::Vector3d gyro_bias = Eigen::Vector3d(0.002, -0.001, 0.003);
-  double gnss_sigma = 0.02;          // [m] (RTK fixed)
-  double gnss_delay_min_s = 0.0;     // uniform in [min, max] -> out of order when wide
+  double gnss_sigma = 0.02;       // [m] (RTK fixed)
+  double gnss_delay_min_s = 0.0;  // uniform in [min, max] -> out of order when wide
   double gnss_delay_max_s = 0.0;
   double vio_delay_s = 0.0;
-  double vio_phase_s = 0.0;          // VIO stamps k / rate + phase
-  double vio_pos_sigma = 0.01;       // [m]
-  double vio_rot_sigma = 0.002;      // [rad]
-  double vio_drift = 0.005;          // VIO frame random walk [m/sqrt(s)]
+  double vio_phase_s = 0.0;      // VIO stamps k / rate + phase
+  double vio_pos_sigma = 0.01;   // [m]
+  double vio_rot_sigma = 0.002;  // [rad]
+  double vio_drift = 0.005;      // VIO frame random walk [m/sqrt(s)]
   Eigen::Vector3d p_WO = Eigen::Vector3d(1.0, -2.0, 0.5);
   double yaw_WO = 0.3;
-  double mag_sigma = 0.01;           // on the unit field vector
-  double mag_inclination = 1.0;      // [rad] (field points down-north)
+  double mag_sigma = 0.01;       // on the unit field vector
+  double mag_inclination = 1.0;  // [rad] (field points down-north)
   Eigen::Vector3d p_BA = Eigen::Vector3d::Zero();
   bool vio_velocity = false;
 };
@@ -155,8 +155,7 @@ inline std::vector<Event> Generate(const Trajectory& traj, const SensorConfig& c
     e.deliver_ns = ToNs(t);
     e.imu.stamp_ns = ToNs(t);
     const Eigen::Quaterniond q = traj.q_WB(t);
-    e.imu.f_B = q.conjugate() * (traj.Acceleration(t) + g_W) + c.accel_bias +
-                noise3(c.accel_sigma);
+    e.imu.f_B = q.conjugate() * (traj.Acceleration(t) + g_W) + c.accel_bias + noise3(c.accel_sigma);
     e.imu.w_B = traj.Rate(t) + c.gyro_bias + noise3(c.gyro_sigma);
     ev.push_back(e);
   }
@@ -189,7 +188,8 @@ inline std::vector<Event> Generate(const Trajectory& traj, const SensorConfig& c
                      .normalized();
     if (dth.norm() < 1e-12) e.vio.q_OB = (Eigen::Quaterniond(R_OW) * traj.q_WB(t)).normalized();
     e.vio.pose_covariance.setZero();
-    e.vio.pose_covariance.diagonal() << Eigen::Vector3d::Constant(c.vio_pos_sigma * c.vio_pos_sigma),
+    e.vio.pose_covariance.diagonal()
+        << Eigen::Vector3d::Constant(c.vio_pos_sigma * c.vio_pos_sigma),
         Eigen::Vector3d::Constant(c.vio_rot_sigma * c.vio_rot_sigma);
     if (c.vio_velocity) {
       e.vio.has_velocity = true;
@@ -212,8 +212,9 @@ inline std::vector<Event> Generate(const Trajectory& traj, const SensorConfig& c
   }
   // The recording ends with the IMU stream: later deliveries never happen.
   const int64_t end_ns = ToNs(c.duration_s);
-  ev.erase(std::remove_if(ev.begin(), ev.end(), [&](const Event& e) { return e.deliver_ns > end_ns; }),
-           ev.end());
+  ev.erase(
+      std::remove_if(ev.begin(), ev.end(), [&](const Event& e) { return e.deliver_ns > end_ns; }),
+      ev.end());
   // IMU first among equal delivery times, then by kind (deterministic).
   std::stable_sort(ev.begin(), ev.end(), [](const Event& a, const Event& b) {
     return a.deliver_ns != b.deliver_ns ? a.deliver_ns < b.deliver_ns : a.kind < b.kind;
@@ -250,9 +251,15 @@ inline std::vector<Sample> RunEvents(Estimator* estimator, const std::vector<Eve
         if (on_imu) on_imu(e.imu.stamp_ns);
         break;
       }
-      case 1: estimator->AddGnss(e.gnss); break;
-      case 2: estimator->AddVio(e.vio); break;
-      case 3: estimator->AddMag(e.mag); break;
+      case 1:
+        estimator->AddGnss(e.gnss);
+        break;
+      case 2:
+        estimator->AddVio(e.vio);
+        break;
+      case 3:
+        estimator->AddMag(e.mag);
+        break;
     }
   }
   return out;

@@ -155,8 +155,7 @@ UpdateResult UpdateVio(const EstimatorOptions& options, const VioSample& z,
   // Position (E5): p_OV = R_OW (p_WB + R_WB p_BV - p_WO).
   const Vector3d r_p = z.p_OB - R_OW * d_W;
   // Orientation (E6): R_OV = R_OW R_WB R_BV, residual Log(R_meas R_pred') about O's axes.
-  const Eigen::Quaterniond q_pred =
-      Eigen::Quaterniond(R_OW) * x->q_WB * options.q_BV.normalized();
+  const Eigen::Quaterniond q_pred = Eigen::Quaterniond(R_OW) * x->q_WB * options.q_BV.normalized();
   const Vector3d r_th = so3::LogQ(z.q_OB * q_pred.conjugate());
 
   Eigen::Matrix<double, 6, kStateDim> Hp = Eigen::Matrix<double, 6, kStateDim>::Zero();
@@ -199,8 +198,8 @@ UpdateResult UpdateMagHeading(const EstimatorOptions& options, const Vector3d& m
     result.singular = true;
     return result;
   }
-  const double expected = std::atan2(std::cos(options.mag_declination_rad),
-                                     std::sin(options.mag_declination_rad));
+  const double expected =
+      std::atan2(std::cos(options.mag_declination_rad), std::sin(options.mag_declination_rad));
   const double predicted = std::atan2(u.y(), u.x());
   Eigen::Matrix<double, 1, 1> r;
   r(0) = so3::WrapAngle(expected - predicted);
@@ -219,8 +218,8 @@ void AnchorVio(const EstimatorOptions& options, const VioSample& z,
   const Matrix3d R_OV = z.q_OB.normalized().toRotationMatrix();
   const Vector3d c_state = R_WV.col(0);
   const Vector3d c_meas = R_OV.col(0);
-  const double yaw = so3::WrapAngle(std::atan2(c_state.y(), c_state.x()) -
-                                    std::atan2(c_meas.y(), c_meas.x()));
+  const double yaw =
+      so3::WrapAngle(std::atan2(c_state.y(), c_state.x()) - std::atan2(c_meas.y(), c_meas.x()));
   const Matrix3d Rz = so3::RotZ(yaw);
   const Vector3d lever_W = R_WB * options.p_BV;
   const Vector3d p_WO = x->p_WB + lever_W - Rz * z.p_OB;

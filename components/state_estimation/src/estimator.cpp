@@ -100,8 +100,7 @@ std::optional<Estimate> Estimator::AddImu(const ImuSample& s) {
 }
 
 bool Estimator::CheckMeasurementTime(Input input, int64_t stamp_ns) {
-  if (!nodes_.empty() &&
-      stamp_ns > newest_imu_stamp() + Nanos(options_.max_future_s)) {
+  if (!nodes_.empty() && stamp_ns > newest_imu_stamp() + Nanos(options_.max_future_s)) {
     Reject(input, RejectReason::kTooFarInFuture);
     return false;
   }
@@ -118,10 +117,9 @@ bool Estimator::CheckMeasurementTime(Input input, int64_t stamp_ns) {
 }
 
 bool Estimator::AddVio(const VioSample& s) {
-  const bool finite = s.p_OB.allFinite() && s.q_OB.coeffs().allFinite() &&
-                      s.pose_covariance.allFinite() &&
-                      (!s.has_velocity ||
-                       (s.v_OB_O.allFinite() && s.velocity_covariance.allFinite()));
+  const bool finite =
+      s.p_OB.allFinite() && s.q_OB.coeffs().allFinite() && s.pose_covariance.allFinite() &&
+      (!s.has_velocity || (s.v_OB_O.allFinite() && s.velocity_covariance.allFinite()));
   if (!finite) {
     Reject(Input::kVio, RejectReason::kNonFinite);
     return false;
@@ -559,7 +557,8 @@ void Estimator::TryInitialise() {
     if (!have_after && !waited) return;  // the next magnetometer sample may still come
     if (m_sum.isZero()) {
       for (const Measurement& m : log_) {
-        if (m.kind == Kind::kMag && std::abs(m.stamp_ns - t) <= Nanos(options_.init_mag_max_age_s)) {
+        if (m.kind == Kind::kMag &&
+            std::abs(m.stamp_ns - t) <= Nanos(options_.init_mag_max_age_s)) {
           m_sum += m.mag.m_B.normalized();
         }
       }
@@ -571,16 +570,16 @@ void Estimator::TryInitialise() {
     // Roll/pitch from gravity: static f_B = R_WB' [0 0 g].
     const double roll = std::atan2(f_mean.y(), f_mean.z());
     const double pitch = std::atan2(-f_mean.x(), std::hypot(f_mean.y(), f_mean.z()));
-    const Matrix3d R_tilt = (Eigen::AngleAxisd(pitch, Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(roll, Vector3d::UnitX()))
-                                .toRotationMatrix();
+    const Matrix3d R_tilt =
+        (Eigen::AngleAxisd(pitch, Vector3d::UnitY()) * Eigen::AngleAxisd(roll, Vector3d::UnitX()))
+            .toRotationMatrix();
     const Vector3d m_tilt = R_tilt * m_sum;
     if (std::hypot(m_tilt.x(), m_tilt.y()) < options_.mag_min_horizontal * m_tilt.norm()) {
       fail();
       continue;
     }
-    const double north = std::atan2(std::cos(options_.mag_declination_rad),
-                                    std::sin(options_.mag_declination_rad));
+    const double north =
+        std::atan2(std::cos(options_.mag_declination_rad), std::sin(options_.mag_declination_rad));
     const double yaw = so3::WrapAngle(north - std::atan2(m_tilt.y(), m_tilt.x()));
 
     NominalState x;
@@ -640,8 +639,7 @@ Health Estimator::health() const {
   if (!initialised_) return Health::kNotInitialised;
   const int64_t now = newest_imu_stamp();
   const Node& node = nodes_.back();
-  const double sigma_h =
-      std::sqrt(std::max(node.P(kIdxP, kIdxP), node.P(kIdxP + 1, kIdxP + 1)));
+  const double sigma_h = std::sqrt(std::max(node.P(kIdxP, kIdxP), node.P(kIdxP + 1, kIdxP + 1)));
   if (sigma_h > options_.max_position_sigma_m) return Health::kDegraded;
   const bool gnss_ok =
       last_gnss_fused_ns_ && now - *last_gnss_fused_ns_ <= Nanos(options_.gnss_timeout_s);

@@ -12,8 +12,8 @@ std::string Range(const std::string& name, double v, double lo, double hi, bool 
   const bool ok = std::isfinite(v) && (open_low ? v > lo : v >= lo) && v <= hi;
   if (ok) return {};
   std::ostringstream out;
-  out << "EstimatorOptions." << name << " = " << v << " must be in " << (open_low ? "(" : "[")
-      << lo << ", " << hi << "]";
+  out << "EstimatorOptions." << name << " = " << v << " must be in " << (open_low ? "(" : "[") << lo
+      << ", " << hi << "]";
   return out.str();
 }
 

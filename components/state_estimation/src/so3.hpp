@@ -18,8 +18,7 @@ inline Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
 inline Eigen::Quaterniond ExpQ(const Eigen::Vector3d& theta) {
   const double angle = theta.norm();
   if (angle < 1e-10) {
-    return Eigen::Quaterniond(1.0, 0.5 * theta.x(), 0.5 * theta.y(), 0.5 * theta.z())
-        .normalized();
+    return Eigen::Quaterniond(1.0, 0.5 * theta.x(), 0.5 * theta.y(), 0.5 * theta.z()).normalized();
   }
   return Eigen::Quaterniond(Eigen::AngleAxisd(angle, theta / angle));
 }

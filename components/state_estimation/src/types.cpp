@@ -6,38 +6,58 @@ namespace magpie::estimation {
 
 const char* ToString(Health health) {
   switch (health) {
-    case Health::kNotInitialised: return "not_initialised";
-    case Health::kNominal: return "nominal";
-    case Health::kGnssLost: return "gnss_lost";
-    case Health::kVioLost: return "vio_lost";
-    case Health::kDegraded: return "degraded";
+    case Health::kNotInitialised:
+      return "not_initialised";
+    case Health::kNominal:
+      return "nominal";
+    case Health::kGnssLost:
+      return "gnss_lost";
+    case Health::kVioLost:
+      return "vio_lost";
+    case Health::kDegraded:
+      return "degraded";
   }
   return "unknown";
 }
 
 const char* ToString(Input input) {
   switch (input) {
-    case Input::kImu: return "imu";
-    case Input::kVio: return "vio";
-    case Input::kGnss: return "gnss";
-    case Input::kMag: return "mag";
+    case Input::kImu:
+      return "imu";
+    case Input::kVio:
+      return "vio";
+    case Input::kGnss:
+      return "gnss";
+    case Input::kMag:
+      return "mag";
   }
   return "unknown";
 }
 
 const char* ToString(RejectReason reason) {
   switch (reason) {
-    case RejectReason::kNonFinite: return "non_finite";
-    case RejectReason::kOutOfRange: return "out_of_range";
-    case RejectReason::kBadQuaternion: return "bad_quaternion";
-    case RejectReason::kBadCovariance: return "bad_covariance";
-    case RejectReason::kTimeBackwards: return "time_backwards";
-    case RejectReason::kTooOld: return "too_old";
-    case RejectReason::kTooFarInFuture: return "too_far_in_future";
-    case RejectReason::kGated: return "gated";
-    case RejectReason::kNoFix: return "no_fix";
-    case RejectReason::kVioUnhealthy: return "vio_unhealthy";
-    case RejectReason::kInitFailed: return "init_failed";
+    case RejectReason::kNonFinite:
+      return "non_finite";
+    case RejectReason::kOutOfRange:
+      return "out_of_range";
+    case RejectReason::kBadQuaternion:
+      return "bad_quaternion";
+    case RejectReason::kBadCovariance:
+      return "bad_covariance";
+    case RejectReason::kTimeBackwards:
+      return "time_backwards";
+    case RejectReason::kTooOld:
+      return "too_old";
+    case RejectReason::kTooFarInFuture:
+      return "too_far_in_future";
+    case RejectReason::kGated:
+      return "gated";
+    case RejectReason::kNoFix:
+      return "no_fix";
+    case RejectReason::kVioUnhealthy:
+      return "vio_unhealthy";
+    case RejectReason::kInitFailed:
+      return "init_failed";
   }
   return "unknown";
 }

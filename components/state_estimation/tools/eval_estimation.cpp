@@ -39,12 +39,12 @@ int64_t Ns(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
 
 // ---------------------------------------------------------------- timeline [s]
 constexpr double kTakeoff = 4.0;
-constexpr double kJump1 = 30.0, kJump1Len = 1.0;   // 5 m east
-constexpr double kJump2 = 40.0, kJump2Len = 3.0;   // 4 m north, 2 m up
-constexpr double kOutage0 = 55.0, kOutage1 = 85.0;  // GPS outage (30 s)
-constexpr double kVioDiv0 = 100.0, kVioDiv1 = 110.0;  // VIO runs away at 0.3 m/s
+constexpr double kJump1 = 30.0, kJump1Len = 1.0;        // 5 m east
+constexpr double kJump2 = 40.0, kJump2Len = 3.0;        // 4 m north, 2 m up
+constexpr double kOutage0 = 55.0, kOutage1 = 85.0;      // GPS outage (30 s)
+constexpr double kVioDiv0 = 100.0, kVioDiv1 = 110.0;    // VIO runs away at 0.3 m/s
 constexpr double kVioLost0 = 125.0, kVioLost1 = 130.0;  // VIO tracking lost
-constexpr double kFloat0 = 138.0, kFloat1 = 148.0;   // RTK float
+constexpr double kFloat0 = 138.0, kFloat1 = 148.0;      // RTK float
 
 struct Window {
   const char* name;
@@ -59,7 +59,7 @@ struct Reference {
 };
 
 class Path {
- public:
+public:
   Path(std::vector<Vector3d> waypoints, double t_start, double v_max, double a_max)
       : wp_(std::move(waypoints)), t_start_(t_start), v_(v_max), a_(a_max) {
     double t = t_start_;
@@ -94,7 +94,7 @@ class Path {
     return r;
   }
 
- private:
+private:
   double Duration(double L) const {
     const double t_acc = v_ / a_;
     if (L >= v_ * t_acc) return L / v_ + t_acc;
@@ -155,17 +155,18 @@ void Plot(const std::string& file, const std::vector<double>& t, const std::vect
   };
   double e_max = 0.0;
   for (double e : err) e_max = std::max(e_max, e);
-  const Panel panels[2] = {
-      {top, 420, std::max(0.2, std::ceil(e_max * 11.0) / 10.0), "position error |p_true - p_est| [m]"},
-      {500, 820, 0.15, "zoom: position error [m]"}};
-  const auto X = [&](double tt) { return left + static_cast<int>((W - left - right) * tt / t_max); };
+  const Panel panels[2] = {{top, 420, std::max(0.2, std::ceil(e_max * 11.0) / 10.0),
+                            "position error |p_true - p_est| [m]"},
+                           {500, 820, 0.15, "zoom: position error [m]"}};
+  const auto X = [&](double tt) {
+    return left + static_cast<int>((W - left - right) * tt / t_max);
+  };
   for (const Panel& p : panels) {
     const auto Y = [&](double v) {
       return p.y1 - static_cast<int>((p.y1 - p.y0) * std::min(v, p.v_max) / p.v_max);
     };
     for (const Window& w : windows) {
-      cv::rectangle(img, cv::Point(X(w.t0), p.y0), cv::Point(X(w.t1), p.y1), w.colour,
-                    cv::FILLED);
+      cv::rectangle(img, cv::Point(X(w.t0), p.y0), cv::Point(X(w.t1), p.y1), w.colour, cv::FILLED);
     }
     // Grid + ticks.
     for (int k = 0; k <= 5; ++k) {
@@ -194,14 +195,14 @@ void Plot(const std::string& file, const std::vector<double>& t, const std::vect
   }
   // Health strip.
   const int hy0 = 852, hy1 = 866;
-  const cv::Scalar hc[5] = {{200, 200, 200}, {80, 180, 80}, {60, 60, 220}, {220, 140, 40},
-                            {0, 0, 0}};
+  const cv::Scalar hc[5] = {
+      {200, 200, 200}, {80, 180, 80}, {60, 60, 220}, {220, 140, 40}, {0, 0, 0}};
   for (size_t i = 0; i + 1 < health_t.size(); ++i) {
     cv::rectangle(img, cv::Point(X(health_t[i]), hy0), cv::Point(X(health_t[i + 1]), hy1),
                   hc[health[i]], cv::FILLED);
   }
-  cv::putText(img, "health", cv::Point(20, hy1), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(img, "health", cv::Point(20, hy1), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0),
+              1, cv::LINE_AA);
   cv::putText(img, "time [s]", cv::Point(W / 2 - 30, 892), cv::FONT_HERSHEY_SIMPLEX, 0.6,
               cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   // Legend.
@@ -356,8 +357,9 @@ int main(int argc, char** argv) {
     }
     const bool in_outage = t >= kOutage0 && t < kOutage1;
     const bool in_float = t >= kFloat0 && t < kFloat1;
-    gps.SetMode(in_outage ? sim::GpsFixMode::kNoFix
-                          : in_float ? sim::GpsFixMode::kFloat : sim::GpsFixMode::kFix);
+    gps.SetMode(in_outage  ? sim::GpsFixMode::kNoFix
+                : in_float ? sim::GpsFixMode::kFloat
+                           : sim::GpsFixMode::kFix);
     vio.SetOutage(t >= kVioLost0 && t < kVioLost1);
 
     // Sensors see the truth at this instant.
@@ -456,8 +458,8 @@ int main(int argc, char** argv) {
       g.covariance = m.position_std_enu_m.cwiseAbs2().asDiagonal();
       // Raw RTK-fix error of the antenna position vs truth (context for rmse_m).
       const double tg = m.stamp_ns * 1e-9;
-      const bool in_jump = (tg >= kJump1 && tg < kJump1 + kJump1Len) ||
-                           (tg >= kJump2 && tg < kJump2 + kJump2Len);
+      const bool in_jump =
+          (tg >= kJump1 && tg < kJump1 + kJump1Len) || (tg >= kJump2 && tg < kJump2 + kJump2Len);
       auto it = std::lower_bound(truth_q_hist.begin(), truth_q_hist.end(), m.stamp_ns,
                                  [](const auto& a, int64_t v) { return a.first < v; });
       if (m.mode == sim::GpsFixMode::kFix && !in_jump && it != truth_q_hist.end() &&
@@ -512,9 +514,9 @@ int main(int argc, char** argv) {
   out.close();
   std::cout << "rmse_m=" << nominal.rmse() << " max_error_m=" << all.max
             << " outage_max_error_m=" << outage.max << " outlier_max_error_m=" << outlier.max
-            << " vio_failure_max_error_m=" << vio_fail.max
-            << " rtk_float_max_error_m=" << flt.max << " vio_failure_detect_s=" << vio_detect_s
-            << " gnss_raw_rmse_m=" << gnss_raw.rmse() << "\n"
+            << " vio_failure_max_error_m=" << vio_fail.max << " rtk_float_max_error_m=" << flt.max
+            << " vio_failure_detect_s=" << vio_detect_s << " gnss_raw_rmse_m=" << gnss_raw.rmse()
+            << "\n"
             << c.ToString();
   if (!plot.empty()) {
     health_t.push_back(plot_t.empty() ? 0.0 : plot_t.back());

@@ -21,13 +21,13 @@
 namespace magpie::estimation {
 
 // Error-state layout (global, i.e. world-frame, attitude error: R = Exp(dtheta) * R_hat).
-inline constexpr int kIdxP = 0;     // p_WB [m]
-inline constexpr int kIdxV = 3;     // v_WB_W [m/s]
-inline constexpr int kIdxTh = 6;    // attitude error about W's axes [rad]
-inline constexpr int kIdxBa = 9;    // accelerometer bias in B [m/s^2]
-inline constexpr int kIdxBg = 12;   // gyroscope bias in B [rad/s]
-inline constexpr int kIdxPo = 15;   // p_WO: VIO frame origin in W [m]
-inline constexpr int kIdxYo = 18;   // yaw_WO: VIO frame yaw about W's z [rad]
+inline constexpr int kIdxP = 0;    // p_WB [m]
+inline constexpr int kIdxV = 3;    // v_WB_W [m/s]
+inline constexpr int kIdxTh = 6;   // attitude error about W's axes [rad]
+inline constexpr int kIdxBa = 9;   // accelerometer bias in B [m/s^2]
+inline constexpr int kIdxBg = 12;  // gyroscope bias in B [rad/s]
+inline constexpr int kIdxPo = 15;  // p_WO: VIO frame origin in W [m]
+inline constexpr int kIdxYo = 18;  // yaw_WO: VIO frame yaw about W's z [rad]
 inline constexpr int kStateDim = 19;
 
 using StateCovariance = Eigen::Matrix<double, kStateDim, kStateDim>;
@@ -82,7 +82,7 @@ void AnchorVio(const EstimatorOptions& options, const VioSample& z,
 }  // namespace ekf
 
 class Estimator {
- public:
+public:
   // Throws std::invalid_argument with Options::Validate()'s message if the options are invalid.
   explicit Estimator(const EstimatorOptions& options);
 
@@ -115,14 +115,14 @@ class Estimator {
   std::optional<NominalState> state() const;
   std::optional<StateCovariance> covariance() const;
 
- private:
+private:
   enum class Kind : uint8_t { kVio, kGnss, kMag };
   enum class Decision : uint8_t {
     kUndecided,
-    kFuse,      // apply the update
-    kSkip,      // not applied (gated / probation / used for init); counted when decided
-    kAnchor,    // VIO only: re-anchor the VIO frame offset on this sample
-    kRecover,   // GNSS only: reset the position covariance, then apply
+    kFuse,     // apply the update
+    kSkip,     // not applied (gated / probation / used for init); counted when decided
+    kAnchor,   // VIO only: re-anchor the VIO frame offset on this sample
+    kRecover,  // GNSS only: reset the position covariance, then apply
   };
   struct Measurement {
     int64_t stamp_ns = 0;
@@ -133,7 +133,7 @@ class Estimator {
     GnssSample gnss;
     MagSample mag;
     Eigen::Matrix<double, 6, 6> vio_R = Eigen::Matrix<double, 6, 6>::Zero();  // floored
-    Eigen::Matrix3d gnss_R = Eigen::Matrix3d::Zero();                          // floored
+    Eigen::Matrix3d gnss_R = Eigen::Matrix3d::Zero();                         // floored
   };
   struct Node {
     ImuSample imu;  // the IMU sample at this node's stamp (interpolated for the init node)

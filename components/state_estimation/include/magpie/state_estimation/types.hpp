@@ -26,10 +26,10 @@ struct ImuSample {
 // (Options::p_BV = 0, q_BV = identity) V is B.
 struct VioSample {
   int64_t stamp_ns = 0;
-  Eigen::Vector3d p_OB = Eigen::Vector3d::Zero();        // position of V in O [m]
+  Eigen::Vector3d p_OB = Eigen::Vector3d::Zero();            // position of V in O [m]
   Eigen::Quaterniond q_OB = Eigen::Quaterniond::Identity();  // orientation of V in O (unit)
   bool has_velocity = false;
-  Eigen::Vector3d v_OB_O = Eigen::Vector3d::Zero();       // velocity of V in O [m/s]
+  Eigen::Vector3d v_OB_O = Eigen::Vector3d::Zero();  // velocity of V in O [m/s]
   // Pose covariance, order [p_x p_y p_z rot_x rot_y rot_z], rotation error as a rotation vector
   // about O's axes (nav_msgs/Odometry convention) [m^2, rad^2].
   Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-4;
@@ -40,8 +40,8 @@ enum class GnssFixType : uint8_t { kNoFix = 0, kSingle = 1, kRtkFloat = 2, kRtkF
 
 // One GNSS position, already converted to world ENU metres by the caller (geodesy lib).
 struct GnssSample {
-  int64_t stamp_ns = 0;  // time of validity (not arrival time)
-  Eigen::Vector3d p_WA = Eigen::Vector3d::Zero();             // antenna position in W [m]
+  int64_t stamp_ns = 0;                            // time of validity (not arrival time)
+  Eigen::Vector3d p_WA = Eigen::Vector3d::Zero();  // antenna position in W [m]
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity() * 4e-4;  // of p_WA [m^2]
   GnssFixType fix_type = GnssFixType::kRtkFixed;
 };
@@ -66,13 +66,13 @@ const char* ToString(Health health);
 // Estimator output at IMU rate.
 struct Estimate {
   int64_t stamp_ns = 0;
-  Eigen::Vector3d p_WB = Eigen::Vector3d::Zero();            // [m]
-  Eigen::Vector3d v_WB_W = Eigen::Vector3d::Zero();          // [m/s]
+  Eigen::Vector3d p_WB = Eigen::Vector3d::Zero();    // [m]
+  Eigen::Vector3d v_WB_W = Eigen::Vector3d::Zero();  // [m/s]
   Eigen::Quaterniond q_WB = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d v_WB_B = Eigen::Vector3d::Zero();          // velocity in B [m/s] (Odometry twist)
-  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();             // bias-corrected rate [rad/s]
-  Eigen::Vector3d accel_bias_B = Eigen::Vector3d::Zero();    // [m/s^2]
-  Eigen::Vector3d gyro_bias_B = Eigen::Vector3d::Zero();     // [rad/s]
+  Eigen::Vector3d v_WB_B = Eigen::Vector3d::Zero();        // velocity in B [m/s] (Odometry twist)
+  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();           // bias-corrected rate [rad/s]
+  Eigen::Vector3d accel_bias_B = Eigen::Vector3d::Zero();  // [m/s^2]
+  Eigen::Vector3d gyro_bias_B = Eigen::Vector3d::Zero();   // [rad/s]
   // nav_msgs/Odometry pose covariance: [p_W (xyz), rotation about W's fixed axes (xyz)].
   Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   // nav_msgs/Odometry twist covariance (child frame B): [v_WB_B, w_B].
@@ -86,17 +86,17 @@ inline constexpr int kNumInputs = 4;
 
 // Why a sample was not used. Every rejected sample increments exactly one counter.
 enum class RejectReason : uint8_t {
-  kNonFinite = 0,        // NaN or Inf anywhere in the sample
-  kOutOfRange = 1,       // absurd magnitude (|f| > imu_max_accel, |w| > imu_max_rate, |p| huge)
-  kBadQuaternion = 2,    // | |q| - 1 | > quaternion_norm_tolerance
-  kBadCovariance = 3,    // not symmetric positive semi-definite, negative or absurd variance
-  kTimeBackwards = 4,    // IMU stamp not after the previous IMU stamp
-  kTooOld = 5,           // older than the state buffer (or than initialisation)
-  kTooFarInFuture = 6,   // stamp more than max_future_s after the newest IMU stamp
-  kGated = 7,            // Mahalanobis test failed
-  kNoFix = 8,            // GNSS fix type below Options::gnss_min_fix_type
-  kVioUnhealthy = 9,     // VIO sample not fused because VIO is in probation after a failure
-  kInitFailed = 10,      // could not initialise from this sample (not static, no mag, ...)
+  kNonFinite = 0,       // NaN or Inf anywhere in the sample
+  kOutOfRange = 1,      // absurd magnitude (|f| > imu_max_accel, |w| > imu_max_rate, |p| huge)
+  kBadQuaternion = 2,   // | |q| - 1 | > quaternion_norm_tolerance
+  kBadCovariance = 3,   // not symmetric positive semi-definite, negative or absurd variance
+  kTimeBackwards = 4,   // IMU stamp not after the previous IMU stamp
+  kTooOld = 5,          // older than the state buffer (or than initialisation)
+  kTooFarInFuture = 6,  // stamp more than max_future_s after the newest IMU stamp
+  kGated = 7,           // Mahalanobis test failed
+  kNoFix = 8,           // GNSS fix type below Options::gnss_min_fix_type
+  kVioUnhealthy = 9,    // VIO sample not fused because VIO is in probation after a failure
+  kInitFailed = 10,     // could not initialise from this sample (not static, no mag, ...)
 };
 inline constexpr int kNumRejectReasons = 11;
 
@@ -109,12 +109,12 @@ struct Counters {
   std::array<uint64_t, kNumInputs> accepted{};  // samples fused (or used to propagate / init)
   // Sane samples that arrived before initialisation and were dropped (not a rejection).
   std::array<uint64_t, kNumInputs> ignored_before_init{};
-  uint64_t gnss_recoveries = 0;       // persistent-offset recoveries (covariance reset)
-  uint64_t vio_failures = 0;          // VIO declared divergent
-  uint64_t vio_timeouts = 0;          // VIO declared stale
-  uint64_t vio_reanchors = 0;         // VIO frame offset (re)initialised
-  uint64_t imu_gaps = 0;              // IMU intervals longer than imu_max_gap_s
-  uint64_t repropagations = 0;        // times the buffer was re-propagated for a late sample
+  uint64_t gnss_recoveries = 0;  // persistent-offset recoveries (covariance reset)
+  uint64_t vio_failures = 0;     // VIO declared divergent
+  uint64_t vio_timeouts = 0;     // VIO declared stale
+  uint64_t vio_reanchors = 0;    // VIO frame offset (re)initialised
+  uint64_t imu_gaps = 0;         // IMU intervals longer than imu_max_gap_s
+  uint64_t repropagations = 0;   // times the buffer was re-propagated for a late sample
 
   uint64_t Rejected(Input input, RejectReason reason) const {
     return rejected[static_cast<int>(input)][static_cast<int>(reason)];
