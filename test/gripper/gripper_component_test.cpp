@@ -33,7 +33,7 @@ int64_t StampNs(const builtin_interfaces::msg::Time& t) {
 }
 
 class Probe : public runtime::Component {
- public:
+public:
   // Actions to send, by tick (10 ms ticks: tick k at k * 10 ms).
   std::map<int, uint8_t> commands;
   std::vector<std::pair<int64_t, uint8_t>> pulses;  // (receive time, action)
@@ -42,10 +42,10 @@ class Probe : public runtime::Component {
   std::shared_ptr<runtime::Publisher<magpie_msgs::msg::GripperState>> raw;
   bool with_timer = true;
 
- protected:
+protected:
   CallbackReturn OnConfigure() override {
-    command = CreatePublisher<magpie_msgs::msg::GripperCommand>(AgentTopic("gripper_command"),
-                                                                 "command");
+    command =
+        CreatePublisher<magpie_msgs::msg::GripperCommand>(AgentTopic("gripper_command"), "command");
     raw = CreatePublisher<magpie_msgs::msg::GripperState>(AgentTopic("gripper/raw"), "sensor");
     pulse_sub_ = CreateSubscription<magpie_msgs::msg::GripperCommand>(
         AgentTopic("gripper/pulse"), "command", [this](const magpie_msgs::msg::GripperCommand& m) {
@@ -68,7 +68,7 @@ class Probe : public runtime::Component {
     return CallbackReturn::kSuccess;
   }
 
- private:
+private:
   int tick_ = 0;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::GripperCommand>> pulse_sub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::GripperState>> state_sub_;
@@ -76,7 +76,7 @@ class Probe : public runtime::Component {
 };
 
 class GripperComponentTest : public ::testing::Test {
- protected:
+protected:
   void SetUp() override {
     std::string error;
     context_ = runtime::Context::Create({"mav1", UniqueDomain(), QosFile()}, executor_, &error);
@@ -121,11 +121,10 @@ TEST_F(GripperComponentTest, PulsesAreSpacedByTheMinimumIntervalAndDelayedNotLos
                      {95, 9}};  // not an action: rejected
   Start();
   executor_.SpinLockstep(clock_, SToNs(1.2));
-  const std::vector<std::pair<int64_t, uint8_t>> expected = {
-      {SToNs(0.10), cmd::ACTION_MAGNETIZE},
-      {SToNs(0.30), cmd::ACTION_REMAGNETIZE},
-      {SToNs(0.50), cmd::ACTION_DEMAGNETIZE},
-      {SToNs(0.90), cmd::ACTION_MAGNETIZE}};
+  const std::vector<std::pair<int64_t, uint8_t>> expected = {{SToNs(0.10), cmd::ACTION_MAGNETIZE},
+                                                             {SToNs(0.30), cmd::ACTION_REMAGNETIZE},
+                                                             {SToNs(0.50), cmd::ACTION_DEMAGNETIZE},
+                                                             {SToNs(0.90), cmd::ACTION_MAGNETIZE}};
   EXPECT_EQ(probe_.pulses, expected);
   const GripperCounters c = gripper_.counters();
   EXPECT_EQ(c.commands, 5u);
@@ -145,10 +144,10 @@ TEST_F(GripperComponentTest, StateCarriesContactInferredFromHallReadings) {
   send(state::MAGNET_OFF, {0.5f, 0.5f, 0.5f, 0.5f});
   send(state::MAGNET_SWITCHING_ON, {6.0f, 6.0f, 6.0f, 6.0f});
   send(state::MAGNET_ON, {12.0f, 12.0f, 12.0f, 12.0f});
-  send(state::MAGNET_ON, {6.2f, 6.1f, 7.0f, 11.8f});     // disc under three sensors
+  send(state::MAGNET_ON, {6.2f, 6.1f, 7.0f, 11.8f});            // disc under three sensors
   send(state::MAGNET_SWITCHING_OFF, {3.0f, 3.0f, 3.0f, 3.0f});  // holds the decision
-  send(state::MAGNET_OFF, {0.8f, 0.5f, 0.5f, 0.5f});     // one sensor: not enough
-  send(state::MAGNET_OFF, {NAN, 0.8f, 0.8f, 0.8f});      // rejected
+  send(state::MAGNET_OFF, {0.8f, 0.5f, 0.5f, 0.5f});            // one sensor: not enough
+  send(state::MAGNET_OFF, {NAN, 0.8f, 0.8f, 0.8f});             // rejected
   ASSERT_EQ(probe_.states.size(), 6u);
   const std::vector<std::pair<bool, int>> expected = {{false, 0}, {false, 0}, {false, 0},
                                                       {true, 3},  {true, 3},  {false, 1}};

@@ -90,7 +90,7 @@ nav_msgs::msg::Odometry OdometryOf(int64_t stamp_ns, const Eigen::Isometry3d& T_
 // Plays camera driver and state estimation: publishes on the detection component's inputs and
 // records its output. `tick` (optional) runs every 10 ms of simulated time.
 class Probe : public runtime::Component {
- public:
+public:
   std::function<void(Probe&)> tick;
   std::vector<magpie_msgs::msg::ObjectDetections> received;
   std::shared_ptr<runtime::Publisher<sensor_msgs::msg::Image>> image;
@@ -98,11 +98,11 @@ class Probe : public runtime::Component {
   std::shared_ptr<runtime::Publisher<nav_msgs::msg::Odometry>> odometry;
   int64_t now_ns() const { return NowNs(); }
 
- protected:
+protected:
   CallbackReturn OnConfigure() override {
     image = CreatePublisher<sensor_msgs::msg::Image>(AgentTopic("camera/image_raw"), "sensor");
-    info = CreatePublisher<sensor_msgs::msg::CameraInfo>(AgentTopic("camera/camera_info"),
-                                                          "latched");
+    info =
+        CreatePublisher<sensor_msgs::msg::CameraInfo>(AgentTopic("camera/camera_info"), "latched");
     odometry = CreatePublisher<nav_msgs::msg::Odometry>(AgentTopic("odometry"), "sensor");
     sub_ = CreateSubscription<magpie_msgs::msg::ObjectDetections>(
         AgentTopic("object_detections"), "sensor",
@@ -111,13 +111,13 @@ class Probe : public runtime::Component {
     return CallbackReturn::kSuccess;
   }
 
- private:
+private:
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::ObjectDetections>> sub_;
   std::shared_ptr<runtime::Timer> timer_;
 };
 
 class ObjectDetectionTest : public ::testing::Test {
- protected:
+protected:
   void SetUp() override {
     std::string error;
     context_ = runtime::Context::Create({"mav1", UniqueDomain(), QosFile()}, executor_, &error);

@@ -40,21 +40,20 @@ runtime::GivenValue Scalar(const std::string& v) {
 // Relays truth odometry to the agent's odometry topic; records detections, tracks, gripper state;
 // sends one MAGNETIZE command at `magnetize_at_s`.
 class Probe : public runtime::Component {
- public:
+public:
   std::vector<magpie_msgs::msg::ObjectDetections> detections;
   std::vector<magpie_msgs::msg::ObjectTracks> tracks;
   std::vector<magpie_msgs::msg::GripperState> states;
   std::map<int64_t, double> truth_z;  // stamp -> base_link z [m]
   double magnetize_at_s = 3.0;
 
- protected:
+protected:
   CallbackReturn OnConfigure() override {
     odometry_ = CreatePublisher<nav_msgs::msg::Odometry>(AgentTopic("odometry"), "sensor");
-    command_ = CreatePublisher<magpie_msgs::msg::GripperCommand>(AgentTopic("gripper_command"),
-                                                                  "command");
+    command_ =
+        CreatePublisher<magpie_msgs::msg::GripperCommand>(AgentTopic("gripper_command"), "command");
     truth_ = CreateSubscription<nav_msgs::msg::Odometry>(
-        "rt/truth/mav1/odometry", "sensor",
-        [this](const nav_msgs::msg::Odometry& m) {
+        "rt/truth/mav1/odometry", "sensor", [this](const nav_msgs::msg::Odometry& m) {
           truth_z[StampNs(m.header().stamp())] = m.pose().pose().position().z();
           odometry_->Publish(m);
         });
@@ -77,7 +76,7 @@ class Probe : public runtime::Component {
     return CallbackReturn::kSuccess;
   }
 
- private:
+private:
   bool sent_ = false;
   std::shared_ptr<runtime::Publisher<nav_msgs::msg::Odometry>> odometry_;
   std::shared_ptr<runtime::Publisher<magpie_msgs::msg::GripperCommand>> command_;
@@ -111,10 +110,10 @@ objects:
   ASSERT_TRUE(context) << error;
 
   perception::ObjectDetectionComponent detection;
-  detection.Bind(*context, "object_detection",
-                 {{"colors_file", Scalar(std::string(MAGPIE_SOURCE_DIR) +
-                                         "/bringup/config/colors.yaml")},
-                  {"object_height_m", Scalar("0.01")}});  // the simulator's disc thickness
+  detection.Bind(
+      *context, "object_detection",
+      {{"colors_file", Scalar(std::string(MAGPIE_SOURCE_DIR) + "/bringup/config/colors.yaml")},
+       {"object_height_m", Scalar("0.01")}});  // the simulator's disc thickness
   perception::ObjectTrackingComponent tracking;
   tracking.Bind(*context, "object_tracking");
   gripper::GripperComponent gripper;

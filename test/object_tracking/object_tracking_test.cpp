@@ -42,13 +42,13 @@ magpie_msgs::msg::ObjectDetection DetectionAt(const Eigen::Vector3d& p, const st
 }
 
 class Probe : public runtime::Component {
- public:
+public:
   std::function<void(Probe&)> tick;  // every 100 ms (a 10 Hz camera)
   std::vector<magpie_msgs::msg::ObjectTracks> received;
   std::shared_ptr<runtime::Publisher<magpie_msgs::msg::ObjectDetections>> detections;
   int64_t now_ns() const { return NowNs(); }
 
- protected:
+protected:
   CallbackReturn OnConfigure() override {
     detections = CreatePublisher<magpie_msgs::msg::ObjectDetections>(
         AgentTopic("object_detections"), "sensor");
@@ -59,13 +59,13 @@ class Probe : public runtime::Component {
     return CallbackReturn::kSuccess;
   }
 
- private:
+private:
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::ObjectTracks>> sub_;
   std::shared_ptr<runtime::Timer> timer_;
 };
 
 class ObjectTrackingTest : public ::testing::Test {
- protected:
+protected:
   void SetUp() override {
     std::string error;
     context_ = runtime::Context::Create({"mav1", UniqueDomain(), QosFile()}, executor_, &error);
@@ -203,7 +203,8 @@ TEST_F(ObjectTrackingTest, InconsistentOptionsFailConfigure) {
   window.scalar = "5";
   window.origin = "test: confirm_window";
   std::string error;
-  tracking_.Bind(*context_, "object_tracking", {{"confirm_hits", hits}, {"confirm_window", window}});
+  tracking_.Bind(*context_, "object_tracking",
+                 {{"confirm_hits", hits}, {"confirm_window", window}});
   EXPECT_FALSE(tracking_.Configure(&error));
   EXPECT_NE(error.find("confirm_hits"), std::string::npos) << error;
 }

@@ -23,9 +23,14 @@ CallbackReturn GripperComponent::OnConfigure() {
   const double min_interval_s = DeclareParameter<double>(
       "min_pulse_interval_s", 0.2,
       {"minimum time between two EPM pulses (the MCU's recharge time)", "s", 0.0, 10.0, {}});
-  const int max_queued = DeclareParameter<int>(
-      "max_queued_pulses", 8, {"pulses that may wait for the interval; beyond, the oldest waiting "
-                               "one is dropped and counted", "", 1, 64, {}});
+  const int max_queued =
+      DeclareParameter<int>("max_queued_pulses", 8,
+                            {"pulses that may wait for the interval; beyond, the oldest waiting "
+                             "one is dropped and counted",
+                             "",
+                             1,
+                             64,
+                             {}});
   HallContactOptions o;
   o.baseline_off_mT = DeclareParameter<double>(
       "hall_baseline_off_mT", o.baseline_off_mT,
@@ -35,12 +40,18 @@ CallbackReturn GripperComponent::OnConfigure() {
       {"Hall reading with the magnet on and no object", "mT", -1000.0, 1000.0, {}});
   o.change_off_mT = DeclareParameter<double>(
       "hall_change_off_mT", o.change_off_mT,
-      {"reading change with a ferrous disc in contact, magnet off (non-zero)", "mT", -1000.0,
-       1000.0, {}});
+      {"reading change with a ferrous disc in contact, magnet off (non-zero)",
+       "mT",
+       -1000.0,
+       1000.0,
+       {}});
   o.change_on_mT = DeclareParameter<double>(
       "hall_change_on_mT", o.change_on_mT,
-      {"reading change with a ferrous disc in contact, magnet on (non-zero)", "mT", -1000.0,
-       1000.0, {}});
+      {"reading change with a ferrous disc in contact, magnet on (non-zero)",
+       "mT",
+       -1000.0,
+       1000.0,
+       {}});
   o.min_contact_sensors = DeclareParameter<int>(
       "min_contact_sensors", o.min_contact_sensors,
       {"Hall sensors (of 4) indicating contact needed for contact = true", "", 1, 4, {}});

@@ -85,8 +85,8 @@ std::string IntrinsicsFromCameraInfo(const sensor_msgs::msg::CameraInfo& info,
 
 CallbackReturn ObjectDetectionComponent::OnConfigure() {
   const std::string colors_file = DeclareParameter<std::string>(
-      "colors_file", "", {"colour classes YAML (CIE L*a*b* boxes, diameters, shapes)", "path",
-                          {}, {}, {}});
+      "colors_file", "",
+      {"colour classes YAML (CIE L*a*b* boxes, diameters, shapes)", "path", {}, {}, {}});
   const Eigen::Vector3d p_BC = Vector3Parameter(
       "camera_position_B_m",
       DeclareParameter<std::vector<double>>(
@@ -98,7 +98,10 @@ CallbackReturn ObjectDetectionComponent::OnConfigure() {
           "camera_rpy_offset_rad", {0.0, 0.0, 0.0},
           {"camera rotation relative to the nadir mount, [roll, pitch, yaw] (sim/world "
            "CameraMountOptions convention)",
-           "rad", -kPi, kPi, {}}));
+           "rad",
+           -kPi,
+           kPi,
+           {}}));
   options_ = DetectorOptions();
   options_.candidate_stride = DeclareParameter<int>(
       "candidate_stride", options_.candidate_stride,
@@ -109,13 +112,16 @@ CallbackReturn ObjectDetectionComponent::OnConfigure() {
   options_.object_height_m = DeclareParameter<double>(
       "object_height_m", options_.object_height_m,
       {"height of the objects' top face above the ground", "m", 0.0, 10.0, {}});
-  options_.ground_height_m = DeclareParameter<double>(
-      "ground_height_m", options_.ground_height_m,
-      {"world z (ENU) of the ground plane", "m", -1000.0, 10000.0, {}});
+  options_.ground_height_m =
+      DeclareParameter<double>("ground_height_m", options_.ground_height_m,
+                               {"world z (ENU) of the ground plane", "m", -1000.0, 10000.0, {}});
   options_.size_tolerance = DeclareParameter<double>(
       "size_tolerance", options_.size_tolerance,
-      {"max |object height - expected| as a fraction of the camera's height above it", "",
-       1e-6, 10.0, {}});
+      {"max |object height - expected| as a fraction of the camera's height above it",
+       "",
+       1e-6,
+       10.0,
+       {}});
   options_.border_margin_px = DeclareParameter<int>(
       "border_margin_px", options_.border_margin_px,
       {"blobs closer to the image border are not fully in view and rejected", "px", 0, 100, {}});
@@ -123,12 +129,13 @@ CallbackReturn ObjectDetectionComponent::OnConfigure() {
       "max_pose_age_s", 0.1,
       {"max time between the image stamp and the nearest odometry sample", "s", 1e-4, 10.0, {}});
   const double pose_buffer_s = DeclareParameter<double>(
-      "pose_buffer_s", 2.0, {"odometry history kept for the image stamp lookup", "s", 0.1, 60.0,
-                             {}});
+      "pose_buffer_s", 2.0,
+      {"odometry history kept for the image stamp lookup", "s", 0.1, 60.0, {}});
 
   if (colors_file.empty()) {
-    throw ParameterError("colors_file: required (a colour classes YAML, e.g. "
-                         "bringup/config/colors.yaml)");
+    throw ParameterError(
+        "colors_file: required (a colour classes YAML, e.g. "
+        "bringup/config/colors.yaml)");
   }
   colors_ = ColorTable();
   if (std::string e = LoadColorTableYaml(colors_file, &colors_); !e.empty()) {
@@ -148,7 +155,8 @@ CallbackReturn ObjectDetectionComponent::OnConfigure() {
       AgentTopic("camera/camera_info"), "latched",
       [this](const sensor_msgs::msg::CameraInfo& m) { OnCameraInfo(m); });
   odometry_sub_ = CreateSubscription<nav_msgs::msg::Odometry>(
-      AgentTopic("odometry"), "sensor", [this](const nav_msgs::msg::Odometry& m) { OnOdometry(m); });
+      AgentTopic("odometry"), "sensor",
+      [this](const nav_msgs::msg::Odometry& m) { OnOdometry(m); });
   image_sub_ = CreateSubscription<sensor_msgs::msg::Image>(
       AgentTopic("camera/image_raw"), "sensor",
       [this](const sensor_msgs::msg::Image& m) { OnImage(m); });

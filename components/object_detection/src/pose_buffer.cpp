@@ -43,8 +43,8 @@ bool PoseBuffer::Lookup(int64_t stamp_ns, int64_t max_age_ns, Eigen::Isometry3d*
   const Sample& b = *after;
   const Sample& a = *(after - 1);
   if (std::min(stamp_ns - a.stamp_ns, b.stamp_ns - stamp_ns) > max_age_ns) return false;
-  const double s = static_cast<double>(stamp_ns - a.stamp_ns) /
-                   static_cast<double>(b.stamp_ns - a.stamp_ns);
+  const double s =
+      static_cast<double>(stamp_ns - a.stamp_ns) / static_cast<double>(b.stamp_ns - a.stamp_ns);
   make(a.p_WB + s * (b.p_WB - a.p_WB), a.q_WB.slerp(s, b.q_WB));
   return true;
 }

@@ -19,14 +19,17 @@ CallbackReturn ObjectTrackingComponent::OnConfigure() {
   TrackerOptions o;
   o.accel_std_mps2 = DeclareParameter<double>(
       "accel_std_mps2", o.accel_std_mps2,
-      {"white horizontal acceleration noise of the constant-velocity model", "m/s^2", 1e-9, 100.0,
+      {"white horizontal acceleration noise of the constant-velocity model",
+       "m/s^2",
+       1e-9,
+       100.0,
        {}});
-  o.z_std_m_per_sqrt_s = DeclareParameter<double>(
-      "z_std_m_per_sqrt_s", o.z_std_m_per_sqrt_s,
-      {"vertical position random walk", "m/sqrt(s)", 0.0, 100.0, {}});
-  o.measurement_std_m = DeclareParameter<double>(
-      "measurement_std_m", o.measurement_std_m,
-      {"detection position standard deviation", "m", 1e-9, 100.0, {}});
+  o.z_std_m_per_sqrt_s =
+      DeclareParameter<double>("z_std_m_per_sqrt_s", o.z_std_m_per_sqrt_s,
+                               {"vertical position random walk", "m/sqrt(s)", 0.0, 100.0, {}});
+  o.measurement_std_m =
+      DeclareParameter<double>("measurement_std_m", o.measurement_std_m,
+                               {"detection position standard deviation", "m", 1e-9, 100.0, {}});
   o.initial_velocity_std_mps = DeclareParameter<double>(
       "initial_velocity_std_mps", o.initial_velocity_std_mps,
       {"prior velocity standard deviation of a new track", "m/s", 1e-9, 100.0, {}});
@@ -36,15 +39,14 @@ CallbackReturn ObjectTrackingComponent::OnConfigure() {
   o.gate_mahalanobis2 = DeclareParameter<double>(
       "gate_mahalanobis2", o.gate_mahalanobis2,
       {"max squared Mahalanobis distance of an association (chi2, 3 dof)", "", 1e-9, 1e6, {}});
-  o.gate_distance_m = DeclareParameter<double>(
-      "gate_distance_m", o.gate_distance_m,
-      {"max Euclidean innovation of an association", "m", 1e-9, 1e3, {}});
+  o.gate_distance_m =
+      DeclareParameter<double>("gate_distance_m", o.gate_distance_m,
+                               {"max Euclidean innovation of an association", "m", 1e-9, 1e3, {}});
   o.confirm_hits = DeclareParameter<int>(
       "confirm_hits", o.confirm_hits,
       {"hits among the last confirm_window updates that confirm a track", "", 1, 64, {}});
-  o.confirm_window = DeclareParameter<int>(
-      "confirm_window", o.confirm_window,
-      {"updates considered for confirmation", "", 1, 64, {}});
+  o.confirm_window = DeclareParameter<int>("confirm_window", o.confirm_window,
+                                           {"updates considered for confirmation", "", 1, 64, {}});
   o.max_misses = DeclareParameter<int>(
       "max_misses", o.max_misses,
       {"consecutive updates without a detection before a track is deleted", "", 1, 10000, {}});
@@ -77,8 +79,7 @@ void ObjectTrackingComponent::OnDetections(const magpie_msgs::msg::ObjectDetecti
   detections_.clear();
   for (const auto& d : m.detections()) {
     TrackerDetection t;
-    t.p_W = Eigen::Vector3d(d.position_world().x(), d.position_world().y(),
-                            d.position_world().z());
+    t.p_W = Eigen::Vector3d(d.position_world().x(), d.position_world().y(), d.position_world().z());
     t.color = d.color();
     detections_.push_back(std::move(t));  // zero covariance: measurement_std_m
   }

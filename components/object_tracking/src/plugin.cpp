@@ -1,4 +1,4 @@
-#include "magpie/object_tracking/object_tracking_component.hpp"
 #include "magpie/runtime/plugin.hpp"
+#include "magpie/object_tracking/object_tracking_component.hpp"
 
 MAGPIE_REGISTER_COMPONENT(magpie::perception::ObjectTrackingComponent)

@@ -36,15 +36,15 @@ struct GripperCounters {
 };
 
 class GripperComponent : public runtime::Component {
- public:
+public:
   GripperCounters counters() const;
   const HallContact* hall() const { return hall_ ? &*hall_ : nullptr; }
 
- protected:
+protected:
   runtime::CallbackReturn OnConfigure() override;
   runtime::CallbackReturn OnCleanup() override;
 
- private:
+private:
   void OnCommand(const magpie_msgs::msg::GripperCommand& m);
   void OnRaw(const magpie_msgs::msg::GripperState& m);
   // Sends every due pulse; if one is still waiting, arms a timer for its due time.

@@ -47,7 +47,7 @@ struct HallContactStats {
 };
 
 class HallContact {
- public:
+public:
   explicit HallContact(const HallContactOptions& options = HallContactOptions());
   bool ok() const { return error_.empty(); }
   const std::string& error() const { return error_; }
@@ -62,7 +62,7 @@ class HallContact {
   const HallContactStats& stats() const { return stats_; }
   const HallContactOptions& options() const { return options_; }
 
- private:
+private:
   HallContactOptions options_;
   std::string error_;
   HallDecision decision_;
@@ -73,7 +73,7 @@ class HallContact {
 // delayed until last pulse + min_interval, never dropped (unless more than max_queued wait, then
 // the oldest waiting one is dropped and counted).
 class PulseQueue {
- public:
+public:
   // min_interval_ns >= 0, max_queued >= 1.
   PulseQueue(std::int64_t min_interval_ns, int max_queued)
       : min_interval_ns_(min_interval_ns), max_queued_(max_queued) {}
@@ -92,7 +92,7 @@ class PulseQueue {
   std::uint64_t delayed() const { return delayed_; }  // pulses that had to wait
   std::uint64_t dropped() const { return dropped_; }  // queue overflow
 
- private:
+private:
   struct Pending {
     std::uint8_t action;
     std::int64_t asked_ns;

@@ -38,17 +38,17 @@ namespace magpie::perception {
 
 // What the adapter counted (the Detector's own counters are in detector()->stats()).
 struct ObjectDetectionCounters {
-  uint64_t images = 0;                 // images received
-  uint64_t published = 0;              // ObjectDetections messages published
-  uint64_t detections = 0;             // detections published (sum over messages)
-  uint64_t skipped_no_camera_info = 0; // images before any valid CameraInfo
-  uint64_t skipped_no_pose = 0;        // no odometry within max_pose_age_s of the stamp
-  uint64_t rejected_images = 0;        // malformed images (the Detector rejected them)
-  uint64_t truncated = 0;              // detections beyond the message's 64 dropped
-  uint64_t camera_infos = 0;           // CameraInfo samples received
-  uint64_t rejected_camera_infos = 0;  // unsupported model or invalid intrinsics
-  uint64_t detector_builds = 0;        // Detector (re)constructions
-  uint64_t rejected_odometry = 0;      // non-finite pose or non-unit quaternion
+  uint64_t images = 0;                  // images received
+  uint64_t published = 0;               // ObjectDetections messages published
+  uint64_t detections = 0;              // detections published (sum over messages)
+  uint64_t skipped_no_camera_info = 0;  // images before any valid CameraInfo
+  uint64_t skipped_no_pose = 0;         // no odometry within max_pose_age_s of the stamp
+  uint64_t rejected_images = 0;         // malformed images (the Detector rejected them)
+  uint64_t truncated = 0;               // detections beyond the message's 64 dropped
+  uint64_t camera_infos = 0;            // CameraInfo samples received
+  uint64_t rejected_camera_infos = 0;   // unsupported model or invalid intrinsics
+  uint64_t detector_builds = 0;         // Detector (re)constructions
+  uint64_t rejected_odometry = 0;       // non-finite pose or non-unit quaternion
 };
 
 // CameraInfo -> intrinsics: K, width, height and plumb_bob D (k1 k2 p1 p2 k3; fewer
@@ -58,17 +58,17 @@ std::string IntrinsicsFromCameraInfo(const sensor_msgs::msg::CameraInfo& info,
                                      CameraIntrinsics* camera);
 
 class ObjectDetectionComponent : public runtime::Component {
- public:
+public:
   const ObjectDetectionCounters& counters() const { return counters_; }
   // nullptr until a valid CameraInfo arrived.
   const Detector* detector() const { return detector_.get(); }
   const Eigen::Isometry3d& T_BC() const { return T_BC_; }
 
- protected:
+protected:
   runtime::CallbackReturn OnConfigure() override;
   runtime::CallbackReturn OnCleanup() override;
 
- private:
+private:
   void OnCameraInfo(const sensor_msgs::msg::CameraInfo& info);
   void OnOdometry(const nav_msgs::msg::Odometry& odometry);
   void OnImage(const sensor_msgs::msg::Image& image);

@@ -16,7 +16,7 @@
 namespace magpie::perception {
 
 class PoseBuffer {
- public:
+public:
   // horizon_ns: samples older than (newest stamp - horizon_ns) are dropped, > 0.
   explicit PoseBuffer(int64_t horizon_ns = 2'000'000'000) : horizon_ns_(horizon_ns) {}
 
@@ -33,7 +33,7 @@ class PoseBuffer {
   uint64_t rejected() const { return rejected_; }
   void Clear() { samples_.clear(); }
 
- private:
+private:
   struct Sample {
     int64_t stamp_ns;
     Eigen::Vector3d p_WB;

@@ -30,16 +30,16 @@ struct ObjectTrackingCounters {
 };
 
 class ObjectTrackingComponent : public runtime::Component {
- public:
+public:
   const ObjectTrackingCounters& counters() const { return counters_; }
   // nullptr before configure.
   const Tracker* tracker() const { return tracker_.get(); }
 
- protected:
+protected:
   runtime::CallbackReturn OnConfigure() override;
   runtime::CallbackReturn OnCleanup() override;
 
- private:
+private:
   void OnDetections(const magpie_msgs::msg::ObjectDetections& m);
 
   std::unique_ptr<Tracker> tracker_;
