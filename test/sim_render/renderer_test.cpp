@@ -481,6 +481,35 @@ TEST(Renderer, RejectsBadPosesAndObjectsAndCountsThem) {
   EXPECT_NE(ValidateScene(scene).find("distractors[0].size_m"), std::string::npos);
 }
 
+TEST(Renderer, HorizonInViewShowsSkyAboveTheGround) {
+  // Tilted 80 deg from nadir (a MAV flipping over): part of the view misses the ground.
+  const CameraModel cam = CameraModel::Default(320, 240);
+  RenderOptions opt = GeometryOptions();
+  opt.ground_color = "black";
+  Renderer renderer(cam, opt);
+  cv::Mat rgb;
+  const Eigen::Isometry3d T_WC = DownPose({0.0, 0.0, 3.0}, 80.0 * M_PI / 180.0);
+  ASSERT_TRUE(renderer.Render(T_WC, Scene{}, 1, &rgb));
+  Eigen::Vector3d sky;
+  ASSERT_TRUE(LookupColor("sky", &sky));
+  int sky_px = 0;
+  int ground_px = 0;
+  for (int v = 0; v < rgb.rows; ++v) {
+    for (int u = 0; u < rgb.cols; ++u) {
+      const cv::Vec3b p = rgb.at<cv::Vec3b>(v, u);
+      Eigen::Vector2d g;
+      const bool hits = renderer.GroundPointAtPixel(T_WC, u, v, false, &g);
+      if (!hits && std::abs(p[2] - 255.0 * sky.z()) <= 1.0) ++sky_px;
+      if (hits && p[2] < 40) ++ground_px;
+    }
+  }
+  // Most pixels agree with the exact ray test (cells straddling the horizon use the coarsest
+  // texture or the sky per pixel; far ground takes the mean colour).
+  EXPECT_GT(sky_px, rgb.total() / 10);
+  EXPECT_GT(ground_px, rgb.total() / 10);
+  EXPECT_GT(sky_px + ground_px, rgb.total() * 95 / 100);
+}
+
 TEST(RenderOptions, ValidateNamesTheBadField) {
   struct Case {
     const char* field;
