@@ -54,7 +54,8 @@ TEST(ColorTable, SeveralBoxesPerColour) {
   EXPECT_DOUBLE_EQ(back.classes[0].boxes[1].a_max, -45.0);
   std::string e = ParseColorTableYaml(
       "colors:\n  - {name: g, L: [1, 2], a: [1, 2], b: [1, 2], boxes: [{L: [1, 2], a: [1, 2], "
-      "b: [1, 2]}]}\n", "both.yaml", &t);
+      "b: [1, 2]}]}\n",
+      "both.yaml", &t);
   EXPECT_NE(e.find("not both"), std::string::npos) << e;
   e = ParseColorTableYaml("colors:\n  - {name: g, boxes: [{L: [1, 2], a: [1, 200], b: [1, 2]}]}\n",
                           "bad.yaml", &t);
@@ -63,8 +64,8 @@ TEST(ColorTable, SeveralBoxesPerColour) {
 
 TEST(ColorTable, ErrorsNameFileKeyAndExpectedValue) {
   ColorTable t;
-  std::string e = ParseColorTableYaml("colors:\n  - {name: red, L: [20, 180], a: [0, 1], b: [0, 1]}\n",
-                                      "my.yaml", &t);
+  std::string e = ParseColorTableYaml(
+      "colors:\n  - {name: red, L: [20, 180], a: [0, 1], b: [0, 1]}\n", "my.yaml", &t);
   EXPECT_NE(e.find("my.yaml"), std::string::npos) << e;
   EXPECT_NE(e.find("colors[0].L"), std::string::npos) << e;
   EXPECT_NE(e.find("100"), std::string::npos) << e;
@@ -80,8 +81,8 @@ TEST(ColorTable, ErrorsNameFileKeyAndExpectedValue) {
       "  - {name: red, L: [2, 8], a: [0, 1], b: [0, 1]}\n",
       "my.yaml", &t);
   EXPECT_NE(e.find("duplicated"), std::string::npos) << e;
-  e = ParseColorTableYaml("colors:\n  - {name: red, L: [2, 8], a: [0, 1], b: [0, 1], shape: star}\n",
-                          "my.yaml", &t);
+  e = ParseColorTableYaml(
+      "colors:\n  - {name: red, L: [2, 8], a: [0, 1], b: [0, 1], shape: star}\n", "my.yaml", &t);
   EXPECT_NE(e.find("shape"), std::string::npos) << e;
   EXPECT_NE(LoadColorTableYaml("/nonexistent.yaml", &t).find("/nonexistent.yaml"),
             std::string::npos);

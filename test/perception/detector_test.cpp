@@ -26,7 +26,8 @@ ColorTable TestTable() {
   - {name: red, L: [20, 80], a: [35, 127], b: [15, 127], diameter_m: 0.2, shape: disc}
   - {name: blue, L: [10, 70], a: [-20, 80], b: [-128, -35], diameter_m: 0.2, shape: disc}
   - {name: white, L: [85, 100], a: [-10, 10], b: [-10, 10], diameter_m: 0.4, shape: square}
-)", "test", &t);
+)",
+                                            "test", &t);
   EXPECT_EQ(e, "");
   return t;
 }
@@ -74,16 +75,16 @@ TEST(Detector, CentredDiscNadirMillimetreAccuracy) {
   ASSERT_TRUE(det.ok()) << det.error();
   const Eigen::Isometry3d T_WB = BodyPose(Eigen::Vector3d(10, 20, 5), 0, 0, 0.3);
   const Eigen::Vector3d truth(10.013, 19.991, 0.0);
-  const cv::Mat img =
-      Render(cam, T_WB * DownwardT_BC(), {Object(Outline::kDisc, truth, 0.2, kRed)}, kGround, 3.0, 1);
+  const cv::Mat img = Render(cam, T_WB * DownwardT_BC(), {Object(Outline::kDisc, truth, 0.2, kRed)},
+                             kGround, 3.0, 1);
   const Result r = Detect(&det, img, T_WB);
   ASSERT_EQ(r.accepted.size(), 1u);
   EXPECT_EQ(r.accepted[0].color, "red");
   EXPECT_EQ(r.accepted[0].shape, Shape::kDisc);
   EXPECT_LT((r.accepted[0].p_W - truth).norm(), 0.01)
       << r.accepted[0].p_W.transpose() << " major " << r.accepted[0].major_px << " minor "
-      << r.accepted[0].minor_px << " c " << r.accepted[0].ellipse_center_px.transpose()
-      << " area " << r.accepted[0].area_px;
+      << r.accepted[0].minor_px << " c " << r.accepted[0].ellipse_center_px.transpose() << " area "
+      << r.accepted[0].area_px;
   EXPECT_NEAR(r.accepted[0].major_px, 600.0 * 0.2 / 5.0, 0.5);
 }
 
@@ -125,10 +126,10 @@ TEST(Detector, ShapeClassifierDiscsVersusSquares) {
     for (double tilt : {0.0, 0.25}) {
       const Eigen::Isometry3d T_WB = BodyPose(Eigen::Vector3d(0, 0, altitude), tilt, 0.0, 0.0);
       const Eigen::Isometry3d T_WC = T_WB * DownwardT_BC();
-      SceneObject disc = Object(Outline::kDisc,
-                                GroundPointAtPixel(cam, T_WC, {350, 300}, 0.0), 0.2, kRed);
-      SceneObject square = Object(Outline::kSquare,
-                                  GroundPointAtPixel(cam, T_WC, {700, 450}, 0.0), 0.2, kRed);
+      SceneObject disc =
+          Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {350, 300}, 0.0), 0.2, kRed);
+      SceneObject square =
+          Object(Outline::kSquare, GroundPointAtPixel(cam, T_WC, {700, 450}, 0.0), 0.2, kRed);
       square.yaw_rad = 0.3 * altitude;
       const cv::Mat img = Render(cam, T_WC, {disc, square}, kGround, 3.0, 3);
       const Result r = Detect(&det, img, T_WB);
@@ -215,11 +216,11 @@ TEST(Detector, StrideOneAndFourAgreeAndBgrMatchesRgb) {
   const CameraIntrinsics cam = TestCamera(true);
   const Eigen::Isometry3d T_WB = BodyPose(Eigen::Vector3d(0, 0, 4), -0.1, 0.12, 1.0);
   const Eigen::Isometry3d T_WC = T_WB * DownwardT_BC();
-  const cv::Mat img = Render(
-      cam, T_WC,
-      {Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {200, 200}, 0.0), 0.2, kRed),
-       Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {800, 500}, 0.0), 0.2, kBlue)},
-      kGround, 3.0, 7);
+  const cv::Mat img =
+      Render(cam, T_WC,
+             {Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {200, 200}, 0.0), 0.2, kRed),
+              Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {800, 500}, 0.0), 0.2, kBlue)},
+             kGround, 3.0, 7);
   DetectorOptions full;
   full.candidate_stride = 1;
   Detector d1(TestTable(), cam, DownwardT_BC(), full), d4(TestTable(), cam, DownwardT_BC());
@@ -335,11 +336,11 @@ TEST(Detector, OcclusionMaskRejectsHiddenDiscs) {
   ASSERT_TRUE(det.ok()) << det.error();
   const Eigen::Isometry3d T_WB = BodyPose(Eigen::Vector3d(0, 0, 5), 0, 0, 0);
   const Eigen::Isometry3d T_WC = T_WB * DownwardT_BC();
-  const cv::Mat img = Render(
-      cam, T_WC,
-      {Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {512, 630}, 0.0), 0.2, kRed),
-       Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {300, 300}, 0.0), 0.2, kRed)},
-      kGround, 3.0, 10);
+  const cv::Mat img =
+      Render(cam, T_WC,
+             {Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {512, 630}, 0.0), 0.2, kRed),
+              Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, {300, 300}, 0.0), 0.2, kRed)},
+             kGround, 3.0, 10);
   const Result r = Detect(&det, img, T_WB);
   ASSERT_EQ(r.accepted.size(), 1u);
   EXPECT_LT((r.accepted[0].center_px - Eigen::Vector2d(300, 300)).norm(), 1.0);

@@ -43,7 +43,7 @@ TEST(InverseProjection, RecoversPointsFromExactProjectionsTiltedCamera) {
 TEST(InverseProjection, RejectsDegenerateInput) {
   const Eigen::Vector3d n(0, 0, -1), u(0.1, 0.2, 1.0);
   InverseProjection ip;
-  EXPECT_FALSE(InverseProject(u, u, n, 0.2, &ip));                        // same ray
+  EXPECT_FALSE(InverseProject(u, u, n, 0.2, &ip));                            // same ray
   EXPECT_FALSE(InverseProject(u, Eigen::Vector3d(0, 0.2, 1), n, -0.2, &ip));  // l < 0
   EXPECT_FALSE(InverseProject(u, Eigen::Vector3d(0, 0.2, 1), n, std::nan(""), &ip));
   // Both rays parallel to the plane.

@@ -23,7 +23,8 @@ ColorTable Table() {
   - {name: red, L: [20, 80], a: [35, 127], b: [15, 127], diameter_m: 0.2, shape: disc}
   - {name: green, L: [20, 90], a: [-128, -30], b: [10, 127], diameter_m: 0.2, shape: disc}
   - {name: blue, L: [10, 70], a: [-20, 80], b: [-128, -35], diameter_m: 0.2, shape: disc}
-)", "bench", &t);
+)",
+                      "bench", &t);
   return t;
 }
 
@@ -77,8 +78,13 @@ void BM_Detector(benchmark::State& state) {
 }
 // args: scale (1: 1024x768, 2: 2048x1536), candidate stride, LUT bits.
 BENCHMARK(BM_Detector)
-    ->Args({1, 4, 6})->Args({1, 4, 5})->Args({1, 2, 6})->Args({1, 1, 6})
-    ->Args({2, 4, 6})->Args({2, 8, 6})->Args({2, 1, 6})
+    ->Args({1, 4, 6})
+    ->Args({1, 4, 5})
+    ->Args({1, 2, 6})
+    ->Args({1, 1, 6})
+    ->Args({2, 4, 6})
+    ->Args({2, 8, 6})
+    ->Args({2, 1, 6})
     ->Unit(benchmark::kMillisecond);
 
 void BM_Baseline(benchmark::State& state) {
@@ -97,8 +103,8 @@ BENCHMARK(BM_Baseline)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 void BM_LutBuild(benchmark::State& state) {
   const ColorTable t = Table();
   for (auto _ : state) {
-    ColorLut lut(t, ColorLutOptions{static_cast<int>(state.range(0)),
-                                    static_cast<int>(state.range(1))});
+    ColorLut lut(
+        t, ColorLutOptions{static_cast<int>(state.range(0)), static_cast<int>(state.range(1))});
     benchmark::DoNotOptimize(lut.data());
   }
 }

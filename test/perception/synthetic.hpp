@@ -21,9 +21,9 @@ enum class Outline { kDisc, kSquare, kEllipse, kTriangle };
 struct SceneObject {
   Outline outline = Outline::kDisc;
   Eigen::Vector3d center_W = Eigen::Vector3d::Zero();  // on a horizontal plane z = center_W.z
-  double size_m = 0.2;     // disc diameter, square side, ellipse major axis, triangle side
-  double aspect = 1.0;     // ellipse: minor / major
-  double yaw_rad = 0.0;    // rotation of the outline about z_W
+  double size_m = 0.2;   // disc diameter, square side, ellipse major axis, triangle side
+  double aspect = 1.0;   // ellipse: minor / major
+  double yaw_rad = 0.0;  // rotation of the outline about z_W
   cv::Vec3b rgb{200, 30, 30};
 };
 
@@ -32,8 +32,10 @@ inline bool Inside(const SceneObject& o, const Eigen::Vector2d& d) {
   const double x = c * d.x() + s * d.y(), y = -s * d.x() + c * d.y();
   const double h = 0.5 * o.size_m;
   switch (o.outline) {
-    case Outline::kDisc: return x * x + y * y <= h * h;
-    case Outline::kSquare: return std::abs(x) <= h && std::abs(y) <= h;
+    case Outline::kDisc:
+      return x * x + y * y <= h * h;
+    case Outline::kSquare:
+      return std::abs(x) <= h && std::abs(y) <= h;
     case Outline::kEllipse: {
       const double b = h * o.aspect;
       return (x * x) / (h * h) + (y * y) / (b * b) <= 1.0;
@@ -56,7 +58,8 @@ inline cv::Mat Render(const CameraIntrinsics& cam, const Eigen::Isometry3d& T_WC
                       const std::vector<SceneObject>& objects, cv::Vec3b background,
                       double noise_std, std::uint32_t seed, int supersample = 6) {
   cv::Mat img(cam.height, cam.width, CV_8UC3);
-  cv::Mat acc(cam.height, cam.width, CV_64FC3, cv::Scalar(background[0], background[1], background[2]));
+  cv::Mat acc(cam.height, cam.width, CV_64FC3,
+              cv::Scalar(background[0], background[1], background[2]));
   const Eigen::Isometry3d T_CW = T_WC.inverse();
   for (const SceneObject& o : objects) {
     // Pixel bounding box from the projected outline (a circle bounding any shape).
@@ -69,8 +72,10 @@ inline cv::Mat Render(const CameraIntrinsics& cam, const Eigen::Isometry3d& T_WC
       Eigen::Vector2d uv;
       if (!ProjectPoint(cam, T_CW * p_W, &uv)) continue;
       visible = true;
-      u0 = std::min(u0, uv.x()); u1 = std::max(u1, uv.x());
-      v0 = std::min(v0, uv.y()); v1 = std::max(v1, uv.y());
+      u0 = std::min(u0, uv.x());
+      u1 = std::max(u1, uv.x());
+      v0 = std::min(v0, uv.y());
+      v1 = std::max(v1, uv.y());
     }
     if (!visible) continue;
     const int x0 = std::max(0, static_cast<int>(std::floor(u0)) - 2);
@@ -122,9 +127,7 @@ inline cv::Mat Render(const CameraIntrinsics& cam, const Eigen::Isometry3d& T_WC
 // z_C = -z_B).
 inline Eigen::Isometry3d DownwardT_BC() {
   Eigen::Matrix3d r;
-  r << 0, -1, 0,
-      -1, 0, 0,
-       0, 0, -1;
+  r << 0, -1, 0, -1, 0, 0, 0, 0, -1;
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.linear() = r;
   return t;
@@ -142,8 +145,9 @@ inline Eigen::Isometry3d BodyPose(const Eigen::Vector3d& p_WB, double roll, doub
 }
 
 // A ground point that projects to pixel uv for camera pose T_WC, on plane z = z_plane.
-inline Eigen::Vector3d GroundPointAtPixel(const CameraIntrinsics& cam, const Eigen::Isometry3d& T_WC,
-                                          const Eigen::Vector2d& uv, double z_plane) {
+inline Eigen::Vector3d GroundPointAtPixel(const CameraIntrinsics& cam,
+                                          const Eigen::Isometry3d& T_WC, const Eigen::Vector2d& uv,
+                                          double z_plane) {
   Eigen::Vector2d xy;
   PixelToNormalized(cam, uv, &xy);
   const Eigen::Vector3d ray = T_WC.linear() * Eigen::Vector3d(xy.x(), xy.y(), 1.0);

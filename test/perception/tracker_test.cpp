@@ -2,8 +2,8 @@
 
 #include <cmath>
 #include <map>
-#include <set>
 #include <random>
+#include <set>
 
 #include <gtest/gtest.h>
 

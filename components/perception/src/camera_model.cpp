@@ -4,8 +4,8 @@
 #include <sstream>
 #include <vector>
 
-#include <Eigen/LU>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/LU>
 
 namespace magpie::perception {
 namespace {
@@ -16,12 +16,18 @@ bool Finite(double v) { return std::isfinite(v); }
 
 std::string CameraIntrinsics::Validate() const {
   std::ostringstream err;
-  if (width <= 0) err << "width=" << width << " expected > 0";
-  else if (height <= 0) err << "height=" << height << " expected > 0";
-  else if (!(fx > 0.0) || !Finite(fx)) err << "fx=" << fx << " expected finite > 0";
-  else if (!(fy > 0.0) || !Finite(fy)) err << "fy=" << fy << " expected finite > 0";
-  else if (!Finite(cx)) err << "cx=" << cx << " expected finite";
-  else if (!Finite(cy)) err << "cy=" << cy << " expected finite";
+  if (width <= 0)
+    err << "width=" << width << " expected > 0";
+  else if (height <= 0)
+    err << "height=" << height << " expected > 0";
+  else if (!(fx > 0.0) || !Finite(fx))
+    err << "fx=" << fx << " expected finite > 0";
+  else if (!(fy > 0.0) || !Finite(fy))
+    err << "fy=" << fy << " expected finite > 0";
+  else if (!Finite(cx))
+    err << "cx=" << cx << " expected finite";
+  else if (!Finite(cy))
+    err << "cy=" << cy << " expected finite";
   else if (!Finite(k1) || !Finite(k2) || !Finite(p1) || !Finite(p2) || !Finite(k3))
     err << "D=[k1 k2 p1 p2 k3] expected finite";
   return err.str();
@@ -106,8 +112,7 @@ std::string LoadCameraInfoYaml(const std::string& path, CameraIntrinsics* camera
     if (!node) return path + ": key '" + key + "' missing";
     const YAML::Node data = node.IsMap() ? node["data"] : node;
     if (!data || !data.IsSequence() || data.size() != n) {
-      return path + ": key '" + key + ".data' expected a list of " + std::to_string(n) +
-             " numbers";
+      return path + ": key '" + key + ".data' expected a list of " + std::to_string(n) + " numbers";
     }
     out->clear();
     try {

@@ -7,8 +7,8 @@
 #include <set>
 #include <sstream>
 
-#include <opencv2/imgproc.hpp>
 #include <yaml-cpp/yaml.h>
+#include <opencv2/imgproc.hpp>
 
 namespace magpie::perception {
 namespace {
@@ -21,8 +21,8 @@ std::string Num(double v) {
 
 std::string CheckRange(const std::string& key, double lo, double hi, double min, double max) {
   if (!std::isfinite(lo) || !std::isfinite(hi) || lo < min || hi > max || lo > hi) {
-    return key + ": [" + Num(lo) + ", " + Num(hi) + "] expected " + Num(min) + " <= lo <= hi <= " +
-           Num(max);
+    return key + ": [" + Num(lo) + ", " + Num(hi) + "] expected " + Num(min) +
+           " <= lo <= hi <= " + Num(max);
   }
   return "";
 }
@@ -33,9 +33,12 @@ int Clamp8(double v) { return static_cast<int>(std::clamp(v, 0.0, 255.0)); }
 
 const char* ShapeName(Shape shape) {
   switch (shape) {
-    case Shape::kUnknown: return "unknown";
-    case Shape::kDisc: return "disc";
-    case Shape::kSquare: return "square";
+    case Shape::kUnknown:
+      return "unknown";
+    case Shape::kDisc:
+      return "disc";
+    case Shape::kSquare:
+      return "square";
   }
   return "unknown";
 }
@@ -123,9 +126,18 @@ std::string ParseColorTableYaml(const std::string& text, const std::string& sour
       } catch (const std::exception&) {
         return at + "." + key + ": expected numbers [min, max]";
       }
-      if (key == "L") { box->l_min = lo; box->l_max = hi; }
-      if (key == "a") { box->a_min = lo; box->a_max = hi; }
-      if (key == "b") { box->b_min = lo; box->b_max = hi; }
+      if (key == "L") {
+        box->l_min = lo;
+        box->l_max = hi;
+      }
+      if (key == "a") {
+        box->a_min = lo;
+        box->a_max = hi;
+      }
+      if (key == "b") {
+        box->b_min = lo;
+        box->b_max = hi;
+      }
       return "";
     };
     for (const auto& kv : c) {
@@ -160,10 +172,14 @@ std::string ParseColorTableYaml(const std::string& text, const std::string& sour
           cc.diameter_m = v.as<double>();
         } else if (key == "shape") {
           const std::string s = v.as<std::string>();
-          if (s == "disc") cc.shape = Shape::kDisc;
-          else if (s == "square") cc.shape = Shape::kSquare;
-          else if (s == "any") cc.shape = Shape::kUnknown;
-          else return where + ".shape: '" + s + "' expected disc, square or any";
+          if (s == "disc")
+            cc.shape = Shape::kDisc;
+          else if (s == "square")
+            cc.shape = Shape::kSquare;
+          else if (s == "any")
+            cc.shape = Shape::kUnknown;
+          else
+            return where + ".shape: '" + s + "' expected disc, square or any";
         } else {
           return where + "." + key +
                  ": unknown key, expected name, L, a, b, boxes, diameter_m, shape";
@@ -213,16 +229,16 @@ std::string ColorTableToYaml(const ColorTable& table) {
     if (c.boxes.size() == 1) {
       s << "  - {name: " << c.name << ", " << box_text(c.boxes[0]) << tail << "}\n";
     } else {
-      s << "  - name: " << c.name << "\n    diameter_m: " << c.diameter_m << "\n    shape: "
-        << (c.shape == Shape::kUnknown ? "any" : ShapeName(c.shape)) << "\n    boxes:\n";
+      s << "  - name: " << c.name << "\n    diameter_m: " << c.diameter_m
+        << "\n    shape: " << (c.shape == Shape::kUnknown ? "any" : ShapeName(c.shape))
+        << "\n    boxes:\n";
       for (const LabBox& b : c.boxes) s << "      - {" << box_text(b) << "}\n";
     }
   }
   return s.str();
 }
 
-void RgbToLab8(std::uint8_t r, std::uint8_t g, std::uint8_t b, double* l, double* a,
-               double* bb) {
+void RgbToLab8(std::uint8_t r, std::uint8_t g, std::uint8_t b, double* l, double* a, double* bb) {
   cv::Mat rgb(1, 1, CV_8UC3), lab;
   rgb.at<cv::Vec3b>(0, 0) = cv::Vec3b(r, g, b);
   cv::cvtColor(rgb, lab, cv::COLOR_RGB2Lab);

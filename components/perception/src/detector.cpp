@@ -29,9 +29,13 @@ inline void Rgb(const std::uint8_t* row, int x, bool bgr, std::uint8_t* r, std::
                 std::uint8_t* b) {
   const std::uint8_t* p = row + 3 * x;
   if (bgr) {
-    *r = p[2]; *g = p[1]; *b = p[0];
+    *r = p[2];
+    *g = p[1];
+    *b = p[0];
   } else {
-    *r = p[0]; *g = p[1]; *b = p[2];
+    *r = p[0];
+    *g = p[1];
+    *b = p[2];
   }
 }
 
@@ -46,8 +50,10 @@ int Find(std::vector<int>& parent, int x) {
 void Union(std::vector<int>& parent, int a, int b) {
   a = Find(parent, a);
   b = Find(parent, b);
-  if (a < b) parent[b] = a;
-  else if (b < a) parent[a] = b;
+  if (a < b)
+    parent[b] = a;
+  else if (b < a)
+    parent[a] = b;
 }
 
 }  // namespace
@@ -101,14 +107,22 @@ std::string DetectorOptions::Validate() const {
 
 const char* RejectReasonName(RejectReason reason) {
   switch (reason) {
-    case RejectReason::kNone: return "none";
-    case RejectReason::kTooSmall: return "too_small";
-    case RejectReason::kTruncated: return "truncated";
-    case RejectReason::kShape: return "shape";
-    case RejectReason::kShapeColor: return "shape_color";
-    case RejectReason::kAspect: return "aspect";
-    case RejectReason::kProjection: return "projection";
-    case RejectReason::kAltitudeSize: return "altitude_size";
+    case RejectReason::kNone:
+      return "none";
+    case RejectReason::kTooSmall:
+      return "too_small";
+    case RejectReason::kTruncated:
+      return "truncated";
+    case RejectReason::kShape:
+      return "shape";
+    case RejectReason::kShapeColor:
+      return "shape_color";
+    case RejectReason::kAspect:
+      return "aspect";
+    case RejectReason::kProjection:
+      return "projection";
+    case RejectReason::kAltitudeSize:
+      return "altitude_size";
   }
   return "unknown";
 }
@@ -135,9 +149,8 @@ Detector::Detector(const ColorTable& colors, const CameraIntrinsics& camera,
     error_ = "options: " + e3;
   } else if (!T_BC_.matrix().allFinite()) {
     error_ = "T_BC: expected a finite rigid transform";
-  } else if (!options_.occlusion_mask.empty() &&
-             (options_.occlusion_mask.cols != camera_.width ||
-              options_.occlusion_mask.rows != camera_.height)) {
+  } else if (!options_.occlusion_mask.empty() && (options_.occlusion_mask.cols != camera_.width ||
+                                                  options_.occlusion_mask.rows != camera_.height)) {
     error_ = "options: occlusion_mask: " + std::to_string(options_.occlusion_mask.cols) + "x" +
              std::to_string(options_.occlusion_mask.rows) + " expected the camera size " +
              std::to_string(camera_.width) + "x" + std::to_string(camera_.height);
@@ -244,8 +257,10 @@ void Detector::FindCandidates(const ImageView& image, bool bgr,
         if (ni < 0 || ni >= cw || nj < 0) return;
         const size_t n = static_cast<size_t>(nj) * cw + ni;
         if (coarse_[n] != c) return;
-        if (label < 0) label = labels_[n];
-        else Union(parent_, label, labels_[n]);
+        if (label < 0)
+          label = labels_[n];
+        else
+          Union(parent_, label, labels_[n]);
       };
       visit(i - 1, j);
       visit(i - 1, j - 1);
@@ -347,7 +362,8 @@ void Detector::Refine(const ImageView& image, bool bgr, const Candidate& candida
     }
     if (grow_l + grow_t + grow_r + grow_b == 0) break;
     roi = cv::Rect(roi.x - grow_l, roi.y - grow_t, roi.width + grow_l + grow_r,
-                   roi.height + grow_t + grow_b) & image_rect;
+                   roi.height + grow_t + grow_b) &
+          image_rect;
   }
   const int m = options_.border_margin_px;
   for (const auto& contour : contours) {
@@ -377,7 +393,8 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
   const cv::Rect image_rect(0, 0, image.width, image.height);
   const int pad = band + 3;
   const cv::Rect e = cv::Rect(d->bbox.x - pad, d->bbox.y - pad, d->bbox.width + 2 * pad,
-                              d->bbox.height + 2 * pad) & image_rect;
+                              d->bbox.height + 2 * pad) &
+                     image_rect;
   // Filled blob (holes such as specular highlights filled) in the local window E.
   cv::Mat blob = cv::Mat::zeros(e.size(), CV_8U);
   const std::vector<std::vector<cv::Point>> one{contour};
@@ -394,8 +411,8 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
     cv::dilate(blob, near, kernel, cv::Point(-1, -1), 2, cv::BORDER_CONSTANT, 0);
     if (cv::countNonZero(near & options_.occlusion_mask(e)) > 0) {
       d->reject = RejectReason::kTruncated;
-      d->ellipse_center_px = d->center_px =
-          Eigen::Vector2d(d->bbox.x + 0.5 * (d->bbox.width - 1), d->bbox.y + 0.5 * (d->bbox.height - 1));
+      d->ellipse_center_px = d->center_px = Eigen::Vector2d(d->bbox.x + 0.5 * (d->bbox.width - 1),
+                                                            d->bbox.y + 0.5 * (d->bbox.height - 1));
       return false;
     }
   }
@@ -583,8 +600,7 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig_pred(a_map * a_map.transpose());
   const double ratio_predicted = std::sqrt(std::max(eig_pred.eigenvalues()[0], 0.0) /
                                            std::max(eig_pred.eigenvalues()[1], 1e-30));
-  if (std::abs(ratio_measured - ratio_predicted) >
-      options_.aspect_tolerance + 1.5 / d->major_px) {
+  if (std::abs(ratio_measured - ratio_predicted) > options_.aspect_tolerance + 1.5 / d->major_px) {
     d->reject = RejectReason::kAspect;
     return false;
   }
@@ -658,8 +674,8 @@ Eigen::Matrix3d DetectionCovarianceWorld(const Detection& d, const Eigen::Matrix
   const double lateral = depth * center_sigma_px / std::max(focal_px, 1e-9);
   const double along = range * diameter_sigma_px / std::max(d.major_px, 1e-3);
   const Eigen::Matrix3d along_ray = ray * ray.transpose();
-  const Eigen::Matrix3d cov_C = along * along * along_ray +
-                                lateral * lateral * (Eigen::Matrix3d::Identity() - along_ray);
+  const Eigen::Matrix3d cov_C =
+      along * along * along_ray + lateral * lateral * (Eigen::Matrix3d::Identity() - along_ray);
   return R_WC * cov_C * R_WC.transpose();
 }
 
@@ -690,8 +706,8 @@ void BaselineDetect(const cv::Mat& rgb, const ColorTable& colors, double min_are
     for (const auto& c : contours) {
       const cv::Moments mo = cv::moments(c);
       if (mo.m00 < min_area_px) continue;
-      blobs->push_back({static_cast<int>(k), Eigen::Vector2d(mo.m10 / mo.m00, mo.m01 / mo.m00),
-                        mo.m00});
+      blobs->push_back(
+          {static_cast<int>(k), Eigen::Vector2d(mo.m10 / mo.m00, mo.m01 / mo.m00), mo.m00});
     }
   }
 }

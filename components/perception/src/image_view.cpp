@@ -18,8 +18,8 @@ ImageError CheckImage(const ImageView& image, std::string* message) {
   }
   const std::size_t min_step = 3u * static_cast<std::size_t>(image.width);
   if (image.step < min_step) {
-    return fail(ImageError::kStep, "step=" + std::to_string(image.step) + " expected >= " +
-                                       std::to_string(min_step) + " (3 * width)");
+    return fail(ImageError::kStep, "step=" + std::to_string(image.step) +
+                                       " expected >= " + std::to_string(min_step) + " (3 * width)");
   }
   const std::size_t needed = image.step * static_cast<std::size_t>(image.height);
   if (image.size < needed) {
@@ -32,10 +32,14 @@ ImageError CheckImage(const ImageView& image, std::string* message) {
 
 const char* ImageErrorName(ImageError error) {
   switch (error) {
-    case ImageError::kNone: return "none";
-    case ImageError::kEncoding: return "encoding";
-    case ImageError::kZeroSize: return "zero_size";
-    case ImageError::kStep: return "step";
+    case ImageError::kNone:
+      return "none";
+    case ImageError::kEncoding:
+      return "encoding";
+    case ImageError::kZeroSize:
+      return "zero_size";
+    case ImageError::kStep:
+      return "step";
   }
   return "unknown";
 }

@@ -23,7 +23,7 @@ bool InverseProject(const Eigen::Vector3d& u1n, const Eigen::Vector3d& u2n,
   out->p1_C = lambda1 * distance_m * u1n;               // equation (3)
   out->p2_C = lambda2 * distance_m * u2n;               // equation (4)
   if (!(out->p1_C.z() > 0.0) || !(out->p2_C.z() > 0.0)) return false;
-  out->p_C = 0.5 * (out->p1_C + out->p2_C);             // "mean of p1 and p2 as the centre"
+  out->p_C = 0.5 * (out->p1_C + out->p2_C);  // "mean of p1 and p2 as the centre"
   return true;
 }
 

@@ -50,8 +50,7 @@ std::string TrackerOptions::Validate() const {
     return "measurement_std_m: " + Num(measurement_std_m) + " expected in (0, 100]";
   }
   if (!In(initial_velocity_std_mps, 1e-9, 100.0)) {
-    return "initial_velocity_std_mps: " + Num(initial_velocity_std_mps) +
-           " expected in (0, 100]";
+    return "initial_velocity_std_mps: " + Num(initial_velocity_std_mps) + " expected in (0, 100]";
   }
   if (!In(gate_mahalanobis2, 1e-9, 1e6)) {
     return "gate_mahalanobis2: " + Num(gate_mahalanobis2) + " expected in (0, 1e6]";
@@ -63,8 +62,8 @@ std::string TrackerOptions::Validate() const {
     return "confirm_window: " + std::to_string(confirm_window) + " expected in [1, 64]";
   }
   if (confirm_hits < 1 || confirm_hits > confirm_window) {
-    return "confirm_hits: " + std::to_string(confirm_hits) + " expected in [1, confirm_window=" +
-           std::to_string(confirm_window) + "]";
+    return "confirm_hits: " + std::to_string(confirm_hits) +
+           " expected in [1, confirm_window=" + std::to_string(confirm_window) + "]";
   }
   if (max_misses < 1 || max_misses > 10000) {
     return "max_misses: " + std::to_string(max_misses) + " expected in [1, 10000]";
@@ -145,7 +144,8 @@ bool Tracker::Update(std::int64_t stamp_ns, const std::vector<TrackerDetection>&
       const Eigen::Vector3d y = d.p_W - t.p_W;
       if (y.norm() > options_.gate_distance_m) continue;
       if (options_.use_mahalanobis) {
-        const Eigen::Matrix3d s = h * t.covariance * h.transpose() + r[static_cast<size_t>(valid[k])];
+        const Eigen::Matrix3d s =
+            h * t.covariance * h.transpose() + r[static_cast<size_t>(valid[k])];
         const double d2 = y.dot(s.ldlt().solve(y));
         if (std::isfinite(d2) && d2 <= options_.gate_mahalanobis2) {
           cost(static_cast<long>(i), static_cast<long>(k)) = d2;

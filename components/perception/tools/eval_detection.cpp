@@ -56,8 +56,8 @@ namespace sim = magpie::sim;
 namespace {
 
 const char* kDiscColors[] = {"red", "green", "blue", "yellow"};
-const char* kDistractorColors[] = {"white", "orange", "brown", "grey", "black", "light_grey",
-                                   "dark_grey", "red", "green", "blue", "yellow", "metal"};
+const char* kDistractorColors[] = {"white",     "orange", "brown", "grey", "black",  "light_grey",
+                                   "dark_grey", "red",    "green", "blue", "yellow", "metal"};
 const char* kGrounds[] = {"sand", "grass", "asphalt", "concrete"};
 constexpr double kDiscDiameterM = 0.2;
 
@@ -189,8 +189,7 @@ void WritePlot(const std::string& path, const std::vector<ErrorSample>& samples,
     cv::putText(img, "v [px]", cv::Point(ox - 65, oy - 24), font, 0.45, cv::Scalar(0, 0, 0), 1,
                 cv::LINE_AA);
     char title[96];
-    std::snprintf(title, sizeof(title), "altitude %.1f - %.1f m", bands[p].first,
-                  bands[p].second);
+    std::snprintf(title, sizeof(title), "altitude %.1f - %.1f m", bands[p].first, bands[p].second);
     cv::putText(img, title, cv::Point(ox + kPanelW / 2 - 70, oy - 10), font, 0.5,
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   }
@@ -204,7 +203,8 @@ void WritePlot(const std::string& path, const std::vector<ErrorSample>& samples,
   for (int k = 0; k <= 5; ++k) {
     const int y = by + bh - k * bh / 5;
     char label[16];
-    std::snprintf(label, sizeof(label), "%s%d", k == 5 ? ">=" : "", static_cast<int>(k * kMaxMm / 5));
+    std::snprintf(label, sizeof(label), "%s%d", k == 5 ? ">=" : "",
+                  static_cast<int>(k * kMaxMm / 5));
     cv::putText(img, label, cv::Point(bx + 25, y + 4), font, 0.4, cv::Scalar(0, 0, 0), 1,
                 cv::LINE_AA);
   }
@@ -403,8 +403,8 @@ int main(int argc, char** argv) {
   for (int f = 0; f < frames; ++f) {
     const double altitude = altitude_min + (altitude_max - altitude_min) * unit(rng);
     const Eigen::Isometry3d T_WB = tools::PoseFromXyzRpy(
-        100.0 * (unit(rng) - 0.5), 100.0 * (unit(rng) - 0.5), altitude,
-        tilt * (2 * unit(rng) - 1), tilt * (2 * unit(rng) - 1), M_PI * (2 * unit(rng) - 1));
+        100.0 * (unit(rng) - 0.5), 100.0 * (unit(rng) - 0.5), altitude, tilt * (2 * unit(rng) - 1),
+        tilt * (2 * unit(rng) - 1), M_PI * (2 * unit(rng) - 1));
     const Eigen::Isometry3d T_WC = T_WB * T_BC;
     const Eigen::Isometry3d T_CW = T_WC.inverse();
     sim::Renderer& renderer = *renderers[static_cast<size_t>(f) % renderers.size()];
@@ -436,7 +436,8 @@ int main(int argc, char** argv) {
       sim::Distractor d;
       d.kind = static_cast<sim::Distractor::Kind>(static_cast<int>(unit(rng) * 4) % 4);
       d.size_m = 0.15 + 0.35 * unit(rng);
-      d.aspect = d.kind == sim::Distractor::kStripe ? 0.05 + 0.1 * unit(rng) : 0.3 + 0.5 * unit(rng);
+      d.aspect =
+          d.kind == sim::Distractor::kStripe ? 0.05 + 0.1 * unit(rng) : 0.3 + 0.5 * unit(rng);
       d.yaw_rad = M_PI * unit(rng);
       d.color = kDistractorColors[static_cast<size_t>(unit(rng) * 12) % 12];
       Eigen::Vector2d g;
@@ -446,7 +447,8 @@ int main(int argc, char** argv) {
     }
     renderer.Render(T_WC, scene, seed * 1000003u + static_cast<std::uint64_t>(f), &rgb);
 
-    if (const char* dump = std::getenv("MAGPIE_EVAL_DUMP"); dump != nullptr && std::atoi(dump) == f) {
+    if (const char* dump = std::getenv("MAGPIE_EVAL_DUMP");
+        dump != nullptr && std::atoi(dump) == f) {
       cv::Mat bgr;
       cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
       cv::imwrite("eval_frame.png", bgr);
@@ -473,7 +475,8 @@ int main(int argc, char** argv) {
           continue;
         }
         r_px = std::max(r_px, (*uv - *c).norm());
-        const int ui = static_cast<int>(std::lround(uv->x())), vi = static_cast<int>(std::lround(uv->y()));
+        const int ui = static_cast<int>(std::lround(uv->x())),
+                  vi = static_cast<int>(std::lround(uv->y()));
         if (ui < 3 || vi < 3 || ui > width - 4 || vi > height - 4 ||
             gripper_mask.at<std::uint8_t>(vi, ui)) {
           full = false;
@@ -521,34 +524,36 @@ int main(int argc, char** argv) {
       best->matched = true;
       ++tp;
       if (best->full) ++tp_full;
-      const bool center = best->center_px.x() >= width / 3.0 &&
-                          best->center_px.x() < 2.0 * width / 3.0 &&
-                          best->center_px.y() >= height / 3.0 &&
-                          best->center_px.y() < 2.0 * height / 3.0;
+      const bool center =
+          best->center_px.x() >= width / 3.0 && best->center_px.x() < 2.0 * width / 3.0 &&
+          best->center_px.y() >= height / 3.0 && best->center_px.y() < 2.0 * height / 3.0;
       if (std::getenv("MAGPIE_EVAL_VERBOSE") != nullptr && (d.p_W - best->p_W).norm() > 0.015) {
-        std::fprintf(stderr, "error %.3f m frame %d %s at (%.1f, %.1f) major %.2f minor %.2f dz %.3f "
-                     "area %.1f ground %s\n", (d.p_W - best->p_W).norm(), f, d.color.c_str(),
-                     d.center_px.x(), d.center_px.y(), d.major_px, d.minor_px,
-                     d.p_W.z() - best->p_W.z(), d.area_px,
+        std::fprintf(stderr,
+                     "error %.3f m frame %d %s at (%.1f, %.1f) major %.2f minor %.2f dz %.3f "
+                     "area %.1f ground %s\n",
+                     (d.p_W - best->p_W).norm(), f, d.color.c_str(), d.center_px.x(),
+                     d.center_px.y(), d.major_px, d.minor_px, d.p_W.z() - best->p_W.z(), d.area_px,
                      kGrounds[static_cast<size_t>(f) % renderers.size()]);
       }
       height_errors.push_back(d.p_W.z() - best->p_W.z());
       horizontal_errors.push_back((d.p_W - best->p_W).head<2>().norm());
-      errors.push_back({altitude, best->center_px.x(), best->center_px.y(),
-                        (d.p_W - best->p_W).norm(), center});
+      errors.push_back(
+          {altitude, best->center_px.x(), best->center_px.y(), (d.p_W - best->p_W).norm(), center});
     }
     for (const Truth& t : truth) {
       gt_full += t.full ? 1 : 0;
       if (t.full && !t.matched && std::getenv("MAGPIE_EVAL_VERBOSE") != nullptr) {
-        std::fprintf(stderr, "missed frame %d %s at (%.1f, %.1f) r %.1f px altitude %.2f ground %s\n",
-                     f, t.color.c_str(), t.center_px.x(), t.center_px.y(), t.radius_px, altitude,
+        std::fprintf(stderr,
+                     "missed frame %d %s at (%.1f, %.1f) r %.1f px altitude %.2f ground %s\n", f,
+                     t.color.c_str(), t.center_px.x(), t.center_px.y(), t.radius_px, altitude,
                      kGrounds[static_cast<size_t>(f) % renderers.size()]);
         for (const Detection& d : rejected) {
           if ((d.ellipse_center_px - t.center_px).norm() > 2.0 * t.radius_px + 3.0) continue;
-          std::fprintf(stderr, "  rejected %s %s: %s major %.2f minor %.2f residual %.3f "
-                       "solidity %.3f height_error %.3f\n", d.color.c_str(), ShapeName(d.shape),
-                       RejectReasonName(d.reject), d.major_px, d.minor_px, d.residual, d.solidity,
-                       d.height_error_m);
+          std::fprintf(stderr,
+                       "  rejected %s %s: %s major %.2f minor %.2f residual %.3f "
+                       "solidity %.3f height_error %.3f\n",
+                       d.color.c_str(), ShapeName(d.shape), RejectReasonName(d.reject), d.major_px,
+                       d.minor_px, d.residual, d.solidity, d.height_error_m);
         }
       }
     }
@@ -556,8 +561,10 @@ int main(int argc, char** argv) {
 
   std::vector<double> e_center, e_border;
   for (const ErrorSample& e : errors) (e.center ? e_center : e_border).push_back(e.error_m);
-  const double precision = tp + fp > 0 ? static_cast<double>(tp) / static_cast<double>(tp + fp) : 1.0;
-  const double recall = gt_full > 0 ? static_cast<double>(tp_full) / static_cast<double>(gt_full) : 1.0;
+  const double precision =
+      tp + fp > 0 ? static_cast<double>(tp) / static_cast<double>(tp + fp) : 1.0;
+  const double recall =
+      gt_full > 0 ? static_cast<double>(tp_full) / static_cast<double>(gt_full) : 1.0;
   const double ms_mean = Mean(ms), base_mean = Mean(base_ms);
   // Altitude bands for the plot and the report.
   std::vector<std::pair<double, double>> bands;
@@ -588,13 +595,15 @@ int main(int argc, char** argv) {
   band_json += "]";
   std::string fp_json = "{";
   for (const auto& [name, n] : fp_by_color) {
-    fp_json += (fp_json.size() > 1 ? ", " : "") + tools::JsonString(name) + ": " + std::to_string(n);
+    fp_json +=
+        (fp_json.size() > 1 ? ", " : "") + tools::JsonString(name) + ": " + std::to_string(n);
   }
   fp_json += "}";
   const DetectorStats& s = detector.stats();
   std::string rej_json = "{";
   for (int r = 1; r < 8; ++r) {
-    rej_json += std::string(r > 1 ? ", " : "") + "\"" + RejectReasonName(static_cast<RejectReason>(r)) +
+    rej_json += std::string(r > 1 ? ", " : "") + "\"" +
+                RejectReasonName(static_cast<RejectReason>(r)) +
                 "\": " + std::to_string(s.rejected[r]);
   }
   rej_json += "}";
@@ -604,10 +613,11 @@ int main(int argc, char** argv) {
   std::string ground_json = "{";
   for (const auto& [name, g] : ground_stats) {
     char buf[160];
-    std::snprintf(buf, sizeof(buf), "%s\"%s\": {\"frames\": %d, \"ms_per_frame\": %.4f, "
-                  "\"candidates_per_frame\": %.2f}", ground_json.size() > 1 ? ", " : "",
-                  name.c_str(), g.frames, g.ms / std::max(g.frames, 1),
-                  g.candidates / std::max(g.frames, 1));
+    std::snprintf(buf, sizeof(buf),
+                  "%s\"%s\": {\"frames\": %d, \"ms_per_frame\": %.4f, "
+                  "\"candidates_per_frame\": %.2f}",
+                  ground_json.size() > 1 ? ", " : "", name.c_str(), g.frames,
+                  g.ms / std::max(g.frames, 1), g.candidates / std::max(g.frames, 1));
     ground_json += buf;
   }
   ground_json += "}";
@@ -643,16 +653,17 @@ int main(int argc, char** argv) {
       << "  \"height_error_m_mean\": " << tools::JsonNumber(Mean(height_errors)) << ",\n"
       << "  \"height_error_m_p95_abs\": " << tools::JsonNumber(Percentile(abs_height, 0.95))
       << ",\n"
-      << "  \"horizontal_error_m_p95\": "
-      << tools::JsonNumber(Percentile(horizontal_errors, 0.95)) << ",\n"
+      << "  \"horizontal_error_m_p95\": " << tools::JsonNumber(Percentile(horizontal_errors, 0.95))
+      << ",\n"
       << "  \"by_ground\": " << ground_json << ",\n"
       << "  \"detector_rejections\": " << rej_json << "\n"
       << "}\n";
   out.close();
-  std::printf("precision %.4f recall %.4f (%ld/%ld) fp %ld | error p95 centre %.4f m border %.4f m "
-              "| %.3f ms/frame (baseline %.3f ms, speedup %.1fx) -> %s\n",
-              precision, recall, tp_full, gt_full, fp, Percentile(e_center, 0.95),
-              Percentile(e_border, 0.95), ms_mean, base_mean, base_mean / ms_mean, report.c_str());
+  std::printf(
+      "precision %.4f recall %.4f (%ld/%ld) fp %ld | error p95 centre %.4f m border %.4f m "
+      "| %.3f ms/frame (baseline %.3f ms, speedup %.1fx) -> %s\n",
+      precision, recall, tp_full, gt_full, fp, Percentile(e_center, 0.95),
+      Percentile(e_border, 0.95), ms_mean, base_mean, base_mean / ms_mean, report.c_str());
   if (!plot.empty()) WritePlot(plot, errors, width, height, bands);
   return 0;
 }

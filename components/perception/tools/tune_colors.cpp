@@ -50,8 +50,10 @@ struct FitRequest {
 };
 
 int Usage(const char* msg) {
-  std::fprintf(stderr, "magpie_tune_colors: %s\n(see the header of tools/tune_colors.cpp or "
-                       "components/perception/README.md for usage)\n", msg);
+  std::fprintf(stderr,
+               "magpie_tune_colors: %s\n(see the header of tools/tune_colors.cpp or "
+               "components/perception/README.md for usage)\n",
+               msg);
   return 2;
 }
 
@@ -64,7 +66,7 @@ bool IsImageFile(const fs::path& p) {
 
 // Yields RGB frames with a name from a file, a folder (sorted) or a video.
 class FrameSource {
- public:
+public:
   std::string Open(const std::string& input) {
     const fs::path p(input);
     if (fs::is_directory(p)) {
@@ -108,7 +110,7 @@ class FrameSource {
     return true;
   }
 
- private:
+private:
   std::vector<std::string> files_;
   cv::VideoCapture video_;
   std::string video_name_;
@@ -169,8 +171,8 @@ int main(int argc, char** argv) {
         if (!tools::ParseNumbers(rect, 4, &r) || r[2] < 1 || r[3] < 1) {
           return Usage(("--fit " + v + ": rectangle '" + rect + "' expected x,y,w,h").c_str());
         }
-        f.rects.emplace_back(static_cast<int>(r[0]), static_cast<int>(r[1]),
-                             static_cast<int>(r[2]), static_cast<int>(r[3]));
+        f.rects.emplace_back(static_cast<int>(r[0]), static_cast<int>(r[1]), static_cast<int>(r[2]),
+                             static_cast<int>(r[3]));
       }
       fits.push_back(f);
     } else if (a == "--fit-margin" && value(&v)) {
@@ -347,7 +349,8 @@ int main(int argc, char** argv) {
     camera.cy = 0.5 * (frames[0].rows - 1);
   }
   Eigen::Isometry3d T_WB = tools::PoseFromXyzRpy(0, 0, altitude > 0 ? altitude : 5.0, 0, 0, 0);
-  if (!pose.empty()) T_WB = tools::PoseFromXyzRpy(pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]);
+  if (!pose.empty())
+    T_WB = tools::PoseFromXyzRpy(pose[0], pose[1], pose[2], pose[3], pose[4], pose[5]);
   DetectorOptions options;
   options.candidate_stride = std::clamp(stride, 1, 16);
   if (!have_3d) {
@@ -419,9 +422,8 @@ int main(int argc, char** argv) {
           const int c = classes.at<std::uint8_t>(y, x);
           if (!c) continue;
           const cv::Scalar s = DisplayColor(c);
-          mask_vis.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(s[0]),
-                                                   static_cast<uchar>(s[1]),
-                                                   static_cast<uchar>(s[2]));
+          mask_vis.at<cv::Vec3b>(y, x) = cv::Vec3b(
+              static_cast<uchar>(s[0]), static_cast<uchar>(s[1]), static_cast<uchar>(s[2]));
           cv::Vec3b& o = overlay.at<cv::Vec3b>(y, x);
           for (int ch = 0; ch < 3; ++ch) {
             o[ch] = static_cast<uchar>(0.5 * o[ch] + 0.5 * s[ch]);
@@ -430,8 +432,9 @@ int main(int argc, char** argv) {
       }
       for (const auto& d : accepted) {
         const cv::Point2d c(d.ellipse_center_px.x(), d.ellipse_center_px.y());
-        cv::ellipse(overlay, cv::RotatedRect(c, cv::Size2d(d.major_px, d.minor_px),
-                                             static_cast<float>(d.angle_rad * 180.0 / M_PI)),
+        cv::ellipse(overlay,
+                    cv::RotatedRect(c, cv::Size2d(d.major_px, d.minor_px),
+                                    static_cast<float>(d.angle_rad * 180.0 / M_PI)),
                     cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
         cv::line(overlay, cv::Point2d(d.u1_px.x(), d.u1_px.y()),
                  cv::Point2d(d.u2_px.x(), d.u2_px.y()), cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
@@ -443,8 +446,7 @@ int main(int argc, char** argv) {
       for (const auto& d : rejected) {
         cv::rectangle(overlay, d.bbox, cv::Scalar(0, 0, 255), 1);
         char label[96];
-        std::snprintf(label, sizeof(label), "%s: %s", d.color.c_str(),
-                      RejectReasonName(d.reject));
+        std::snprintf(label, sizeof(label), "%s: %s", d.color.c_str(), RejectReasonName(d.reject));
         cv::putText(overlay, label, cv::Point(d.bbox.x, d.bbox.y + d.bbox.height + 12),
                     cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
       }

@@ -16,15 +16,15 @@ namespace magpie::perception {
 // Intrinsics as in sensor_msgs/CameraInfo with distortion_model "plumb_bob":
 // K = [fx 0 cx; 0 fy cy; 0 0 1], D = [k1 k2 p1 p2 k3].
 struct CameraIntrinsics {
-  int width = 1024;    // image width [px], > 0
-  int height = 768;    // image height [px], > 0
-  double fx = 600.0;   // focal length x [px], > 0
-  double fy = 600.0;   // focal length y [px], > 0
-  double cx = 511.5;   // principal point x [px], finite
-  double cy = 383.5;   // principal point y [px], finite
-  double k1 = 0.0;     // radial distortion coefficients [-], finite
+  int width = 1024;   // image width [px], > 0
+  int height = 768;   // image height [px], > 0
+  double fx = 600.0;  // focal length x [px], > 0
+  double fy = 600.0;  // focal length y [px], > 0
+  double cx = 511.5;  // principal point x [px], finite
+  double cy = 383.5;  // principal point y [px], finite
+  double k1 = 0.0;    // radial distortion coefficients [-], finite
   double k2 = 0.0;
-  double p1 = 0.0;     // tangential distortion coefficients [-], finite
+  double p1 = 0.0;  // tangential distortion coefficients [-], finite
   double p2 = 0.0;
   double k3 = 0.0;
 

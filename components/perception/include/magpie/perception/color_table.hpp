@@ -79,15 +79,15 @@ Lab8Box ToLab8Box(const LabBox& box);
 
 // RGB -> class id lookup, quantised to `bits` per channel ((1<<bits)^3 entries).
 struct ColorLutOptions {
-  int bits = 6;               // bits per channel, [4, 8]; 6 -> 64^3 = 256 KiB
-  int samples_per_axis = 2;   // colours sampled per bin and axis for the majority vote,
-                              // [1, 2^(8-bits)]; ties go to the background
+  int bits = 6;              // bits per channel, [4, 8]; 6 -> 64^3 = 256 KiB
+  int samples_per_axis = 2;  // colours sampled per bin and axis for the majority vote,
+                             // [1, 2^(8-bits)]; ties go to the background
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }
 };
 
 class ColorLut {
- public:
+public:
   ColorLut() = default;
   // Builds the table once: every sampled colour is converted with cv::cvtColor(COLOR_RGB2Lab)
   // on CV_8UC3 (the same conversion a per-frame pipeline would do) and tested against the Lab8
@@ -104,7 +104,7 @@ class ColorLut {
   }
   const std::uint8_t* data() const { return lut_.data(); }
 
- private:
+private:
   int bits_ = 0;
   std::vector<std::uint8_t> lut_;
 };

@@ -28,30 +28,30 @@
 namespace magpie::perception {
 
 struct DetectorOptions {
-  ColorLutOptions lut;               // LUT quantisation (bits 6 = 64^3)
-  int candidate_stride = 4;          // [1, 16] px: classify every stride-th pixel of every
-                                     // stride-th row to find candidates (1 = full image)
-  double min_diameter_px = 4.0;      // [1, 1000] smallest accepted ellipse minor axis [px]
-  int border_margin_px = 2;          // [0, 100] blobs closer to the image border are
-                                     // rejected as not fully in view
-  int subpixel_band_px = 1;          // [0, 3] width of the edge band whose pixels get a
-                                     // fractional coverage from colour (0: binary moments)
+  ColorLutOptions lut;                    // LUT quantisation (bits 6 = 64^3)
+  int candidate_stride = 4;               // [1, 16] px: classify every stride-th pixel of every
+                                          // stride-th row to find candidates (1 = full image)
+  double min_diameter_px = 4.0;           // [1, 1000] smallest accepted ellipse minor axis [px]
+  int border_margin_px = 2;               // [0, 100] blobs closer to the image border are
+                                          // rejected as not fully in view
+  int subpixel_band_px = 1;               // [0, 3] width of the edge band whose pixels get a
+                                          // fractional coverage from colour (0: binary moments)
   double edge_variance_px2 = 1.0 / 12.0;  // [0, 4] variance [px^2] the imaging adds to the
-                                     // blob's second moments per axis: 1/12 for ideal
-                                     // area-integrating pixels; add the optics' PSF variance
-                                     // on a real camera; 5/48 for a linear 1-px edge ramp (the
-                                     // simulator's anti-aliasing)
-  double disc_residual_max = 0.045;  // [0, 1] max RMS of the normalised contour radius about
-                                     // the moment ellipse for a disc (plus 0.25 / minor_px)
-  double disc_solidity_min = 0.9;    // [0, 1] min contour area / convex hull area for a disc
-  double aspect_tolerance = 0.15;    // [0, 1] |minor/major - predicted from tilt| allowed
-                                     // (plus 1.5 / major_px)
-  double size_tolerance = 0.3;       // (0, 10] max |object height - expected| as a fraction
-                                     // of the camera's height above the object
-  double ground_height_m = 0.0;      // world z of the ground plane [m], finite
-  double object_height_m = 0.0;      // height of the object's top face above ground [m], >= 0
-  int refine_iterations = 3;         // [0, 10] re-centring of the diameter chord
-  int max_candidates = 64;           // [1, 10000] candidates refined per frame (largest first)
+                                          // blob's second moments per axis: 1/12 for ideal
+                                          // area-integrating pixels; add the optics' PSF variance
+                                          // on a real camera; 5/48 for a linear 1-px edge ramp (the
+                                          // simulator's anti-aliasing)
+  double disc_residual_max = 0.045;       // [0, 1] max RMS of the normalised contour radius about
+                                          // the moment ellipse for a disc (plus 0.5 / minor_px)
+  double disc_solidity_min = 0.9;         // [0, 1] min contour area / convex hull area for a disc
+  double aspect_tolerance = 0.15;         // [0, 1] |minor/major - predicted from tilt| allowed
+                                          // (plus 1.5 / major_px)
+  double size_tolerance = 0.3;            // (0, 10] max |object height - expected| as a fraction
+                                          // of the camera's height above the object
+  double ground_height_m = 0.0;           // world z of the ground plane [m], finite
+  double object_height_m = 0.0;           // height of the object's top face above ground [m], >= 0
+  int refine_iterations = 3;              // [0, 10] re-centring of the diameter chord
+  int max_candidates = 64;                // [1, 10000] candidates refined per frame (largest first)
   // Pixels where objects are hidden (e.g. the gripper's footprint in the image): CV_8U of the
   // camera's size, non-zero = occluded; blobs within 2 px of it are rejected as not fully in
   // view (kTruncated). Empty: none.
@@ -63,52 +63,52 @@ struct DetectorOptions {
 
 enum class RejectReason : std::uint8_t {
   kNone = 0,
-  kTooSmall,        // minor axis < min_diameter_px
-  kTruncated,       // touches the image border or the occlusion mask: not fully in view
-  kShape,           // classification: not a disc nor a square
-  kShapeColor,      // shape inconsistent with the colour's expected shape
-  kAspect,          // ellipse aspect inconsistent with the plane's tilt
-  kProjection,      // inverse projection degenerate
-  kAltitudeSize,    // apparent size inconsistent with the altitude
+  kTooSmall,      // minor axis < min_diameter_px
+  kTruncated,     // touches the image border or the occlusion mask: not fully in view
+  kShape,         // classification: not a disc nor a square
+  kShapeColor,    // shape inconsistent with the colour's expected shape
+  kAspect,        // ellipse aspect inconsistent with the plane's tilt
+  kProjection,    // inverse projection degenerate
+  kAltitudeSize,  // apparent size inconsistent with the altitude
 };
 const char* RejectReasonName(RejectReason reason);
 
 struct Detection {
-  int color_index = -1;        // index into ColorTable::classes
-  std::string color;           // colour name
+  int color_index = -1;  // index into ColorTable::classes
+  std::string color;     // colour name
   Shape shape = Shape::kUnknown;
   RejectReason reject = RejectReason::kNone;
   // Image measurements (distorted pixel coordinates, pixel centres at integers as in ROS K).
   Eigen::Vector2d ellipse_center_px = Eigen::Vector2d::Zero();  // sub-pixel blob centroid
-  Eigen::Vector2d center_px = Eigen::Vector2d::Zero();  // image of the object centre
-  Eigen::Vector2d u1_px = Eigen::Vector2d::Zero();      // diameter end points used for the
-  Eigen::Vector2d u2_px = Eigen::Vector2d::Zero();      // inverse projection
-  double major_px = 0.0, minor_px = 0.0;  // ellipse full axes [px]
-  double angle_rad = 0.0;                 // major axis angle from image x towards y [rad]
-  double area_px = 0.0;                   // sub-pixel area [px^2]
-  double residual = 0.0;                  // RMS contour radius deviation [-]
-  double solidity = 0.0;                  // contour area / hull area [-]
-  cv::Rect bbox;                          // pixel bounding box of the contour
+  Eigen::Vector2d center_px = Eigen::Vector2d::Zero();          // image of the object centre
+  Eigen::Vector2d u1_px = Eigen::Vector2d::Zero();              // diameter end points used for the
+  Eigen::Vector2d u2_px = Eigen::Vector2d::Zero();              // inverse projection
+  double major_px = 0.0, minor_px = 0.0;                        // ellipse full axes [px]
+  double angle_rad = 0.0;  // major axis angle from image x towards y [rad]
+  double area_px = 0.0;    // sub-pixel area [px^2]
+  double residual = 0.0;   // RMS contour radius deviation [-]
+  double solidity = 0.0;   // contour area / hull area [-]
+  cv::Rect bbox;           // pixel bounding box of the contour
   // 3D.
   Eigen::Vector3d p_C = Eigen::Vector3d::Zero();  // object centre, camera optical frame [m]
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // object centre, world ENU [m]
-  double height_error_m = 0.0;  // p_W.z - expected object height [m]
+  double height_error_m = 0.0;                    // p_W.z - expected object height [m]
 };
 
 struct DetectorStats {
-  std::uint64_t frames = 0;             // frames accepted
-  std::uint64_t rejected_images = 0;    // malformed images (sum of the three below)
+  std::uint64_t frames = 0;           // frames accepted
+  std::uint64_t rejected_images = 0;  // malformed images (sum of the three below)
   std::uint64_t bad_encoding = 0;
   std::uint64_t bad_size = 0;
   std::uint64_t bad_step = 0;
-  std::uint64_t bad_pose = 0;           // non-finite pose
-  std::uint64_t candidates = 0;         // coarse components refined
-  std::uint64_t detections = 0;         // accepted detections
-  std::uint64_t rejected[8] = {};       // per RejectReason
+  std::uint64_t bad_pose = 0;      // non-finite pose
+  std::uint64_t candidates = 0;    // coarse components refined
+  std::uint64_t detections = 0;    // accepted detections
+  std::uint64_t rejected[8] = {};  // per RejectReason
 };
 
 class Detector {
- public:
+public:
   // T_BC: camera optical frame in the body frame (extrinsics). Check ok() / error() after.
   Detector(const ColorTable& colors, const CameraIntrinsics& camera, const Eigen::Isometry3d& T_BC,
            const DetectorOptions& options = DetectorOptions());
@@ -132,7 +132,7 @@ class Detector {
   const DetectorOptions& options() const { return options_; }
   const ColorLut& lut() const { return lut_; }
 
- private:
+private:
   struct Candidate {
     int cls;
     cv::Rect roi;

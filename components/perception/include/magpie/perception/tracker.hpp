@@ -13,18 +13,18 @@
 namespace magpie::perception {
 
 struct TrackerOptions {
-  double accel_std_mps2 = 0.3;       // (0, 100] white horizontal acceleration noise [m/s^2]
-  double z_std_m_per_sqrt_s = 0.05;  // [0, 100] vertical position random walk [m/sqrt(s)]
-  double measurement_std_m = 0.05;   // (0, 100] detection std used when none is given [m]
+  double accel_std_mps2 = 0.3;            // (0, 100] white horizontal acceleration noise [m/s^2]
+  double z_std_m_per_sqrt_s = 0.05;       // [0, 100] vertical position random walk [m/sqrt(s)]
+  double measurement_std_m = 0.05;        // (0, 100] detection std used when none is given [m]
   double initial_velocity_std_mps = 1.0;  // (0, 100] prior velocity std of a new track [m/s]
-  bool use_mahalanobis = true;       // gate/cost: squared Mahalanobis distance of the
-                                     // innovation; false: Euclidean distance [m]
-  double gate_mahalanobis2 = 16.0;   // (0, 1e6] max squared Mahalanobis distance (chi2, 3 dof)
-  double gate_distance_m = 1.0;      // (0, 1e3] max Euclidean innovation [m] (both modes)
-  int confirm_hits = 3;              // M in [1, N]: hits needed among the last N updates
-  int confirm_window = 5;            // N in [1, 64]
-  int max_misses = 20;               // [1, 10000] consecutive misses before deleting a track
-  double max_coast_s = 3.0;          // (0, 1e4] time without a hit before deleting [s]
+  bool use_mahalanobis = true;            // gate/cost: squared Mahalanobis distance of the
+                                          // innovation; false: Euclidean distance [m]
+  double gate_mahalanobis2 = 16.0;        // (0, 1e6] max squared Mahalanobis distance (chi2, 3 dof)
+  double gate_distance_m = 1.0;           // (0, 1e3] max Euclidean innovation [m] (both modes)
+  int confirm_hits = 3;                   // M in [1, N]: hits needed among the last N updates
+  int confirm_window = 5;                 // N in [1, 64]
+  int max_misses = 20;                    // [1, 10000] consecutive misses before deleting a track
+  double max_coast_s = 3.0;               // (0, 1e4] time without a hit before deleting [s]
 
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }
@@ -32,7 +32,7 @@ struct TrackerOptions {
 
 struct TrackerDetection {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // [m] world ENU
-  std::string color;                               // only same-colour pairs associate
+  std::string color;                              // only same-colour pairs associate
   // Position covariance [m^2]; zero matrix -> measurement_std_m^2 * I.
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
 };
@@ -40,8 +40,8 @@ struct TrackerDetection {
 enum class TrackState : std::uint8_t { kTentative = 0, kConfirmed };
 
 struct Track {
-  std::uint64_t id = 0;          // stable, unique, increasing from 1
-  std::string color;             // colour of the detection that created it, kept for life
+  std::uint64_t id = 0;  // stable, unique, increasing from 1
+  std::string color;     // colour of the detection that created it, kept for life
   TrackState state = TrackState::kTentative;
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // [m]
   Eigen::Vector2d v_W = Eigen::Vector2d::Zero();  // horizontal velocity [m/s]
@@ -63,7 +63,7 @@ struct TrackerStats {
 };
 
 class Tracker {
- public:
+public:
   explicit Tracker(const TrackerOptions& options = TrackerOptions());
   bool ok() const { return error_.empty(); }
   const std::string& error() const { return error_; }
@@ -81,7 +81,7 @@ class Tracker {
   const TrackerStats& stats() const { return stats_; }
   const TrackerOptions& options() const { return options_; }
 
- private:
+private:
   void Predict(Track* track, std::int64_t stamp_ns) const;
 
   TrackerOptions options_;
