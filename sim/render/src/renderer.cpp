@@ -361,10 +361,13 @@ PixelBox BoxOfPoints(const CameraModel& cam, const std::vector<Eigen::Vector3d>&
     box.v1 = cam.height - 1;
     return box;
   }
-  box.u0 = static_cast<int>(std::max(0.0, std::floor(umin) - margin));
-  box.v0 = static_cast<int>(std::max(0.0, std::floor(vmin) - margin));
-  box.u1 = static_cast<int>(std::min(cam.width - 1.0, std::ceil(umax) + margin));
-  box.v1 = static_cast<int>(std::min(cam.height - 1.0, std::ceil(vmax) + margin));
+  // Entirely off the image: empty. Clamp in double before converting: a point just in front of
+  // the camera projects to pixel coordinates far beyond int's range.
+  if (umin > cam.width - 1.0 || vmin > cam.height - 1.0 || umax < 0.0 || vmax < 0.0) return box;
+  box.u0 = static_cast<int>(std::clamp(std::floor(umin) - margin, 0.0, cam.width - 1.0));
+  box.v0 = static_cast<int>(std::clamp(std::floor(vmin) - margin, 0.0, cam.height - 1.0));
+  box.u1 = static_cast<int>(std::clamp(std::ceil(umax) + margin, 0.0, cam.width - 1.0));
+  box.v1 = static_cast<int>(std::clamp(std::ceil(vmax) + margin, 0.0, cam.height - 1.0));
   return box;
 }
 
