@@ -855,7 +855,7 @@ inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint3
                        uint32_t ey, int log2n, uint32_t base, int count, const uint8_t* tex,
                        const uint32_t* palette, uint8_t* out) {
   const uint32_t m = (1u << log2n) - 1u;
-#if defined(__SSE2__)
+#if defined(__SSE2__) && defined(__x86_64__)  // _mm_cvtsi128_si64 is 64-bit only
   // Lane i starts at pixel i: x(i) = x0 + i d + i (i - 1) e / 2, and advances by 4 pixels with
   // s(i) = x(i + 4) - x(i) = 4 d + (4 i + 6) e, which itself grows by 16 e.
   __m128i vx = _mm_setr_epi32(static_cast<int>(x0), static_cast<int>(x0 + dx),
