@@ -67,8 +67,8 @@ Scene MakeScene() {
 }
 
 void BM_RenderFast(benchmark::State& state) {
-  const CameraModel cam = CameraModel::Default(static_cast<int>(state.range(0)),
-                                               static_cast<int>(state.range(1)));
+  const CameraModel cam =
+      CameraModel::Default(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   Renderer renderer(cam, RenderOptions{});
   const Scene scene = MakeScene();
   cv::Mat rgb;
@@ -158,8 +158,8 @@ BENCHMARK(BM_NaiveWarp)
 void BM_RendererConstruction(benchmark::State& state) {
   // A new camera model each time would hit the ray map cache; vary nothing and measure the
   // texture + gripper precompute (the ray map is built once, on the first iteration).
-  const CameraModel cam = CameraModel::Default(static_cast<int>(state.range(0)),
-                                               static_cast<int>(state.range(1)));
+  const CameraModel cam =
+      CameraModel::Default(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   for (auto _ : state) {
     Renderer renderer(cam, RenderOptions{});
     benchmark::DoNotOptimize(&renderer);
@@ -198,16 +198,18 @@ int main(int argc, char** argv) {
   for (const auto& s : sizes) {
     const std::string fast = std::string("BM_RenderFast/") + s[0] + "/" + s[1];
     for (int interp : {cv::INTER_LINEAR, cv::INTER_NEAREST}) {
-      const std::string naive = std::string("BM_NaiveWarp/") + s[0] + "/" + s[1] + "/" +
-                                std::to_string(interp);
+      const std::string naive =
+          std::string("BM_NaiveWarp/") + s[0] + "/" + s[1] + "/" + std::to_string(interp);
       if (reporter.times_ms.count(fast) && reporter.times_ms.count(naive)) {
         if (interp == cv::INTER_LINEAR && reporter.best_ms.count(fast)) {
           std::printf("%sx%s: fast renderer, cheapest single frame %.3f ms\n", s[0], s[1],
                       reporter.best_ms[fast]);
         }
-        std::printf("%sx%s (min CPU time over 7 repetitions): fast %.3f ms, naive warpPerspective (%s) %.3f ms, ratio %.1fx\n",
-                    s[0], s[1], reporter.times_ms[fast], interp == cv::INTER_LINEAR ? "linear" : "nearest",
-                    reporter.times_ms[naive], reporter.times_ms[naive] / reporter.times_ms[fast]);
+        std::printf(
+            "%sx%s (min CPU time over 7 repetitions): fast %.3f ms, naive warpPerspective (%s) "
+            "%.3f ms, ratio %.1fx\n",
+            s[0], s[1], reporter.times_ms[fast], interp == cv::INTER_LINEAR ? "linear" : "nearest",
+            reporter.times_ms[naive], reporter.times_ms[naive] / reporter.times_ms[fast]);
       }
     }
   }

@@ -24,8 +24,8 @@ CameraModel TestCamera() {
 TEST(CameraModel, ProjectMatchesClosedFormPlumbBob) {
   const CameraModel cam = TestCamera();
   const double k1 = -0.11, k2 = 0.018, p1 = 3e-4, p2 = -2e-4, k3 = 0.002;
-  const Eigen::Vector3d points[] = {{0.0, 0.0, 5.0},  {0.3, -0.2, 2.0}, {-1.5, 1.1, 3.0},
-                                    {2.0, 1.4, 2.5},  {-0.01, 0.02, 0.5}};
+  const Eigen::Vector3d points[] = {
+      {0.0, 0.0, 5.0}, {0.3, -0.2, 2.0}, {-1.5, 1.1, 3.0}, {2.0, 1.4, 2.5}, {-0.01, 0.02, 0.5}};
   for (const auto& p : points) {
     // The formula written out: normalize, radial and tangential terms, then intrinsics.
     const double x = p.x() / p.z();

@@ -240,7 +240,8 @@ TEST(Renderer, WritesOnlyInsideTheImage) {
   // Every image row was written (the 0xAB fill survives nowhere in a whole row).
   for (int v = 0; v < roi.rows; ++v) {
     int untouched = 0;
-    for (int u = 0; u < roi.cols; ++u) untouched += roi.at<cv::Vec3b>(v, u) == cv::Vec3b(0xAB, 0xAB, 0xAB);
+    for (int u = 0; u < roi.cols; ++u)
+      untouched += roi.at<cv::Vec3b>(v, u) == cv::Vec3b(0xAB, 0xAB, 0xAB);
     ASSERT_LT(untouched, roi.cols / 10) << "row " << v;
   }
 }
@@ -326,8 +327,8 @@ TEST(Renderer, VignettingAndExposureFollowTheModel) {
   }
   for (const auto& px : {Eigen::Vector2i(0, 0), Eigen::Vector2i(cam.width - 1, cam.height - 1),
                          Eigen::Vector2i(300, 700)}) {
-    const double rho2 = ((px.x() - cam.cx) * (px.x() - cam.cx) +
-                         (px.y() - cam.cy) * (px.y() - cam.cy)) / far2;
+    const double rho2 =
+        ((px.x() - cam.cx) * (px.x() - cam.cx) + (px.y() - cam.cy) * (px.y() - cam.cy)) / far2;
     EXPECT_NEAR(rgb.at<cv::Vec3b>(px.y(), px.x())[1], white * 0.8 * (1.0 - 0.4 * rho2), 1.5)
         << px.transpose();
   }
@@ -372,9 +373,10 @@ TEST(Renderer, DistractorShapesHaveTheirArea) {
     Distractor::Kind kind;
     double area_m2;
   };
-  for (const Case& c : {Case{Distractor::kSquare, 0.3 * 0.3}, Case{Distractor::kRectangle, 0.3 * 0.15},
-                        Case{Distractor::kTriangle, std::sqrt(3.0) / 4.0 * 0.3 * 0.3},
-                        Case{Distractor::kStripe, 0.3 * 0.03}}) {
+  for (const Case& c :
+       {Case{Distractor::kSquare, 0.3 * 0.3}, Case{Distractor::kRectangle, 0.3 * 0.15},
+        Case{Distractor::kTriangle, std::sqrt(3.0) / 4.0 * 0.3 * 0.3},
+        Case{Distractor::kStripe, 0.3 * 0.03}}) {
     Scene scene;
     Distractor d;
     d.kind = c.kind;
@@ -435,10 +437,10 @@ TEST(Renderer, GripperAppearsWhereItsGeometryProjects) {
   const auto uv_retracted = cam.Project(face - 0.05 * axis);
   ASSERT_TRUE(uv_retracted.has_value());
   EXPECT_GT(uv_retracted->y(), uv->y());
-  EXPECT_NEAR(c.at<cv::Vec3b>(static_cast<int>(uv_retracted->y()),
-                              static_cast<int>(uv_retracted->x()))[0],
-              255.0 * metal.x() * (0.45 + 0.55 * std::abs(axis.dot((face - 0.05 * axis).normalized()))),
-              1.5);
+  EXPECT_NEAR(
+      c.at<cv::Vec3b>(static_cast<int>(uv_retracted->y()), static_cast<int>(uv_retracted->x()))[0],
+      255.0 * metal.x() * (0.45 + 0.55 * std::abs(axis.dot((face - 0.05 * axis).normalized()))),
+      1.5);
   EXPECT_FALSE(std::equal(a.ptr(0), a.ptr(cam.height - 1) + 3 * cam.width, c.ptr(0)));
   cv::Mat again;
   ASSERT_TRUE(r_with.Render(T_WC, Scene{}, 1, &again, 0.0));

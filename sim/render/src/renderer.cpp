@@ -57,7 +57,7 @@ public:
     return SplitMix64(state_);
   }
   double Uniform() { return (Next() >> 11) * (1.0 / 9007199254740992.0); }  // [0, 1)
-  double Gaussian() {  // Box-Muller
+  double Gaussian() {                                                       // Box-Muller
     const double u1 = 1.0 - Uniform();
     const double u2 = Uniform();
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
@@ -204,7 +204,8 @@ GroundTexture MakeGroundTexture(int n, int num_levels, const Eigen::Vector3d& al
   for (auto& l : lum) {
     const uint64_t r = rng.Next();
     const double sum = static_cast<double>((r & 0xFFFF) + ((r >> 16) & 0xFFFF) +
-                                           ((r >> 32) & 0xFFFF) + (r >> 48)) / 65536.0;
+                                           ((r >> 32) & 0xFFFF) + (r >> 48)) /
+                       65536.0;
     l += static_cast<float>(grain * (sum - 2.0) * 1.7320508075688772);
   }
   // Normalize to the requested relative std (measured, not estimated).
@@ -269,10 +270,9 @@ GroundTexture MakeGroundTexture(int n, int num_levels, const Eigen::Vector3d& al
     std::vector<uint8_t> dst(static_cast<size_t>(m) * m);
     for (int y = 0; y < m; ++y) {
       for (int x = 0; x < m; ++x) {
-        const Eigen::Vector3d c = pal[src[(2 * y) * src_n + 2 * x]] +
-                                  pal[src[(2 * y) * src_n + 2 * x + 1]] +
-                                  pal[src[(2 * y + 1) * src_n + 2 * x]] +
-                                  pal[src[(2 * y + 1) * src_n + 2 * x + 1]];
+        const Eigen::Vector3d c =
+            pal[src[(2 * y) * src_n + 2 * x]] + pal[src[(2 * y) * src_n + 2 * x + 1]] +
+            pal[src[(2 * y + 1) * src_n + 2 * x]] + pal[src[(2 * y + 1) * src_n + 2 * x + 1]];
         dst[static_cast<size_t>(y) * m + x] =
             static_cast<uint8_t>(tex.RampIndex(0.25 * c.sum() / albedo_sum));
       }
@@ -470,8 +470,8 @@ std::unique_ptr<GripperImage> BuildGripperImage(const CameraModel& camera, const
   Eigen::Vector3d unused;
   for (int y = 0; y <= bh; ++y) {
     for (int x = 0; x <= bw; ++x) {
-      corner[static_cast<size_t>(y) * (bw + 1) + x] = static_cast<uint8_t>(
-          cast(ray_at(box.u0 + x - 0.5, box.v0 + y - 0.5), &unused));
+      corner[static_cast<size_t>(y) * (bw + 1) + x] =
+          static_cast<uint8_t>(cast(ray_at(box.u0 + x - 0.5, box.v0 + y - 0.5), &unused));
     }
   }
   std::vector<GripperPixel> all;
@@ -479,8 +479,8 @@ std::unique_ptr<GripperImage> BuildGripperImage(const CameraModel& camera, const
     for (int u = box.u0; u <= box.u1; ++u) {
       const size_t c0 = static_cast<size_t>(v - box.v0) * (bw + 1) + (u - box.u0);
       const uint8_t a = corner[c0];
-      const bool uniform = corner[c0 + 1] == a && corner[c0 + bw + 1] == a &&
-                           corner[c0 + bw + 2] == a;
+      const bool uniform =
+          corner[c0 + 1] == a && corner[c0 + bw + 1] == a && corner[c0 + bw + 2] == a;
       GripperPixel px;
       px.u = u;
       px.v = v;
@@ -520,8 +520,7 @@ std::unique_ptr<GripperImage> BuildGripperImage(const CameraModel& camera, const
         img->edges.push_back(px);
         continue;
       }
-      if (img->row_begin[v] < static_cast<int>(img->spans.size()) &&
-          img->spans.back().u1 == px.u) {
+      if (img->row_begin[v] < static_cast<int>(img->spans.size()) && img->spans.back().u1 == px.u) {
         ++img->spans.back().u1;
       } else {
         img->spans.push_back({px.u, px.u + 1, img->rgb.size()});
@@ -570,8 +569,7 @@ std::string ValidateDisc(const Disc& disc, size_t i) {
   Eigen::Vector3d rgb;
   if (!Finite(disc.center_W)) {
     msg << "discs[" << i << "].center_W is not finite";
-  } else if (!std::isfinite(disc.diameter_m) || disc.diameter_m < 0.001 ||
-             disc.diameter_m > 10.0) {
+  } else if (!std::isfinite(disc.diameter_m) || disc.diameter_m < 0.001 || disc.diameter_m > 10.0) {
     msg << "discs[" << i << "].diameter_m = " << disc.diameter_m << ", expected 0.001..10 m";
   } else if (!Finite(disc.normal_W) || disc.normal_W.norm() < 1e-9) {
     msg << "discs[" << i << "].normal_W must be finite and non-zero";
@@ -698,7 +696,7 @@ struct Renderer::Impl {
     int64_t r_x, r_y, r_dx, r_dy, r_ex, r_ey;
     uint32_t base;
     int log2n;
-    int mode;  // 0 walk, 1 exact per pixel, 2 mean colour
+    int mode;    // 0 walk, 1 exact per pixel, 2 mean colour
     int k0, k1;  // first node column, last node column (k0 + 1 or k0 + 2)
   };
   std::vector<BlockWalk> walk;
@@ -774,16 +772,16 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
   double corner2 = 0.0;
   for (double cu : {-0.5, w - 0.5}) {
     for (double cv : {-0.5, h - 0.5}) {
-      corner2 = std::max(corner2, (cu - camera.cx) * (cu - camera.cx) +
-                                      (cv - camera.cy) * (cv - camera.cy));
+      corner2 = std::max(corner2,
+                         (cu - camera.cx) * (cu - camera.cx) + (cv - camera.cy) * (cv - camera.cy));
     }
   }
   const double g256 = 256.0 * options.exposure_gain;
   const double s = options.vignetting_strength / corner2;
   im.row_gain.resize(h);
   for (int v = 0; v < h; ++v) {
-    im.row_gain[v] = static_cast<int32_t>(
-        std::lround(g256 * (1.0 - s * (v - camera.cy) * (v - camera.cy))));
+    im.row_gain[v] =
+        static_cast<int32_t>(std::lround(g256 * (1.0 - s * (v - camera.cy) * (v - camera.cy))));
   }
   im.col_gain3.resize(3ull * w);
   for (int u = 0; u < w; ++u) {
@@ -851,23 +849,25 @@ void ShadeRow(const uint8_t* src, const uint16_t* b, int a, const int16_t* noise
 // for the 10.22 fixed-point quadratic walk x(q) = x0 + q d + q (q - 1) e / 2 (modulo 2^32: only
 // the bits that survive the mask matter, so coordinates wrap for free; n <= 1024 divides 2^10).
 // Writes 3 bytes per pixel to out and up to 12 bytes past the block (overwritten by the next).
-inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint32_t ex,
-                       uint32_t ey, int log2n, uint32_t base, int count, const uint8_t* tex,
+inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint32_t ex, uint32_t ey,
+                       int log2n, uint32_t base, int count, const uint8_t* tex,
                        const uint32_t* palette, uint8_t* out) {
   const uint32_t m = (1u << log2n) - 1u;
 #if defined(__SSE2__) && defined(__x86_64__)  // _mm_cvtsi128_si64 is 64-bit only
   // Lane i starts at pixel i: x(i) = x0 + i d + i (i - 1) e / 2, and advances by 4 pixels with
   // s(i) = x(i + 4) - x(i) = 4 d + (4 i + 6) e, which itself grows by 16 e.
-  __m128i vx = _mm_setr_epi32(static_cast<int>(x0), static_cast<int>(x0 + dx),
-                              static_cast<int>(x0 + 2 * dx + ex),
-                              static_cast<int>(x0 + 3 * dx + 3 * ex));
-  __m128i vy = _mm_setr_epi32(static_cast<int>(y0), static_cast<int>(y0 + dy),
-                              static_cast<int>(y0 + 2 * dy + ey),
-                              static_cast<int>(y0 + 3 * dy + 3 * ey));
-  __m128i sx = _mm_setr_epi32(static_cast<int>(4 * dx + 6 * ex), static_cast<int>(4 * dx + 10 * ex),
-                              static_cast<int>(4 * dx + 14 * ex), static_cast<int>(4 * dx + 18 * ex));
-  __m128i sy = _mm_setr_epi32(static_cast<int>(4 * dy + 6 * ey), static_cast<int>(4 * dy + 10 * ey),
-                              static_cast<int>(4 * dy + 14 * ey), static_cast<int>(4 * dy + 18 * ey));
+  __m128i vx =
+      _mm_setr_epi32(static_cast<int>(x0), static_cast<int>(x0 + dx),
+                     static_cast<int>(x0 + 2 * dx + ex), static_cast<int>(x0 + 3 * dx + 3 * ex));
+  __m128i vy =
+      _mm_setr_epi32(static_cast<int>(y0), static_cast<int>(y0 + dy),
+                     static_cast<int>(y0 + 2 * dy + ey), static_cast<int>(y0 + 3 * dy + 3 * ey));
+  __m128i sx =
+      _mm_setr_epi32(static_cast<int>(4 * dx + 6 * ex), static_cast<int>(4 * dx + 10 * ex),
+                     static_cast<int>(4 * dx + 14 * ex), static_cast<int>(4 * dx + 18 * ex));
+  __m128i sy =
+      _mm_setr_epi32(static_cast<int>(4 * dy + 6 * ey), static_cast<int>(4 * dy + 10 * ey),
+                     static_cast<int>(4 * dy + 14 * ey), static_cast<int>(4 * dy + 18 * ey));
   const __m128i gx = _mm_set1_epi32(static_cast<int>(16 * ex));
   const __m128i gy = _mm_set1_epi32(static_cast<int>(16 * ey));
   const __m128i mx = _mm_set1_epi32(static_cast<int>(m));
@@ -1019,9 +1019,8 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   if (options_.gripper_visible) {
     if (!(gripper_retraction_m >= 0.0 && gripper_retraction_m <= 0.5)) {
       ++counters_.objects_rejected;
-      gripper_retraction_m = std::isfinite(gripper_retraction_m)
-                                 ? std::clamp(gripper_retraction_m, 0.0, 0.5)
-                                 : 0.0;
+      gripper_retraction_m =
+          std::isfinite(gripper_retraction_m) ? std::clamp(gripper_retraction_m, 0.0, 0.5) : 0.0;
     }
     const long key = std::lround(gripper_retraction_m * 1000.0);
     auto it = im.gripper_cache.find(key);
@@ -1047,8 +1046,8 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   const int nu = static_cast<int>(im.node_u.size());
   const int nv = static_cast<int>(im.node_v.size());
   for (size_t i = 0; i < im.node_ray.size(); ++i) {
-    im.node_ok[i] = IntersectGround(R_WC, p_WC, im.node_ray[i].x(), im.node_ray[i].y(),
-                                    &im.node_world[i]);
+    im.node_ok[i] =
+        IntersectGround(R_WC, p_WC, im.node_ray[i].x(), im.node_ray[i].y(), &im.node_world[i]);
   }
   const double texel0 = options_.ground_texel_m;
   // Ground nodes in level-0 texel units for the walk below.
@@ -1144,8 +1143,8 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
         if (c.mode == 0) {
           BlockFetch(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
                      static_cast<uint32_t>(c.dx >> 16), static_cast<uint32_t>(c.dy >> 16),
-                     static_cast<uint32_t>(c.ex >> 16), static_cast<uint32_t>(c.ey >> 16),
-                     c.log2n, c.base, u_end - u_begin, tex_all, palette, row_rgb + 3 * u_begin);
+                     static_cast<uint32_t>(c.ex >> 16), static_cast<uint32_t>(c.ey >> 16), c.log2n,
+                     c.base, u_end - u_begin, tex_all, palette, row_rgb + 3 * u_begin);
           c.x += c.r_x;
           c.y += c.r_y;
           c.dx += c.r_dx;
@@ -1317,8 +1316,8 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
               dist = radius - std::sqrt(a * a + b * b);
             } else if (kind == Distractor::kTriangle) {
               // Equilateral triangle, vertex along +a: outward edge normals at 180 and +-60 deg.
-              dist = std::min({radius + a, radius - (cos60 * a + sin60 * b),
-                               radius - (cos60 * a - sin60 * b)});
+              dist = std::min(
+                  {radius + a, radius - (cos60 * a + sin60 * b), radius - (cos60 * a - sin60 * b)});
             } else {
               dist = std::min(half_l - std::abs(a), half_w - std::abs(b));
             }
@@ -1328,7 +1327,8 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
         sd_row[u - box.u0] = sd;
       }
     }
-    const float obj[3] = {static_cast<float>(255.0 * refl.x()), static_cast<float>(255.0 * refl.y()),
+    const float obj[3] = {static_cast<float>(255.0 * refl.x()),
+                          static_cast<float>(255.0 * refl.y()),
                           static_cast<float>(255.0 * refl.z())};
     // Coverage = clamp(0.5 + sd / |grad sd|): the signed distance in pixels, the gradient by
     // central differences (one-sided at the box border). Unbiased for area and centroid.

@@ -141,8 +141,8 @@ public:
   // z = 0.
   // gripper_retraction_m [m], 0..0.5: how far the shaft is pushed up (the gripper moves by that
   // along -axis_C); the gripper's image is precomputed per retraction (1 mm steps, cached).
-  bool Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_t frame_seed,
-              cv::Mat* rgb, double gripper_retraction_m = 0.0);
+  bool Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_t frame_seed, cv::Mat* rgb,
+              double gripper_retraction_m = 0.0);
 
   // World point on the ground plane seen at pixel (u, v): exact (ray map + intersection) or as
   // the ground pass approximates it (block-wise interpolation of the exact ground points at a
