@@ -7,3 +7,8 @@ magpie_add_library(magpie_state_estimation
 magpie_add_executable(magpie_eval_estimation
   SOURCES tools/eval_estimation.cpp
   LIBS magpie_state_estimation magpie_sim_world magpie_common ${OpenCV_LIBS})
+
+# DDS component adapter (written by the runtime/adapter engineer) around the library.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/component/CMakeLists.txt)
+  add_subdirectory(component)
+endif()
