@@ -1,18 +1,38 @@
-# Settings every MAV container shares; bringup/mavN.yaml includes this file and overrides it.
-# Keys: docs/architecture.md, "Container configuration".
+# The flight stack every MAV container runs; bringup/mavN.yaml includes this file and overrides
+# it key by key. Keys: docs/architecture.md ("Container configuration"); each component's
+# parameters with units: its README (components/<name>/README.md) and docs/parameters.md.
+# magpie_mission loads this file for every agent of a scenario and sets the scenario-specific
+# parameters (agent_index, num_agents, arena, regions, drop zone, map, geodetic origin, camera
+# mounting) from the scenario.
 domain_id: 42                 # DDS domain of the whole team [0, 232]
 qos_profiles: qos_profiles.xml
-clock: wall                   # wall | sim (follow the simulator's rt/clock)
+clock: sim                    # wall on hardware; sim: follow the simulator's rt/clock
 log_level: info               # debug | info | warn | error
 components:
-  # Until the flight components land, each MAV runs the runtime's example components: a heartbeat
-  # on rt/<agent>/heartbeat, and a listener following every MAV's heartbeat over DDS.
-  heartbeat:
-    plugin: magpie_example_talker
+  state_estimation:           # IMU + VIO + RTK-GNSS error-state EKF -> rt/<a>/odometry
+    plugin: magpie_state_estimation_component
     parameters:
-      rate_hz: 10.0           # Hz
-  neighbours:
-    plugin: magpie_example_listener
+      geodetic_origin: [24.4175, 54.4390, 5.0]   # lat deg, lon deg, alt m of the world frame
+      gnss_antenna_B_m: [0.0, 0.0, 0.15]          # m, body frame
+  position_control:           # NMPC + disturbance observer + avoidance -> attitude/thrust, 100 Hz
+    plugin: magpie_position_control_component
     parameters:
-      sources: [mav1, mav2, mav3]
-      log_every: 20
+      options_file: config/position_control.yaml
+      rate_hz: 100.0
+  object_detection:           # colour blobs + inverse projection -> rt/<a>/object_detections
+    plugin: magpie_object_detection
+    parameters:
+      colors_file: config/colors.yaml
+      camera_position_B_m: [0.10, 0.0, -0.10]     # m, optical centre in the body frame
+      camera_rpy_offset_rad: [0.0, 0.0, 0.0]      # rad, from the nadir mounting
+  object_tracking:            # Kalman filters + Hungarian -> rt/<a>/object_tracks
+    plugin: magpie_object_tracking
+  gripper:                    # EPM pulses and Hall-sensor contact
+    plugin: magpie_gripper
+  mission:                    # the decentralized FSM -> references, gripper, AgentState
+    plugin: magpie_mission_component
+    parameters:
+      num_agents: 3
+      arena_boundary_m: [0, 0, 90, 0, 90, 60, 0, 60]   # m, ENU, counter-clockwise
+      drop_zone_m: [45.0, -4.0, 0.5]                    # m, box centre x, y and top z
+      sweep_altitude_m: 8.0                             # m

@@ -92,6 +92,26 @@
       </rtps>
     </participant>
 
+    <!-- In-process simulation (magpie_mission): every participant lives in one process whose
+         lockstep executor may keep a core busy for a long time; a wall-clock lease of a few
+         seconds would expire under load (seen: all matches dropped ~20 s into a mission on a
+         loaded 2-core machine) although nobody left. -->
+    <participant profile_name="magpie_participant_inprocess">
+      <rtps>
+        <userTransports>
+          <transport_id>magpie_shm</transport_id>
+          <transport_id>magpie_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>DURATION_INFINITY</sec></leaseDuration>
+            <leaseAnnouncement><sec>5</sec><nanosec>0</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
     <!-- sensor: newest sample only; a lost one is replaced by the next. -->
     <data_writer profile_name="sensor">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>

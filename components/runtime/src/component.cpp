@@ -66,7 +66,7 @@ void Component::DestroyEntities() {
   entities_.clear();
 }
 
-bool Component::Transition(CallbackReturn (Component::*callback)(), const char* what,
+bool Component::RunTransition(CallbackReturn (Component::*callback)(), const char* what,
                            LifecycleState from, LifecycleState to, std::string* error) {
   auto set_error = [&](const std::string& m) {
     if (error) *error = name_ + ": " + what + ": " + m;
@@ -111,19 +111,19 @@ bool Component::Transition(CallbackReturn (Component::*callback)(), const char* 
 bool Component::Configure(std::string* error) {
   // Parameters are declared anew on each attempt.
   if (state_ == LifecycleState::kUnconfigured) parameters_ = Parameters(given_);
-  return Transition(&Component::OnConfigure, "configure", LifecycleState::kUnconfigured,
+  return RunTransition(&Component::OnConfigure, "configure", LifecycleState::kUnconfigured,
                     LifecycleState::kInactive, error);
 }
 bool Component::Activate(std::string* error) {
-  return Transition(&Component::OnActivate, "activate", LifecycleState::kInactive,
+  return RunTransition(&Component::OnActivate, "activate", LifecycleState::kInactive,
                     LifecycleState::kActive, error);
 }
 bool Component::Deactivate(std::string* error) {
-  return Transition(&Component::OnDeactivate, "deactivate", LifecycleState::kActive,
+  return RunTransition(&Component::OnDeactivate, "deactivate", LifecycleState::kActive,
                     LifecycleState::kInactive, error);
 }
 bool Component::Cleanup(std::string* error) {
-  return Transition(&Component::OnCleanup, "cleanup", LifecycleState::kInactive,
+  return RunTransition(&Component::OnCleanup, "cleanup", LifecycleState::kInactive,
                     LifecycleState::kUnconfigured, error);
 }
 

@@ -1,10 +1,10 @@
 #include "magpie/sim/sim_bridge.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
 
-#include "magpie/common/rng.hpp"
 
 namespace magpie::sim {
 namespace {
@@ -32,33 +32,23 @@ void SetQuaternion(Q& q, const Eigen::Quaterniond& e) {
   q.w(e.w());
 }
 
-// Deterministic painted marks and litter on the ground: shapes and colours a detector must not
-// mistake for the objects (none is a disc; none has an object colour).
-std::vector<Distractor> MakeDistractors(const Scenario& s, uint64_t seed) {
-  common::Rng rng(seed ^ 0x5eedd15cULL);
-  Eigen::Vector2d lo = s.boundary.front(), hi = lo;
-  for (const auto& p : s.boundary) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  const char* colors[] = {"white", "light_grey", "dark_grey", "black", "brown"};
+// The scenario's camera clutter, as the renderer draws it.
+std::vector<Distractor> ToRenderDistractors(const std::vector<DistractorSpec>& specs) {
   std::vector<Distractor> out;
-  const int n = static_cast<int>(std::ceil((hi - lo).prod() / 150.0));  // ~one per 150 m^2
-  for (int i = 0; i < n; ++i) {
-    Distractor d;
-    d.kind = static_cast<Distractor::Kind>(i % 4);
-    d.center_W = {rng.Uniform(lo.x(), hi.x()), rng.Uniform(lo.y(), hi.y()), 0.0};
-    // Not on top of a static object (a real arena's marks do not cover the objects either).
-    bool clear = true;
-    for (const auto& o : s.objects) {
-      clear = clear && (o.position - d.center_W.head<2>()).norm() > 1.5;
+  for (const auto& d : specs) {
+    Distractor r;
+    switch (d.kind) {
+      case DistractorKind::kSquare: r.kind = Distractor::kSquare; break;
+      case DistractorKind::kRectangle: r.kind = Distractor::kRectangle; break;
+      case DistractorKind::kTriangle: r.kind = Distractor::kTriangle; break;
+      case DistractorKind::kStripe: r.kind = Distractor::kStripe; break;
     }
-    if (!clear) continue;
-    d.size_m = rng.Uniform(0.2, 0.8);
-    d.aspect = d.kind == Distractor::kStripe ? 0.08 : 0.5;
-    d.yaw_rad = rng.Uniform(-M_PI, M_PI);
-    d.color = colors[i % 5];
-    out.push_back(d);
+    r.center_W = {d.position.x(), d.position.y(), 0.0};
+    r.size_m = d.size_m;
+    r.aspect = d.aspect;
+    r.yaw_rad = d.yaw_rad;
+    r.color = d.color;
+    out.push_back(r);
   }
   return out;
 }
@@ -119,7 +109,6 @@ CallbackReturn SimBridge::OnConfigure() {
   camera_ = CameraModel::Default(static_cast<int>(width), static_cast<int>(height));
   render_options_ = RenderOptions();
   render_options_.ground_seed = world_->scenario().seed;
-  const std::vector<Distractor> distractors = MakeDistractors(world_->scenario(), world_->scenario().seed);
 
   agents_.clear();
   agents_.resize(world_->num_agents());
@@ -154,7 +143,7 @@ CallbackReturn SimBridge::OnConfigure() {
           world_->SetGripper(i, g);
         });
   }
-  distractors_ = distractors;
+  distractors_ = ToRenderDistractors(world_->distractors());
   if (publish_clock) clock_pub_ = CreatePublisher<rosgraph_msgs::msg::Clock>("rt/clock", "sensor");
   camera_period_ns_ = camera_rate_hz_ > 0.0 ? runtime::SToNs(1.0 / camera_rate_hz_) : 0;
   truth_period_ns_ = runtime::SToNs(1.0 / truth_rate_hz);
@@ -310,7 +299,9 @@ void SimBridge::RenderCamera(int agent) {
   // Render straight into the message's buffer (no copy).
   cv::Mat view(camera_.height, camera_.width, CV_8UC3, a.image_msg.data().data());
   const uint64_t frame_seed = (static_cast<uint64_t>(agent) << 40) ^ a.counters.images;
-  a.renderer->Render(world_->T_WC(agent), scene, frame_seed, &view);
+  // Retraction rounded to 5 mm: the renderer caches the gripper's image per value.
+  const double retraction = std::round(world_->gripper_retraction_m(agent) / 0.005) * 0.005;
+  a.renderer->Render(world_->T_WC(agent), scene, frame_seed, &view, std::clamp(retraction, 0.0, 0.5));
   SetHeader(a.image_msg.header(), now, a.id + "/camera");
   // Frames nobody subscribed to are rendered (the camera runs) but not serialised.
   if (a.image->matched_readers() > 0) a.image->Publish(a.image_msg);

@@ -100,6 +100,7 @@ CallbackReturn MissionComponent::OnConfigure() {
   planning::Region own;
   if (!region.empty()) {
     own.cells = {ToPolygon(region, "region_m")};
+    own.area_m2 = std::abs(planning::SignedArea(own.cells.front()));
   } else {
     planning::RegionSplitResult split = planning::SplitArena(arena, static_cast<int>(num_agents), {});
     if (!split.ok) throw runtime::ParameterError("arena_boundary_m: " + split.error);

@@ -1,5 +1,6 @@
 #include "magpie/position_control/position_control_component.hpp"
 
+#include <algorithm>
 #include <vector>
 
 #include "magpie/position_control/options_yaml.hpp"
@@ -35,6 +36,12 @@ CallbackReturn PositionControlComponent::OnConfigure() {
       "rate_hz", 100.0, {"control rate", "Hz", 10.0, 1000.0, {}});
   const double min_distance_m = DeclareParameter<double>(
       "min_distance_m", -1.0, {"separation kept to every agent; -1: the options file's", "m", -1.0, 20.0, {}});
+  reference_timeout_ns_ = runtime::SToNs(DeclareParameter<double>(
+      "reference_timeout_s", 1.0, {"no reference for this long: hold, or motors off if landed", "s", 0.05, 60.0, {}}));
+  idle_altitude_m_ = DeclareParameter<double>(
+      "idle_altitude_m", 0.3, {"a stale last reference at or below this world z means landed: motors off", "m", -1e4, 1e4, {}});
+  motor_ramp_s_ = DeclareParameter<double>(
+      "motor_ramp_s", 2.0, {"thrust ramp-down after landing", "s", 0.0, 30.0, {}});
   const bool enable_avoidance = DeclareParameter<bool>(
       "enable_avoidance", true, {"false only for negative-control experiments", "", {}, {}, {}});
   PositionControllerOptions o;
@@ -100,7 +107,10 @@ void PositionControlComponent::OnReference(const magpie_msgs::msg::PositionRefer
     t.v_W = ToEigen(p.velocity());
     r.trajectory.push_back(t);
   }
-  controller_->SetReference(r);
+  if (controller_->SetReference(r)) {
+    last_reference_ns_ = NowNs();
+    last_reference_z_ = r.p_W.z();
+  }
 }
 
 void PositionControlComponent::OnAgentState(const magpie_msgs::msg::AgentState& m) {
@@ -120,7 +130,22 @@ void PositionControlComponent::Tick() {
   for (const auto& [id, a] : agents_) agents.push_back(a);
   controller_->SetAgentStates(agents);
   const int64_t now = NowNs();
-  const ControlOutput out = controller_->Compute(now);
+  ControlOutput out = controller_->Compute(now);
+  const bool landed = last_reference_ns_ >= 0 && now - last_reference_ns_ > reference_timeout_ns_ &&
+                      last_reference_z_ <= idle_altitude_m_;
+  if (landed != motors_off_) {
+    log().Info() << (landed ? "landed (reference stale at the ground): ramping the motors down"
+                            : "reference again: motors on");
+    motors_off_ = landed;
+    motors_off_since_ns_ = now;
+  }
+  if (landed) {
+    // Level attitude, thrust ramped from just below hover to zero over `motor_ramp_s`: settles
+    // the vehicle on its feet even if "landed" was declared a little above the ground.
+    const auto& m = controller_->options().model;
+    const double k = std::max(0.0, 1.0 - runtime::NsToS(now - motors_off_since_ns_) / motor_ramp_s_);
+    out.command = AttitudeThrustCommand{now, 0.0, 0.0, 0.0, 0.9 * k * m.mass_kg * m.gravity_mps2};
+  }
   last_status_ = out.status;
   if (out.status.mode != last_mode_) {
     log().Info() << "mode " << ToString(last_mode_) << " -> " << ToString(out.status.mode);

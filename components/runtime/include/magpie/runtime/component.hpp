@@ -112,7 +112,7 @@ class Component {
     return entity;
   }
   void DestroyEntities();
-  bool Transition(CallbackReturn (Component::*callback)(), const char* what,
+  bool RunTransition(CallbackReturn (Component::*callback)(), const char* what,
                   LifecycleState from, LifecycleState to, std::string* error);
 
   Context* context_ = nullptr;

@@ -5,6 +5,10 @@
 //        rt/swarm/agent_state (magpie_msgs/AgentState, state; every other agent, keyed)
 //   out: rt/<a>/attitude_thrust_command (magpie_msgs/AttitudeThrustCommand, command) at
 //        `rate_hz`, always (idle: zero thrust; fallbacks as the library decides).
+// Motors off after landing: when no reference came for `reference_timeout_s` and the last one
+// was at or below `idle_altitude_m` (the mission's landing reference), the command is level with
+// thrust ramped to zero over `motor_ramp_s`: the vehicle rests on the ground instead of the NMPC holding a point in the
+// ground. A stale reference in the air is held (hover), as the library does.
 // Parameters: options_file (bringup/config/position_control.yaml format), priority (right of
 // way), rate_hz, min_distance_m. The agent's numeric id for tie-breaks is a stable hash of its
 // agent id (FNV-1a), the same on every agent.
@@ -49,6 +53,13 @@ class PositionControlComponent : public runtime::Component {
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::AgentState>> agents_sub_;
   std::shared_ptr<runtime::Timer> timer_;
   ControllerStatus last_status_;
+  int64_t last_reference_ns_ = -1;
+  double last_reference_z_ = 0.0;
+  int64_t reference_timeout_ns_ = 0;
+  double idle_altitude_m_ = 0.3;
+  bool motors_off_ = false;
+  int64_t motors_off_since_ns_ = 0;
+  double motor_ramp_s_ = 2.0;
   ControlMode last_mode_ = ControlMode::kIdle;
 };
 

@@ -1,0 +1,3 @@
+# Container of MAV 3: magpie_container bringup/mav3.yaml
+include: common.yaml
+agent_id: mav3

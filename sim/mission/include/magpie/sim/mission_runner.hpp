@@ -1,0 +1,75 @@
+// The full simulated mission in one process: the simulator (SimBridge) and one container per
+// agent (the flight stack of bringup/common.yaml, loaded as plugins through the real container
+// code), each with its own participant and namespace, on one lockstep executor and simulated
+// clock. Deterministic for a scenario and seed; as fast as the machine allows (or paced).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace magpie::sim {
+
+struct MissionRunOptions {
+  std::string scenario_file;              // scenario YAML (docs/scenarios.md)
+  std::optional<uint64_t> seed;           // overrides the scenario's
+  double speed = 0.0;                     // 0: as fast as possible; F: F x real time
+  std::string agent_config;               // container YAML of every agent (default bringup/common.yaml)
+  std::string work_dir;                   // where the OctoMap and temp configs go (default: /tmp)
+  int domain_id = -1;                     // -1: derived from the process id
+  double progress_period_s = 10.0;        // simulated seconds between progress lines (0: none)
+  std::optional<double> time_limit_s;     // overrides the scenario's
+  int camera_width = 1024, camera_height = 768;
+  double camera_rate_hz = 10.0;
+};
+
+struct AgentReport {
+  std::string id;
+  int delivered = 0;
+  int failed_grasps = 0;
+  double distance_m = 0.0;
+  double estimation_rmse_m = 0.0;
+  std::string final_mode;
+  std::vector<Eigen::Vector3d> path;      // truth, sampled at 1 Hz (for the plot)
+};
+
+struct ObjectReport {
+  int id = 0;
+  std::string color, kind;
+  Eigen::Vector2d start = Eigen::Vector2d::Zero();
+  Eigen::Vector2d final = Eigen::Vector2d::Zero();
+  bool delivered = false;
+};
+
+struct MissionReport {
+  std::string scenario;
+  uint64_t seed = 0;
+  std::string outcome;                    // all_delivered | time_limit | aborted
+  double sim_time_s = 0.0;
+  double wall_time_s = 0.0;
+  int objects_total = 0;
+  int objects_delivered = 0;
+  int collisions = 0;
+  int crashes = 0;
+  std::vector<std::string> incidents;     // "t s: agent: what" for each collision and crash
+  double min_separation_m = 0.0;          // between airborne vehicles' centres, over the run
+  std::vector<AgentReport> agents;
+  std::vector<ObjectReport> objects;
+  std::vector<std::pair<double, double>> separation;  // (t, min separation at t), 1 Hz
+  std::vector<std::vector<Eigen::Vector2d>> regions;  // as the agents split the arena
+  std::vector<Eigen::Vector2d> boundary;
+  Eigen::Vector2d drop_center = Eigen::Vector2d::Zero(), drop_size = Eigen::Vector2d::Zero();
+
+  std::string ToJson() const;
+};
+
+// Runs the mission; false with *error (one line) on a configuration problem.
+bool RunMission(const MissionRunOptions& options, MissionReport* report, std::string* error);
+// The arena with regions, agent paths, objects (delivered/missed), the drop box and a strip of
+// minimum separation over time.
+bool WriteMissionPlot(const MissionReport& report, const std::string& path, std::string* error);
+
+}  // namespace magpie::sim

@@ -1,0 +1,102 @@
+// magpie_mission: one command flies the whole MBZIRC-style mission in simulation and says what
+// happened. See docs/running.md.
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include "magpie/sim/mission_runner.hpp"
+
+namespace {
+void Usage(FILE* out) {
+  std::fprintf(out,
+      "usage: magpie_mission --scenario FILE [--seed N] [--speed max|FACTOR] [--report FILE.json]\n"
+      "                      [--plot FILE.png] [--time-limit S] [--agent-config FILE]\n"
+      "                      [--camera WxH] [--camera-rate HZ] [--domain N] [--quiet]\n"
+      "\n"
+      "Flies the scenario with the simulator and every agent's full stack (plugins loaded from the\n"
+      "agent container config, default bringup/common.yaml) in one process, on a lockstep\n"
+      "simulated clock: deterministic for a seed. Prints progress, then a summary table.\n");
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  magpie::sim::MissionRunOptions o;
+  std::string report_path, plot_path;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "magpie_mission: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      Usage(stdout);
+      return 0;
+    } else if (a == "--scenario") {
+      o.scenario_file = next();
+    } else if (a == "--seed") {
+      o.seed = std::strtoull(next().c_str(), nullptr, 10);
+    } else if (a == "--speed") {
+      const std::string v = next();
+      o.speed = v == "max" ? 0.0 : std::atof(v.c_str());
+      if (v != "max" && !(o.speed > 0)) {
+        std::fprintf(stderr, "magpie_mission: --speed: expected max or a factor > 0, got '%s'\n", v.c_str());
+        return 2;
+      }
+    } else if (a == "--report") {
+      report_path = next();
+    } else if (a == "--plot") {
+      plot_path = next();
+    } else if (a == "--time-limit") {
+      o.time_limit_s = std::atof(next().c_str());
+    } else if (a == "--agent-config") {
+      o.agent_config = next();
+    } else if (a == "--camera") {
+      const std::string v = next();
+      if (std::sscanf(v.c_str(), "%dx%d", &o.camera_width, &o.camera_height) != 2) {
+        std::fprintf(stderr, "magpie_mission: --camera: expected WxH, got '%s'\n", v.c_str());
+        return 2;
+      }
+    } else if (a == "--camera-rate") {
+      o.camera_rate_hz = std::atof(next().c_str());
+    } else if (a == "--domain") {
+      o.domain_id = std::atoi(next().c_str());
+    } else if (a == "--quiet") {
+      o.progress_period_s = 0.0;
+    } else {
+      std::fprintf(stderr, "magpie_mission: unexpected argument '%s'\n", a.c_str());
+      Usage(stderr);
+      return 2;
+    }
+  }
+  if (o.scenario_file.empty()) {
+    Usage(stderr);
+    return 2;
+  }
+  magpie::sim::MissionReport r;
+  std::string error;
+  if (!magpie::sim::RunMission(o, &r, &error)) {
+    std::fprintf(stderr, "magpie_mission: %s\n", error.c_str());
+    return 1;
+  }
+  std::printf("\n%s seed %llu: %s, %d/%d objects delivered in %.1f s simulated (%.1f s wall), "
+              "%d collisions, %d crashes, min separation %.2f m\n",
+              r.scenario.c_str(), static_cast<unsigned long long>(r.seed), r.outcome.c_str(),
+              r.objects_delivered, r.objects_total, r.sim_time_s, r.wall_time_s, r.collisions,
+              r.crashes, r.min_separation_m > 1e8 ? -1.0 : r.min_separation_m);
+  std::printf("%-8s %9s %13s %10s %14s  %s\n", "agent", "delivered", "failed_grasps",
+              "distance_m", "est_rmse_m", "final_mode");
+  for (const auto& a : r.agents) {
+    std::printf("%-8s %9d %13d %10.1f %14.3f  %s\n", a.id.c_str(), a.delivered, a.failed_grasps,
+                a.distance_m, a.estimation_rmse_m, a.final_mode.c_str());
+  }
+  if (!report_path.empty()) std::ofstream(report_path) << r.ToJson();
+  if (!plot_path.empty() && !magpie::sim::WriteMissionPlot(r, plot_path, &error)) {
+    std::fprintf(stderr, "magpie_mission: %s\n", error.c_str());
+    return 1;
+  }
+  return r.outcome == "all_delivered" ? 0 : 3;
+}

@@ -1,0 +1,417 @@
+#include "magpie/sim/mission_runner.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TopicDescription.hpp>
+
+#include "magpie/planning/region_split.hpp"
+#include "magpie/runtime/container.hpp"
+#include "magpie/runtime/context.hpp"
+#include "magpie/runtime/executor.hpp"
+#include "magpie/sim/sim_bridge.hpp"
+#include "magpie_msgs/msg/mission_status.hpp"
+#include "nav_msgs/msg/odometry.hpp"
+
+#ifndef MAGPIE_SOURCE_DIR
+#define MAGPIE_SOURCE_DIR "."
+#endif
+
+namespace magpie::sim {
+namespace rt = magpie::runtime;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Every participant of the run is in this process: no wall-clock lease to expire (qos_profiles.xml).
+constexpr const char* kInProcessProfile = "magpie_participant_inprocess";
+
+int64_t StampNs(const builtin_interfaces::msg::Time& t) {
+  return static_cast<int64_t>(t.sec()) * rt::kNsPerS + t.nanosec();
+}
+
+rt::GivenValue Scalar(const std::string& v, const std::string& origin) {
+  rt::GivenValue g;
+  g.scalar = v;
+  g.origin = origin;
+  return g;
+}
+
+rt::GivenValue List(const std::vector<double>& values, const std::string& origin) {
+  rt::GivenValue g;
+  g.is_sequence = true;
+  for (double v : values) {
+    std::ostringstream s;
+    s.precision(12);
+    s << v;
+    g.sequence.push_back(s.str());
+  }
+  g.origin = origin;
+  return g;
+}
+
+std::vector<double> Flat(const std::vector<Eigen::Vector2d>& polygon) {
+  std::vector<double> out;
+  for (const auto& p : polygon) {
+    out.push_back(p.x());
+    out.push_back(p.y());
+  }
+  return out;
+}
+
+// The operator's view, over DDS like any ground station: every agent's mission status and
+// odometry (for the estimation error against the simulator's truth).
+class Observer : public rt::Component {
+ public:
+  Observer(const World* world, std::vector<std::string> agents)
+      : world_(world), agents_(std::move(agents)), status_(agents_.size()),
+        sq_error_(agents_.size(), 0.0), samples_(agents_.size(), 0) {}
+  const magpie_msgs::msg::MissionStatus& status(size_t i) const { return status_[i]; }
+  double rmse(size_t i) const {
+    return samples_[i] ? std::sqrt(sq_error_[i] / static_cast<double>(samples_[i])) : 0.0;
+  }
+
+ protected:
+  rt::CallbackReturn OnConfigure() override {
+    for (size_t i = 0; i < agents_.size(); ++i) {
+      subs_status_.push_back(CreateSubscription<magpie_msgs::msg::MissionStatus>(
+          "rt/" + agents_[i] + "/mission_status", "latched",
+          [this, i](const magpie_msgs::msg::MissionStatus& m) { status_[i] = m; }));
+      subs_odom_.push_back(CreateSubscription<nav_msgs::msg::Odometry>(
+          "rt/" + agents_[i] + "/odometry", "sensor",
+          [this, i](const nav_msgs::msg::Odometry& m) { OnOdometry(i, m); }));
+    }
+    return rt::CallbackReturn::kSuccess;
+  }
+
+ private:
+  void OnOdometry(size_t i, const nav_msgs::msg::Odometry& m) {
+    // Decimate: one sample in ten per agent is plenty for an RMSE.
+    if (++odom_count_[i] % 10 != 0) return;
+    const MulticopterState& s = world_->vehicle_state(static_cast<int>(i));
+    // Flight only: on the ground the estimate is not used (see docs/running.md, known issues).
+    if (s.on_ground) return;
+    const double lag_s = rt::NsToS(world_->now_ns() - StampNs(m.header().stamp()));
+    if (lag_s < 0.0 || lag_s > 0.05) return;
+    const Eigen::Vector3d truth = s.p_WB - s.v_WB_W * lag_s;  // truth at the estimate's stamp
+    const auto& p = m.pose().pose().position();
+    sq_error_[i] += (Eigen::Vector3d(p.x(), p.y(), p.z()) - truth).squaredNorm();
+    ++samples_[i];
+  }
+  const World* world_;
+  std::vector<std::string> agents_;
+  std::vector<magpie_msgs::msg::MissionStatus> status_;
+  std::vector<double> sq_error_;
+  std::vector<uint64_t> samples_;
+  std::vector<uint64_t> odom_count_ = std::vector<uint64_t>(agents_.size(), 0);
+  std::vector<std::shared_ptr<rt::Subscription<magpie_msgs::msg::MissionStatus>>> subs_status_;
+  std::vector<std::shared_ptr<rt::Subscription<nav_msgs::msg::Odometry>>> subs_odom_;
+};
+
+// Discovery of participants in one process still runs on DDS threads, in wall time; the lockstep
+// clock would race ahead of it and lose the first samples nondeterministically. So before time
+// starts, wait until every writer has matched every reader of its topic in this process.
+bool WaitForLocalMatching(const std::vector<rt::Context*>& contexts, double timeout_s,
+                          std::string* error) {
+  namespace dds = eprosima::fastdds::dds;
+  std::map<std::string, int> readers_per_topic;
+  std::vector<dds::DataWriter*> writers;
+  for (rt::Context* c : contexts) {
+    std::vector<dds::DataReader*> readers;
+    c->dds_subscriber()->get_datareaders(readers);
+    for (auto* r : readers) ++readers_per_topic[r->get_topicdescription()->get_name()];
+    std::vector<dds::DataWriter*> w;
+    c->dds_publisher()->get_datawriters(w);
+    writers.insert(writers.end(), w.begin(), w.end());
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  for (;;) {
+    std::string missing;
+    for (auto* w : writers) {
+      dds::PublicationMatchedStatus st;
+      w->get_publication_matched_status(st);
+      const std::string topic = w->get_topic()->get_name();
+      if (st.current_count < readers_per_topic[topic]) missing = topic;
+    }
+    if (missing.empty()) return true;
+    if (std::chrono::steady_clock::now() > deadline) {
+      if (error) *error = "DDS discovery inside the process did not complete within " +
+                          std::to_string(timeout_s) + " s (e.g. " + missing + ")";
+      return false;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
+void SetParameter(rt::ContainerConfig* config, const std::string& component,
+                  const std::string& key, rt::GivenValue value) {
+  for (auto& c : config->components) {
+    if (c.name == component) c.parameters[key] = std::move(value);
+  }
+}
+
+}  // namespace
+
+bool RunMission(const MissionRunOptions& options, MissionReport* report, std::string* error) {
+  auto fail = [error](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  ScenarioLoadResult loaded = LoadScenarioFile(options.scenario_file, options.seed);
+  if (!loaded.ok()) {
+    std::string text;
+    for (const auto& e : loaded.errors) text += (text.empty() ? "" : " | ") + e;
+    return fail(text);
+  }
+  Scenario scenario = *loaded.scenario;
+  if (options.time_limit_s) scenario.time_limit_s = *options.time_limit_s;
+  const std::string work = options.work_dir.empty()
+                               ? (fs::temp_directory_path() / ("magpie_mission_" + std::to_string(getpid()))).string()
+                               : options.work_dir;
+  fs::create_directories(work);
+  const std::string agent_config = options.agent_config.empty()
+                                       ? std::string(MAGPIE_SOURCE_DIR) + "/bringup/common.yaml"
+                                       : fs::absolute(options.agent_config).string();
+  const int domain = options.domain_id >= 0 ? options.domain_id : 100 + static_cast<int>(getpid() % 100);
+
+  rt::SimClock clock;
+  rt::Executor executor(clock);
+  std::string e;
+  const std::string qos_file = std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml";
+  auto sim_ctx = rt::Context::Create({"sim", domain, qos_file, kInProcessProfile}, executor, &e);
+  if (!sim_ctx) return fail(e);
+  SimBridge sim(scenario);
+  rt::GivenParameters sim_params;
+  sim_params["stop_when_finished"] = Scalar("false", "(magpie_mission)");
+  sim_params["camera_width"] = Scalar(std::to_string(options.camera_width), "--camera");
+  sim_params["camera_height"] = Scalar(std::to_string(options.camera_height), "--camera");
+  sim_params["camera_rate_hz"] = Scalar(std::to_string(options.camera_rate_hz), "--camera-rate");
+  const std::string octomap = work + "/obstacles.bt";
+  sim_params["octomap_file"] = Scalar(octomap, "(magpie_mission)");
+  sim.Bind(*sim_ctx, "sim", sim_params);
+  if (!sim.Configure(&e)) return fail(e);
+  const World& world = sim.world();
+
+  // The agents' split of the arena (the same computation each agent's mission does).
+  planning::Polygon2 arena(scenario.boundary.begin(), scenario.boundary.end());
+  std::vector<planning::Polygon2> manual;
+  for (const auto& r : scenario.regions) manual.emplace_back(r.begin(), r.end());
+  const int n = world.num_agents();
+  planning::RegionSplitResult split = planning::SplitArena(arena, n, manual);
+  if (!split.ok) return fail(options.scenario_file + ": arena: " + split.error);
+
+  std::vector<std::string> ids;
+  std::vector<std::unique_ptr<rt::Container>> containers;
+  for (int i = 0; i < n; ++i) {
+    const std::string id = world.agent_id(i);
+    ids.push_back(id);
+    const std::string cfg_path = work + "/" + id + ".yaml";
+    std::ofstream(cfg_path) << "# generated by magpie_mission\ninclude: " << agent_config
+                            << "\nagent_id: " << id << "\n";
+    rt::ContainerConfig config;
+    if (!rt::LoadContainerConfig(cfg_path, &config, &e)) return fail(e);
+    config.domain_id = domain;
+    config.clock = "wall";  // in-process: the shared executor's SimClock is the clock already
+    config.participant_profile = kInProcessProfile;
+    const std::string origin = options.scenario_file + " (agent " + id + ")";
+    SetParameter(&config, "mission", "agent_index", Scalar(std::to_string(i), origin));
+    SetParameter(&config, "mission", "num_agents", Scalar(std::to_string(n), origin));
+    SetParameter(&config, "mission", "arena_boundary_m", List(Flat(scenario.boundary), origin));
+    if (!scenario.regions.empty()) {
+      SetParameter(&config, "mission", "region_m", List(Flat(scenario.regions[i]), origin));
+    }
+    SetParameter(&config, "mission", "drop_zone_m",
+                 List({scenario.drop_zone.center.x(), scenario.drop_zone.center.y(),
+                       scenario.drop_zone.height_m}, origin));
+    SetParameter(&config, "mission", "octomap_file", Scalar(octomap, origin));
+    const auto& g = scenario.geodetic_origin;
+    SetParameter(&config, "state_estimation", "geodetic_origin",
+                 List({g.latitude_deg, g.longitude_deg, g.altitude_m}, origin));
+    const AgentSpec& spec = scenario.agents[i];
+    const Eigen::Vector3d a = spec.sensors.gps.antenna_offset_B_m;
+    SetParameter(&config, "state_estimation", "gnss_antenna_B_m", List({a.x(), a.y(), a.z()}, origin));
+    SetParameter(&config, "object_detection", "camera_position_B_m",
+                 List({spec.camera.p_BC_m.x(), spec.camera.p_BC_m.y(), spec.camera.p_BC_m.z()}, origin));
+    SetParameter(&config, "object_detection", "camera_rpy_offset_rad",
+                 List({spec.camera.rpy_offset_rad.x(), spec.camera.rpy_offset_rad.y(),
+                       spec.camera.rpy_offset_rad.z()}, origin));
+    auto container = rt::Container::Create(config, executor, &e);
+    if (!container) return fail(e);
+    containers.push_back(std::move(container));
+  }
+  Observer observer(&world, ids);
+  observer.Bind(*sim_ctx, "observer");
+  if (!observer.Configure(&e) || !observer.Activate(&e)) return fail(e);
+  std::vector<rt::Context*> contexts = {sim_ctx.get()};
+  for (auto& c : containers) contexts.push_back(&c->context());
+  if (!WaitForLocalMatching(contexts, 30.0, &e)) return fail(e);
+  if (!sim.Activate(&e)) return fail(e);
+
+  // Bookkeeping sampled once per simulated second.
+  std::vector<AgentReport> agents(n);
+  std::vector<Eigen::Vector3d> last_p(n);
+  for (int i = 0; i < n; ++i) {
+    agents[i].id = ids[i];
+    last_p[i] = world.vehicle_state(i).p_WB;
+  }
+  std::vector<std::pair<double, double>> separation;
+  int64_t next_sample_ns = 0, next_progress_ns = 0;
+  const int64_t end_ns = rt::SToNs(scenario.time_limit_s);
+  std::string outcome = "time_limit";
+  auto all_landed = [&] {
+    for (int i = 0; i < n; ++i) {
+      const auto& s = world.vehicle_state(i);
+      const std::string state = observer.status(i).state();
+      if (s.crashed) continue;
+      if (!s.on_ground || (state != "landed" && state != "idle")) return false;
+    }
+    return true;
+  };
+  bool took_off = false;
+  auto stop = [&]() -> bool {
+    const int64_t now = world.now_ns();
+    if (now >= next_sample_ns) {
+      next_sample_ns = now + rt::kNsPerS;
+      double min_sep = 1e9;
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector3d p = world.vehicle_state(i).p_WB;
+        agents[i].distance_m += (p - last_p[i]).norm();
+        last_p[i] = p;
+        agents[i].path.push_back(p);
+        took_off = took_off || !world.vehicle_state(i).on_ground;
+        for (int j = i + 1; j < n; ++j) {
+          min_sep = std::min(min_sep, (p - world.vehicle_state(j).p_WB).norm());
+        }
+      }
+      separation.emplace_back(world.now_s(), min_sep);
+    }
+    if (options.progress_period_s > 0 && now >= next_progress_ns) {
+      next_progress_ns = now + rt::SToNs(options.progress_period_s);
+      std::printf("[%7.1f s] delivered %d/%d |", world.now_s(), world.score().delivered(),
+                  world.score().objects_total);
+      for (int i = 0; i < n; ++i) {
+        std::printf(" %s %s %.1fV |", ids[i].c_str(),
+                    observer.status(i).state().empty() ? "-" : observer.status(i).state().c_str(),
+                    world.battery(i).voltage_v());
+      }
+      std::printf("\n");
+      std::fflush(stdout);
+    }
+    const bool all_delivered = world.score().objects_total > 0 &&
+                               world.score().delivered() == world.score().objects_total;
+    if (took_off && all_landed()) {
+      outcome = all_delivered ? "all_delivered" : "aborted";
+      return true;
+    }
+    return false;
+  };
+
+  const auto wall_start = std::chrono::steady_clock::now();
+  if (options.speed <= 0.0) {
+    executor.SpinLockstep(clock, end_ns, stop);
+  } else {
+    while (!executor.IsShutdown() && clock.NowNs() < end_ns) {
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+      const int64_t target = std::min(end_ns, rt::SToNs(wall * options.speed));
+      if (clock.NowNs() < target) {
+        if (executor.SpinLockstep(clock, target, stop) && stop()) break;
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+    }
+  }
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+
+  MissionReport& r = *report;
+  r = MissionReport();
+  r.scenario = scenario.name;
+  r.seed = world.scenario().seed;
+  r.outcome = outcome;
+  r.sim_time_s = world.now_s();
+  r.wall_time_s = wall_s;
+  r.objects_total = world.score().objects_total;
+  r.objects_delivered = world.score().delivered();
+  r.collisions = static_cast<int>(world.score().collisions.size());
+  r.crashes = static_cast<int>(world.score().crashes.size());
+  r.min_separation_m = world.score().min_separation_airborne_m;
+  auto name = [&](int a) { return a >= 0 && a < n ? ids[a] : std::string("obstacle"); };
+  for (const auto& c : world.score().collisions) {
+    r.incidents.push_back(std::to_string(c.t_s) + " s: " + name(c.agent) + ": collision with " +
+                          name(c.other_agent) + " (" + c.what + ")");
+  }
+  for (const auto& c : world.score().crashes) {
+    r.incidents.push_back(std::to_string(c.t_s) + " s: " + name(c.agent) + ": crash (" + c.reason + ")");
+  }
+  for (const auto& d : world.score().deliveries) {
+    if (d.agent >= 0 && d.agent < n) ++agents[d.agent].delivered;
+  }
+  for (int i = 0; i < n; ++i) {
+    agents[i].failed_grasps = static_cast<int>(observer.status(i).failed_grasps());
+    agents[i].estimation_rmse_m = observer.rmse(i);
+    agents[i].final_mode = observer.status(i).state();
+  }
+  r.agents = agents;
+  for (const auto& o : world.objects()) {
+    ObjectReport obj;
+    obj.id = o.id;
+    obj.color = o.spec.color;
+    obj.kind = o.spec.kind == ObjectKind::kMoving ? "moving" : "static";
+    obj.start = o.spec.position;
+    obj.final = o.p_W.head<2>();
+    obj.delivered = o.status == ObjectStatus::kDelivered;
+    r.objects.push_back(obj);
+  }
+  r.separation = separation;
+  r.boundary = scenario.boundary;
+  for (const auto& reg : split.regions) {
+    for (const auto& cell : reg.cells) r.regions.push_back(cell);
+  }
+  r.drop_center = scenario.drop_zone.center;
+  r.drop_size = scenario.drop_zone.size;
+
+  for (auto& c : containers) c->Shutdown();
+  observer.Shutdown();
+  sim.Shutdown();
+  return true;
+}
+
+std::string MissionReport::ToJson() const {
+  std::ostringstream s;
+  s.precision(6);
+  s << "{\n  \"scenario\": \"" << scenario << "\",\n  \"seed\": " << seed << ",\n";
+  s << "  \"outcome\": \"" << outcome << "\",\n";
+  s << "  \"sim_time_s\": " << sim_time_s << ",\n  \"wall_time_s\": " << wall_time_s << ",\n";
+  s << "  \"objects_total\": " << objects_total << ",\n  \"objects_delivered\": " << objects_delivered << ",\n";
+  s << "  \"collisions\": " << collisions << ",\n  \"crashes\": " << crashes << ",\n";
+  s << "  \"min_separation_m\": " << (min_separation_m > 1e8 ? -1.0 : min_separation_m) << ",\n";
+  s << "  \"incidents\": [";
+  for (size_t i = 0; i < incidents.size(); ++i) s << (i ? ", " : "") << "\"" << incidents[i] << "\"";
+  s << "],\n";
+  s << "  \"agents\": [\n";
+  for (size_t i = 0; i < agents.size(); ++i) {
+    const AgentReport& a = agents[i];
+    s << "    {\"id\": \"" << a.id << "\", \"delivered\": " << a.delivered
+      << ", \"failed_grasps\": " << a.failed_grasps << ", \"distance_m\": " << a.distance_m
+      << ", \"estimation_rmse_m\": " << a.estimation_rmse_m << ", \"final_mode\": \""
+      << a.final_mode << "\"}" << (i + 1 < agents.size() ? "," : "") << "\n";
+  }
+  s << "  ]\n}\n";
+  return s.str();
+}
+
+}  // namespace magpie::sim

@@ -1,0 +1,7 @@
+magpie_add_gtest(magpie_test_mission_runner
+  SOURCES mission_runner_test.cpp
+  LIBS magpie_mission_runner
+  TIMEOUT 600
+  LABELS scenario)
+get_property(magpie_plugins GLOBAL PROPERTY MAGPIE_PLUGINS)
+add_dependencies(magpie_test_mission_runner ${magpie_plugins})

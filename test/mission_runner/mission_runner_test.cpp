@@ -1,0 +1,100 @@
+// Scenario tests of the whole system: the simulator and every agent's flight stack (the plugins
+// of bringup/common.yaml, loaded through the real container code) in one process.
+#include "magpie/sim/mission_runner.hpp"
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/TopicDescription.hpp>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <fstream>
+
+#include "magpie/runtime/container.hpp"
+#include "magpie/runtime/executor.hpp"
+
+namespace magpie::sim {
+namespace {
+
+std::string Scenario(const std::string& name) {
+  return std::string(MAGPIE_SOURCE_DIR) + "/bringup/scenarios/" + name + ".yaml";
+}
+
+MissionRunOptions SmallMission() {
+  MissionRunOptions o;
+  o.scenario_file = Scenario("two_agents_small");
+  o.progress_period_s = 0.0;
+  o.work_dir = std::string(MAGPIE_BINARY_DIR) + "/tmp_mission_runner_" + std::to_string(getpid());
+  return o;
+}
+
+TEST(MissionRunner, TwoAgentsCompleteASmallMissionWithoutCollision) {
+  MissionReport r;
+  std::string error;
+  ASSERT_TRUE(RunMission(SmallMission(), &r, &error)) << error;
+  std::fprintf(stderr, "%s", r.ToJson().c_str());
+  EXPECT_EQ(r.outcome, "all_delivered");
+  EXPECT_EQ(r.objects_delivered, r.objects_total);
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_EQ(r.crashes, 0);
+  EXPECT_GE(r.min_separation_m, 1.0);
+  ASSERT_EQ(r.agents.size(), 2u);
+  for (const auto& a : r.agents) {
+    EXPECT_EQ(a.final_mode, "landed") << a.id;
+    EXPECT_GT(a.distance_m, 20.0) << a.id;
+    EXPECT_LT(a.estimation_rmse_m, 0.5) << a.id;  // GPS faults are scheduled in this scenario
+  }
+}
+
+TEST(MissionRunner, SameSeedSameOutcome) {
+  MissionRunOptions o = SmallMission();
+  o.time_limit_s = 60.0;
+  MissionReport a, b;
+  std::string error;
+  ASSERT_TRUE(RunMission(o, &a, &error)) << error;
+  ASSERT_TRUE(RunMission(o, &b, &error)) << error;
+  EXPECT_EQ(a.sim_time_s, b.sim_time_s);
+  EXPECT_EQ(a.objects_delivered, b.objects_delivered);
+  ASSERT_EQ(a.agents.size(), b.agents.size());
+  for (size_t i = 0; i < a.agents.size(); ++i) {
+    EXPECT_EQ(a.agents[i].distance_m, b.agents[i].distance_m) << a.agents[i].id;
+    EXPECT_EQ(a.agents[i].final_mode, b.agents[i].final_mode) << a.agents[i].id;
+  }
+}
+
+TEST(MissionRunner, BadScenarioIsAnErrorNamingTheFile) {
+  MissionRunOptions o = SmallMission();
+  o.scenario_file = std::string(MAGPIE_BINARY_DIR) + "/tmp_bad_scenario.yaml";
+  std::ofstream(o.scenario_file) << "name: x\nagents: 3\n";
+  MissionReport r;
+  std::string error;
+  EXPECT_FALSE(RunMission(o, &r, &error));
+  EXPECT_NE(error.find("tmp_bad_scenario.yaml"), std::string::npos) << error;
+}
+
+// Ground truth is for evaluation only: no component of an agent's container subscribes to it.
+TEST(MissionRunner, NoAgentComponentReadsGroundTruth) {
+  const std::string cfg = std::string(MAGPIE_BINARY_DIR) + "/tmp_truth_check.yaml";
+  std::ofstream(cfg) << "include: " << MAGPIE_SOURCE_DIR << "/bringup/common.yaml\nagent_id: mav1\n";
+  runtime::ContainerConfig config;
+  std::string error;
+  ASSERT_TRUE(runtime::LoadContainerConfig(cfg, &config, &error)) << error;
+  config.domain_id = 100 + static_cast<int>(getpid() % 100);
+  config.clock = "wall";
+  runtime::SimClock clock;
+  runtime::Executor executor(clock);
+  auto container = runtime::Container::Create(config, executor, &error);
+  ASSERT_TRUE(container) << error;
+  std::vector<eprosima::fastdds::dds::DataReader*> readers;
+  container->context().dds_subscriber()->get_datareaders(readers);
+  ASSERT_GT(readers.size(), 5u);
+  for (auto* r : readers) {
+    const std::string topic = r->get_topicdescription()->get_name();
+    EXPECT_EQ(topic.rfind("rt/truth/", 0), std::string::npos) << topic;
+  }
+  container->Shutdown();
+}
+
+}  // namespace
+}  // namespace magpie::sim
