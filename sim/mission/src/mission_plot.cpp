@@ -49,7 +49,7 @@ bool WriteMissionPlot(const MissionReport& r, const std::string& path, std::stri
   }
   lo -= Eigen::Vector2d(3, 3);
   hi += Eigen::Vector2d(3, 3);
-  const int left = 80, top = 50, right = 30, bottom = 60;
+  const int left = 80, top = 75, right = 30, bottom = 60;
   const double scale = std::min((W - left - right) / (hi.x() - lo.x()),
                                 (map_h - top - bottom) / (hi.y() - lo.y()));
   auto px = [&](const Eigen::Vector2d& p) {
@@ -89,7 +89,8 @@ bool WriteMissionPlot(const MissionReport& r, const std::string& path, std::stri
     cv::putText(img, Fmt("%.0f", y), px({lo.x(), y}) + cv::Point(-40, 5), font, 0.4, {0, 0, 0});
   }
   cv::putText(img, "x east [m]", {W / 2 - 40, map_h - 15}, font, 0.5, {0, 0, 0}, 1, cv::LINE_AA);
-  cv::putText(img, "y north [m]", {5, top - 10}, font, 0.5, {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(img, "y north [m]", px({lo.x(), hi.y()}) + cv::Point(-75, -12), font, 0.5, {0, 0, 0}, 1,
+              cv::LINE_AA);
   // Paths.
   for (size_t i = 0; i < r.agents.size(); ++i) {
     const auto& a = r.agents[i];
@@ -114,7 +115,7 @@ bool WriteMissionPlot(const MissionReport& r, const std::string& path, std::stri
     if (o.kind == "moving") cv::circle(img, px(o.start), 8, c, 1, cv::LINE_AA);
   }
   cv::putText(img, "objects: filled = delivered (at start), x = missed (final), ring = moving",
-              {left, map_h - 35}, font, 0.45, {60, 60, 60}, 1, cv::LINE_AA);
+              {left, 52}, font, 0.45, {60, 60, 60}, 1, cv::LINE_AA);
   // Separation strip.
   const int s_top = map_h + 30, s_bottom = H - 45;
   const double t_max = std::max(1.0, r.sim_time_s);

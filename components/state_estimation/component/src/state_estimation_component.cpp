@@ -96,7 +96,11 @@ void StateEstimationComponent::OnImu(const sensor_msgs::msg::Imu& m) {
   s.f_B = ToEigen(m.linear_acceleration());
   s.w_B = ToEigen(m.angular_velocity());
   // The estimator rejects and counts NaN / absurd samples; nothing is published for them.
-  if (auto e = estimator_->AddImu(s)) Publish(*e);
+  // Nor is anything published while the health is degraded (neither GNSS nor VIO usable, or the
+  // covariance beyond its limit): consumers then see odometry loss and run their documented
+  // fallbacks (position_control: hover, then descend; mission: land) instead of steering on an
+  // estimate that may be drifting away.
+  if (auto e = estimator_->AddImu(s); e && e->health != Health::kDegraded) Publish(*e);
   LogHealthChange();
 }
 

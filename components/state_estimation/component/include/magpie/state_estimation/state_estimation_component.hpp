@@ -4,7 +4,8 @@
 //        rt/<a>/vio/odometry (nav_msgs/Odometry, sensor)   -> AddVio (twist in body -> O frame)
 //        rt/<a>/gnss/fix (sensor_msgs/NavSatFix, sensor)   -> ENU about `geodetic_origin` -> AddGnss
 //        rt/<a>/magnetic_field (sensor_msgs/MagneticField, sensor) -> AddMag
-//   out: rt/<a>/odometry (nav_msgs/Odometry, sensor) at IMU rate once initialised: pose of
+//   out: rt/<a>/odometry (nav_msgs/Odometry, sensor) at IMU rate once initialised and while not
+//        degraded: pose of
 //        <a>/base_link in world (ENU), twist in base_link, covariances; nothing before that.
 //        Health changes are logged; the estimator's health is exposed by estimator() for the
 //        in-process report (a health topic is future work).
