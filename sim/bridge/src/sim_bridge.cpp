@@ -1,6 +1,7 @@
 #include "magpie/sim/sim_bridge.hpp"
 
 #include <algorithm>
+#include <future>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -77,6 +78,8 @@ CallbackReturn SimBridge::OnConfigure() {
   const double command_timeout_s = DeclareParameter<double>(
       "command_timeout_s", 0.5,
       {"FCU failsafe: descend when no attitude command came for this long", "s", 0.01, 10.0, {}});
+  render_threads_ = static_cast<int>(DeclareParameter<int64_t>(
+      "render_threads", 2, {"threads rendering the agents' camera frames (1: executor thread only)", "", 1.0, 64.0, {}}));
   stop_when_finished_ = DeclareParameter<bool>(
       "stop_when_finished", true,
       {"stop the container when all objects are delivered, all crashed or the time limit", "", {}, {}, {}});
@@ -174,7 +177,7 @@ void SimBridge::Tick() {
   }
   if (camera_period_ns_ > 0 && now >= next_camera_ns_) {
     next_camera_ns_ += camera_period_ns_;
-    for (int i = 0; i < world_->num_agents(); ++i) RenderCamera(i);
+    RenderCameras();
   }
   if (now >= next_truth_ns_) {
     next_truth_ns_ += truth_period_ns_;
@@ -271,7 +274,49 @@ void SimBridge::PublishSensors(int agent) {
   }
 }
 
-void SimBridge::RenderCamera(int agent) {
+void SimBridge::RenderCameras() {
+  // The world is read here, on the executor thread; render threads only read these copies.
+  discs_ = world_->RenderDiscs();
+  for (int i = 0; i < world_->num_agents(); ++i) {
+    agents_[i].T_WC = world_->T_WC(i);
+    agents_[i].gripper_retraction_m = world_->gripper_retraction_m(i);
+  }
+  // Frames are independent pure renders into each agent's own buffer: render them on up to
+  // `render_threads` threads, then publish on the executor thread in agent order (deterministic).
+  const int n = world_->num_agents();
+  std::vector<std::future<void>> jobs;
+  for (int i = 0; i < n; ++i) {
+    if (render_threads_ > 1 && i % render_threads_ != 0) {
+      jobs.push_back(std::async(std::launch::async, [this, i] { RenderFrame(i); }));
+    } else {
+      RenderFrame(i);
+    }
+  }
+  for (auto& j : jobs) j.get();
+  for (int i = 0; i < n; ++i) PublishFrame(i);
+}
+
+void SimBridge::RenderFrame(int agent) {
+  AgentIo& a = agents_[agent];
+  Scene scene;
+  for (const auto& d : discs_) {
+    Disc disc;
+    disc.center_W = d.p_W;
+    disc.normal_W = d.normal_W;
+    disc.diameter_m = d.diameter_m;
+    disc.color = d.color;
+    scene.discs.push_back(disc);
+  }
+  scene.distractors = distractors_;
+  // Render straight into the message's buffer (no copy).
+  cv::Mat view(camera_.height, camera_.width, CV_8UC3, a.image_msg.data().data());
+  const uint64_t frame_seed = (static_cast<uint64_t>(agent) << 40) ^ a.counters.images;
+  // Retraction rounded to 5 mm: the renderer caches the gripper's image per value.
+  const double retraction = std::round(a.gripper_retraction_m / 0.005) * 0.005;
+  a.renderer->Render(a.T_WC, scene, frame_seed, &view, std::clamp(retraction, 0.0, 0.5));
+}
+
+void SimBridge::PublishFrame(int agent) {
   AgentIo& a = agents_[agent];
   const int64_t now = world_->now_ns();
   if (a.counters.images == 0) {
@@ -286,22 +331,6 @@ void SimBridge::RenderCamera(int agent) {
     info.p() = {camera_.fx, 0.0, camera_.cx, 0.0, 0.0, camera_.fy, camera_.cy, 0.0, 0.0, 0.0, 1.0, 0.0};
     a.camera_info->Publish(info);
   }
-  Scene scene;
-  for (const auto& d : world_->RenderDiscs()) {
-    Disc disc;
-    disc.center_W = d.p_W;
-    disc.normal_W = d.normal_W;
-    disc.diameter_m = d.diameter_m;
-    disc.color = d.color;
-    scene.discs.push_back(disc);
-  }
-  scene.distractors = distractors_;
-  // Render straight into the message's buffer (no copy).
-  cv::Mat view(camera_.height, camera_.width, CV_8UC3, a.image_msg.data().data());
-  const uint64_t frame_seed = (static_cast<uint64_t>(agent) << 40) ^ a.counters.images;
-  // Retraction rounded to 5 mm: the renderer caches the gripper's image per value.
-  const double retraction = std::round(world_->gripper_retraction_m(agent) / 0.005) * 0.005;
-  a.renderer->Render(world_->T_WC(agent), scene, frame_seed, &view, std::clamp(retraction, 0.0, 0.5));
   SetHeader(a.image_msg.header(), now, a.id + "/camera");
   // Frames nobody subscribed to are rendered (the camera runs) but not serialised.
   if (a.image->matched_readers() > 0) a.image->Publish(a.image_msg);

@@ -81,12 +81,15 @@ class SimBridge : public runtime::Component {
     BridgeCounters counters;
     // Reused messages (an image keeps its buffer).
     sensor_msgs::msg::Image image_msg;
-    cv::Mat frame;
+    Eigen::Isometry3d T_WC = Eigen::Isometry3d::Identity();  // camera pose of the frame
+    double gripper_retraction_m = 0.0;
   };
 
   void Tick();
   void PublishSensors(int agent);
-  void RenderCamera(int agent);
+  void RenderCameras();
+  void RenderFrame(int agent);   // pure: may run on a render thread
+  void PublishFrame(int agent);
   void PublishTruth(int agent);
   void OnCommand(int agent, const magpie_msgs::msg::AttitudeThrustCommand& c);
   void CheckCommandTimeout(int agent);
@@ -98,6 +101,8 @@ class SimBridge : public runtime::Component {
   CameraModel camera_;
   RenderOptions render_options_;
   std::vector<Distractor> distractors_;
+  std::vector<RenderDisc> discs_;  // the world's discs at the current frame
+  int render_threads_ = 2;
   std::shared_ptr<runtime::Timer> timer_;
   std::shared_ptr<runtime::Publisher<rosgraph_msgs::msg::Clock>> clock_pub_;
   SensorSamples samples_;
