@@ -1,5 +1,7 @@
 #include "magpie/gripper/gripper_component.hpp"
 
+#include "magpie/runtime/msg_convert.hpp"
+
 #include <algorithm>
 
 namespace magpie::gripper {
@@ -105,8 +107,7 @@ void GripperComponent::SendDuePulses() {
   uint8_t action = 0;
   while (pulses_->PopDue(now, &action)) {
     magpie_msgs::msg::GripperCommand pulse;
-    pulse.header().stamp().sec(static_cast<int32_t>(now / runtime::kNsPerS));
-    pulse.header().stamp().nanosec(static_cast<uint32_t>(now % runtime::kNsPerS));
+    runtime::SetStampNs(pulse.header().stamp(), now);
     pulse.header().frame_id(agent_id() + "/gripper");
     pulse.action(action);
     if (pulse_pub_->Publish(pulse)) ++counters_.pulses;

@@ -1,5 +1,7 @@
 #include "magpie/object_detection/object_detection_component.hpp"
 
+#include "magpie/runtime/msg_convert.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -14,9 +16,7 @@ using runtime::ParameterError;
 constexpr size_t kMaxDetectionsPerMessage = 64;  // ObjectDetections.idl: sequence<..., 64>
 constexpr double kPi = 3.14159265358979323846;
 
-int64_t StampNs(const builtin_interfaces::msg::Time& t) {
-  return static_cast<int64_t>(t.sec()) * runtime::kNsPerS + static_cast<int64_t>(t.nanosec());
-}
+using runtime::StampNs;
 
 template <class P>
 void SetPoint(P& p, const Eigen::Vector3d& v) {

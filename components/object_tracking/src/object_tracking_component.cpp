@@ -1,5 +1,7 @@
 #include "magpie/object_tracking/object_tracking_component.hpp"
 
+#include "magpie/runtime/msg_convert.hpp"
+
 #include <algorithm>
 
 namespace magpie::perception {
@@ -9,9 +11,7 @@ using runtime::CallbackReturn;
 
 constexpr size_t kMaxTracksPerMessage = 64;  // ObjectTracks.idl: sequence<..., 64>
 
-int64_t StampNs(const builtin_interfaces::msg::Time& t) {
-  return static_cast<int64_t>(t.sec()) * runtime::kNsPerS + static_cast<int64_t>(t.nanosec());
-}
+using runtime::StampNs;
 
 }  // namespace
 

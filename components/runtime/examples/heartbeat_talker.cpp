@@ -1,6 +1,8 @@
 // Example component: publishes a Heartbeat on rt/<agent>/<topic> at a fixed rate.
 #include "magpie/runtime/examples/heartbeat_talker.hpp"
 
+#include "magpie/runtime/msg_convert.hpp"
+
 namespace magpie::runtime::examples {
 
 CallbackReturn HeartbeatTalker::OnConfigure() {
@@ -23,8 +25,7 @@ CallbackReturn HeartbeatTalker::OnCleanup() {
 
 void HeartbeatTalker::Tick() {
   const int64_t now = NowNs();
-  message_.header().stamp().sec(static_cast<int32_t>(now / kNsPerS));
-  message_.header().stamp().nanosec(static_cast<uint32_t>(now % kNsPerS));
+  SetStampNs(message_.header().stamp(), now);
   message_.header().frame_id(agent_id());
   message_.source(agent_id() + "/" + name());
   message_.count(++count_);

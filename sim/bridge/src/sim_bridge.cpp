@@ -1,5 +1,7 @@
 #include "magpie/sim/sim_bridge.hpp"
 
+#include "magpie/runtime/msg_convert.hpp"
+
 #include <algorithm>
 #include <future>
 #include <cmath>
@@ -11,26 +13,13 @@ namespace magpie::sim {
 namespace {
 using runtime::CallbackReturn;
 
+using runtime::SetQuaternion;
+using runtime::SetVector;
+
 template <class Header>
 void SetHeader(Header& h, int64_t stamp_ns, const std::string& frame) {
-  h.stamp().sec(static_cast<int32_t>(stamp_ns / runtime::kNsPerS));
-  h.stamp().nanosec(static_cast<uint32_t>(stamp_ns % runtime::kNsPerS));
+  runtime::SetStampNs(h.stamp(), stamp_ns);
   h.frame_id(frame);
-}
-
-template <class V>
-void SetVector(V& v, const Eigen::Vector3d& e) {
-  v.x(e.x());
-  v.y(e.y());
-  v.z(e.z());
-}
-
-template <class Q>
-void SetQuaternion(Q& q, const Eigen::Quaterniond& e) {
-  q.x(e.x());
-  q.y(e.y());
-  q.z(e.z());
-  q.w(e.w());
 }
 
 // The scenario's camera clutter, as the renderer draws it.
@@ -185,8 +174,7 @@ void SimBridge::Tick() {
   }
   if (clock_pub_) {
     rosgraph_msgs::msg::Clock c;
-    c.clock().sec(static_cast<int32_t>(now / runtime::kNsPerS));
-    c.clock().nanosec(static_cast<uint32_t>(now % runtime::kNsPerS));
+    runtime::SetStampNs(c.clock(), now);
     clock_pub_->Publish(c);
   }
   if (stop_when_finished_ && world_->finished()) {

@@ -1,5 +1,7 @@
 #include "magpie/sim/mission_runner.hpp"
 
+#include "magpie/runtime/msg_convert.hpp"
+
 #include <unistd.h>
 
 #include <chrono>
@@ -41,9 +43,7 @@ namespace {
 // Every participant of the run is in this process: no wall-clock lease to expire (qos_profiles.xml).
 constexpr const char* kInProcessProfile = "magpie_participant_inprocess";
 
-int64_t StampNs(const builtin_interfaces::msg::Time& t) {
-  return static_cast<int64_t>(t.sec()) * rt::kNsPerS + t.nanosec();
-}
+using rt::StampNs;
 
 rt::GivenValue Scalar(const std::string& v, const std::string& origin) {
   rt::GivenValue g;

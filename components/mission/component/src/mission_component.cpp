@@ -1,5 +1,7 @@
 #include "magpie/mission/mission_component.hpp"
 
+#include "magpie/runtime/msg_convert.hpp"
+
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -11,23 +13,12 @@ namespace magpie::mission {
 namespace {
 using runtime::CallbackReturn;
 
-int64_t StampNs(const builtin_interfaces::msg::Time& t) {
-  return static_cast<int64_t>(t.sec()) * runtime::kNsPerS + t.nanosec();
-}
+using runtime::SetVector;
+using runtime::StampNs;
+using runtime::ToEigen;
 template <class H>
 void SetStamp(H& header, int64_t ns) {
-  header.stamp().sec(static_cast<int32_t>(ns / runtime::kNsPerS));
-  header.stamp().nanosec(static_cast<uint32_t>(ns % runtime::kNsPerS));
-}
-template <class V>
-Eigen::Vector3d ToEigen(const V& v) {
-  return {v.x(), v.y(), v.z()};
-}
-template <class V>
-void SetVector(V& v, const Eigen::Vector3d& e) {
-  v.x(e.x());
-  v.y(e.y());
-  v.z(e.z());
+  runtime::SetStampNs(header.stamp(), ns);
 }
 
 planning::Polygon2 ToPolygon(const std::vector<double>& flat, const std::string& name) {
@@ -141,8 +132,7 @@ CallbackReturn MissionComponent::OnConfigure() {
         VehicleState& v = in_.vehicle;
         v.stamp_ns = StampNs(m.header().stamp());
         v.p_WB = ToEigen(m.pose().pose().position());
-        const auto& q = m.pose().pose().orientation();
-        const Eigen::Quaterniond q_WB = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized();
+        const Eigen::Quaterniond q_WB = runtime::ToQuaternion(m.pose().pose().orientation()).normalized();
         v.v_WB_W = q_WB * ToEigen(m.twist().twist().linear());
         const Eigen::Vector3d x_W = q_WB * Eigen::Vector3d::UnitX();
         v.yaw_rad = std::atan2(x_W.y(), x_W.x());

@@ -1,5 +1,7 @@
 #include "magpie/position_control/position_control_component.hpp"
 
+#include "magpie/runtime/msg_convert.hpp"
+
 #include <algorithm>
 #include <vector>
 
@@ -9,13 +11,8 @@ namespace magpie::control {
 namespace {
 using runtime::CallbackReturn;
 
-int64_t StampNs(const builtin_interfaces::msg::Time& t) {
-  return static_cast<int64_t>(t.sec()) * runtime::kNsPerS + t.nanosec();
-}
-template <class V>
-Eigen::Vector3d ToEigen(const V& v) {
-  return {v.x(), v.y(), v.z()};
-}
+using runtime::StampNs;
+using runtime::ToEigen;
 }  // namespace
 
 uint32_t AgentNumericId(const std::string& agent_id) {
@@ -86,8 +83,7 @@ void PositionControlComponent::OnOdometry(const nav_msgs::msg::Odometry& m) {
   Odometry o;
   o.stamp_ns = StampNs(m.header().stamp());
   o.p_WB = ToEigen(m.pose().pose().position());
-  const auto& q = m.pose().pose().orientation();
-  o.q_WB = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z());
+  o.q_WB = runtime::ToQuaternion(m.pose().pose().orientation());
   // nav_msgs twist is in base_link; the controller wants the velocity in W. A non-unit
   // quaternion is left for the controller to reject (and count).
   o.v_WB_W = o.q_WB.normalized() * ToEigen(m.twist().twist().linear());
@@ -152,8 +148,7 @@ void PositionControlComponent::Tick() {
     last_mode_ = out.status.mode;
   }
   magpie_msgs::msg::AttitudeThrustCommand c;
-  c.header().stamp().sec(static_cast<int32_t>(now / runtime::kNsPerS));
-  c.header().stamp().nanosec(static_cast<uint32_t>(now % runtime::kNsPerS));
+  runtime::SetStampNs(c.header().stamp(), now);
   c.header().frame_id(agent_id() + "/base_link");
   c.roll(out.command.roll_rad);
   c.pitch(out.command.pitch_rad);

@@ -1,19 +1,15 @@
 #include "magpie/state_estimation/state_estimation_component.hpp"
 
+#include "magpie/runtime/msg_convert.hpp"
+
 #include <cmath>
 
 namespace magpie::estimation {
 namespace {
 using runtime::CallbackReturn;
 
-int64_t StampNs(const builtin_interfaces::msg::Time& t) {
-  return static_cast<int64_t>(t.sec()) * runtime::kNsPerS + t.nanosec();
-}
-
-template <class V>
-Eigen::Vector3d ToEigen(const V& v) {
-  return {v.x(), v.y(), v.z()};
-}
+using runtime::StampNs;
+using runtime::ToEigen;
 
 Eigen::Vector3d ListToVector(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
 
@@ -109,8 +105,7 @@ void StateEstimationComponent::OnVio(const nav_msgs::msg::Odometry& m) {
   s.stamp_ns = StampNs(m.header().stamp());
   const auto& p = m.pose().pose();
   s.p_OB = ToEigen(p.position());
-  s.q_OB = Eigen::Quaterniond(p.orientation().w(), p.orientation().x(), p.orientation().y(),
-                              p.orientation().z());
+  s.q_OB = runtime::ToQuaternion(p.orientation());
   // nav_msgs twist is in the child frame (body); the estimator wants it in O.
   const double qn = s.q_OB.norm();
   s.has_velocity = std::isfinite(qn) && qn > 0.5;
@@ -152,23 +147,11 @@ void StateEstimationComponent::OnMag(const sensor_msgs::msg::MagneticField& m) {
 }
 
 void StateEstimationComponent::Publish(const Estimate& e) {
-  out_.header().stamp().sec(static_cast<int32_t>(e.stamp_ns / runtime::kNsPerS));
-  out_.header().stamp().nanosec(static_cast<uint32_t>(e.stamp_ns % runtime::kNsPerS));
-  auto& pose = out_.pose().pose();
-  pose.position().x(e.p_WB.x());
-  pose.position().y(e.p_WB.y());
-  pose.position().z(e.p_WB.z());
-  pose.orientation().x(e.q_WB.x());
-  pose.orientation().y(e.q_WB.y());
-  pose.orientation().z(e.q_WB.z());
-  pose.orientation().w(e.q_WB.w());
-  auto& twist = out_.twist().twist();
-  twist.linear().x(e.v_WB_B.x());
-  twist.linear().y(e.v_WB_B.y());
-  twist.linear().z(e.v_WB_B.z());
-  twist.angular().x(e.w_B.x());
-  twist.angular().y(e.w_B.y());
-  twist.angular().z(e.w_B.z());
+  runtime::SetStampNs(out_.header().stamp(), e.stamp_ns);
+  runtime::SetVector(out_.pose().pose().position(), e.p_WB);
+  runtime::SetQuaternion(out_.pose().pose().orientation(), e.q_WB);
+  runtime::SetVector(out_.twist().twist().linear(), e.v_WB_B);
+  runtime::SetVector(out_.twist().twist().angular(), e.w_B);
   for (int r = 0; r < 6; ++r) {
     for (int c = 0; c < 6; ++c) {
       out_.pose().covariance()[6 * r + c] = e.pose_covariance(r, c);
