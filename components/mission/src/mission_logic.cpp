@@ -641,6 +641,16 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
   Enter(Mode::kLand, "region done, no known objects");
 }
 
+bool MissionLogic::YieldIfOutclaimed(const MissionInputs& in, Mode to, const char* context) {
+  const PeerState* peer =
+      WinningPeer(in.peers, now_ns_, claim_, options_.agent_id, options_.claims);
+  if (peer == nullptr) return false;
+  memory_.Find(target_id_)->yielded_until_ns = now_ns_ + ToNs(options_.claims.yield_hold_s);
+  ++status_.yields;
+  Enter(to, "yield to " + peer->agent_id + "'s claim" + context);
+  return true;
+}
+
 void MissionLogic::StepServo(const MissionInputs& in) {
   TrackedObject track;
   if (!memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s, &track)) {
@@ -649,13 +659,7 @@ void MissionLogic::StepServo(const MissionInputs& in) {
     return;
   }
   claim_.p_WO = track.p_WO;
-  if (const PeerState* peer =
-          WinningPeer(in.peers, now_ns_, claim_, options_.agent_id, options_.claims)) {
-    memory_.Find(target_id_)->yielded_until_ns = now_ns_ + ToNs(options_.claims.yield_hold_s);
-    ++status_.yields;
-    Enter(Mode::kExplore, "yield to " + peer->agent_id + "'s claim");
-    return;
-  }
+  if (YieldIfOutclaimed(in, Mode::kExplore, "")) return;
   if (Elapsed() > Timeout(mode_)) {
     FailTarget();
     Enter(Mode::kExplore, "servo timeout");
@@ -693,13 +697,7 @@ void MissionLogic::StepGrasp(const MissionInputs& in) {
     return;
   }
   claim_.p_WO = track.p_WO;
-  if (const PeerState* peer =
-          WinningPeer(in.peers, now_ns_, claim_, options_.agent_id, options_.claims)) {
-    memory_.Find(target_id_)->yielded_until_ns = now_ns_ + ToNs(options_.claims.yield_hold_s);
-    ++status_.yields;
-    Enter(Mode::kRecover, "yield to " + peer->agent_id + "'s claim during descent");
-    return;
-  }
+  if (YieldIfOutclaimed(in, Mode::kRecover, " during descent")) return;
   if (Elapsed() > Timeout(mode_)) {
     FailTarget();
     Enter(Mode::kRecover, "grasp timeout");

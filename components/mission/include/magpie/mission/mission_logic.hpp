@@ -130,6 +130,8 @@ class MissionLogic {
   Eigen::Vector3d GripperNow() const;
   int SelectCandidate(const MissionInputs& in);
   bool PeerBeatsObject(const MissionInputs& in, const TrackedObject& t) const;
+  // Gives the target up (and enters `to`) when another agent's claim on it wins.
+  bool YieldIfOutclaimed(const MissionInputs& in, Mode to, const char* context);
   void FailTarget();  // counts a failed attempt on the target (may blacklist it)
   void Pulse(MagnetCommand magnet);
   std::vector<Eigen::Vector3d> Transit(const Eigen::Vector3d& from, const Eigen::Vector3d& to);
