@@ -52,6 +52,20 @@ TEST(Executor, LockstepStopsWhenNoTimerIsLeftOrStopHolds) {
   EXPECT_EQ(clock2.NowNs(), 0);
 }
 
+TEST(Executor, PacedLockstepFiresTheSameTimersAndHonoursStop) {
+  // A high factor keeps the test short; what is checked is the order, not the wall time.
+  SimClock clock;
+  Executor executor(clock);
+  std::vector<int64_t> fired;
+  executor.AddTimer(SToNs(0.01), [&] { fired.push_back(clock.NowNs()); });
+  executor.SpinLockstepPaced(clock, SToNs(0.05), 1000.0);
+  EXPECT_EQ(fired, (std::vector<int64_t>{SToNs(0.01), SToNs(0.02), SToNs(0.03), SToNs(0.04),
+                                         SToNs(0.05)}));
+  executor.SpinLockstepPaced(clock, SToNs(1.0), 1000.0, [&] { return fired.size() == 7; });
+  EXPECT_EQ(fired.size(), 7u);  // stopped at the instant the predicate held, not later
+  EXPECT_EQ(clock.NowNs(), SToNs(0.07));
+}
+
 TEST(Executor, CancelledTimerNeverFiresAgain) {
   SimClock clock;
   Executor executor(clock);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <thread>
 
 namespace magpie::runtime {
 namespace {
@@ -140,6 +141,28 @@ uint64_t Executor::SpinLockstep(SimClock& clock, int64_t until_ns,
     auto next = NextDeadlineNs();
     if (!next || clock.NowNs() >= until_ns) break;
     clock.Set(std::min(*next, until_ns));
+  }
+  return instants;
+}
+
+uint64_t Executor::SpinLockstepPaced(SimClock& clock, int64_t until_ns, double factor,
+                                     const std::function<bool()>& stop) {
+  if (factor <= 0.0) return SpinLockstep(clock, until_ns, stop);
+  bool stopped = false;
+  const std::function<bool()> checked = [&] { return stopped = stop && stop(); };
+  const auto wall_start = std::chrono::steady_clock::now();
+  const int64_t sim_start = clock.NowNs();
+  uint64_t instants = 0;
+  while (!IsShutdown() && !stopped && clock.NowNs() < until_ns) {
+    const double wall_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    const int64_t target = std::min(until_ns, sim_start + SToNs(wall_s * factor));
+    if (clock.NowNs() < target) {
+      instants += SpinLockstep(clock, target, checked);
+    } else {
+      SpinSome();
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
   }
   return instants;
 }

@@ -9,7 +9,6 @@
 #include <cstdlib>
 #include <fstream>
 #include <string>
-#include <thread>
 
 #include "magpie/runtime/clock.hpp"
 #include "magpie/runtime/context.hpp"
@@ -150,22 +149,9 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
 
   const auto wall_start = std::chrono::steady_clock::now();
-  if (factor <= 0.0) {
-    executor.SpinLockstep(clock, end_ns);
-  } else {
-    // Paced: simulated time follows factor x wall time; between instants the executor still
-    // takes commands arriving from the agents' processes.
-    while (!executor.IsShutdown() && clock.NowNs() < end_ns) {
-      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-      const int64_t target = std::min(end_ns, rt::SToNs(wall * factor));
-      if (clock.NowNs() < target) {
-        executor.SpinLockstep(clock, target);
-      } else {
-        executor.SpinSome();
-        std::this_thread::sleep_for(std::chrono::microseconds(500));
-      }
-    }
-  }
+  // Paced (factor > 0): between instants the executor still takes commands arriving from the
+  // agents' processes.
+  executor.SpinLockstepPaced(clock, end_ns, factor);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   const double sim_s = rt::NsToS(clock.NowNs());
   const auto& world = sim.world();

@@ -322,19 +322,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   };
 
   const auto wall_start = std::chrono::steady_clock::now();
-  if (options.speed <= 0.0) {
-    executor.SpinLockstep(clock, end_ns, stop);
-  } else {
-    while (!executor.IsShutdown() && clock.NowNs() < end_ns) {
-      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-      const int64_t target = std::min(end_ns, rt::SToNs(wall * options.speed));
-      if (clock.NowNs() < target) {
-        if (executor.SpinLockstep(clock, target, stop) && stop()) break;
-      } else {
-        std::this_thread::sleep_for(std::chrono::milliseconds(1));
-      }
-    }
-  }
+  executor.SpinLockstepPaced(clock, end_ns, options.speed, stop);
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
 
   MissionReport& r = *report;

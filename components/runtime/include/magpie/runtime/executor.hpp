@@ -77,6 +77,12 @@ class Executor {
   // timer is left. Returns the number of instants processed.
   uint64_t SpinLockstep(SimClock& clock, int64_t until_ns, const std::function<bool()>& stop = {});
 
+  // Lockstep paced to `factor` x wall time (factor <= 0: as fast as possible, = SpinLockstep).
+  // While simulated time is ahead of the pace it keeps taking data (e.g. commands from other
+  // processes) and sleeps briefly. Returns like SpinLockstep; `stop` is checked once per instant.
+  uint64_t SpinLockstepPaced(SimClock& clock, int64_t until_ns, double factor,
+                             const std::function<bool()>& stop = {});
+
   // Earliest pending timer deadline.
   std::optional<int64_t> NextDeadlineNs() const;
   uint64_t callbacks_run() const { return callbacks_run_; }
