@@ -133,7 +133,12 @@
 
     <!-- state: one instance per agent (keyed), newest only; an agent silent for 0.5 s misses its
          deadline, a sample older than 1 s is dropped (never steer on stale positions), and a
-         writer silent for 2 s is declared not alive. -->
+         writer that has not written for 2 s is declared not alive. MANUAL_BY_TOPIC, not
+         AUTOMATIC: only a sample proves the agent alive (AUTOMATIC only proves the process is),
+         and no periodic WLP messages are sent. Fast DDS 2.9 deadlocks when two participants
+         in one process assert AUTOMATIC liveliness at the same instant (each WLP timer holds
+         its own mutex and delivers intra-process to the other's WLP reader: seen in
+         magpie_mission, docs/qos.md). -->
     <data_writer profile_name="state">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
@@ -142,9 +147,8 @@
         <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
         <lifespan><duration><sec>1</sec><nanosec>0</nanosec></duration></lifespan>
         <liveliness>
-          <kind>AUTOMATIC</kind>
+          <kind>MANUAL_BY_TOPIC</kind>
           <lease_duration><sec>2</sec><nanosec>0</nanosec></lease_duration>
-          <announcement_period><sec>0</sec><nanosec>500000000</nanosec></announcement_period>
         </liveliness>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
       </qos>
@@ -157,7 +161,7 @@
         <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
         <lifespan><duration><sec>1</sec><nanosec>0</nanosec></duration></lifespan>
         <liveliness>
-          <kind>AUTOMATIC</kind>
+          <kind>MANUAL_BY_TOPIC</kind>
           <lease_duration><sec>2</sec><nanosec>0</nanosec></lease_duration>
         </liveliness>
       </qos>

@@ -41,7 +41,8 @@ position_control:
     r_input_rate: [10.0, 10.0, 0.2]  # per node change of the inputs, >= 0
     terminal_weight_factor: 4.0      # [1, 100]
     max_tilt_rad: 0.6         # hard bound on |roll_ref|, |pitch_ref|, (0, 1.2]
-    min_thrust_n: 5.0         # hard thrust bounds, 0 <= min < max
+    min_thrust_n: 12.0        # hard thrust bounds, 0 <= min < max; a third of hover keeps
+                              # rotor headroom for yaw (the mixer gives yaw what is left)
     max_thrust_n: 60.0        # >= 1.1 * mass * g; sim maximum 66 N
     sqp_iterations: 1         # Gauss-Newton iterations per tick (1 = real-time iteration)
     max_qp_iterations: 30     # [1, 200]

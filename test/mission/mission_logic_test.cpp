@@ -572,7 +572,9 @@ TEST(MissionLogic, ReleaseTimeout) {
 // ---- Recover, retries and blacklist -------------------------------------------------------------
 
 TEST(MissionLogic, FailedGraspRetriesThenBlacklists) {
-  Sim sim;
+  MissionOptions o = Defaults();
+  o.blacklist_retry_rounds = 0;
+  Sim sim(o);
   sim.paint_blocks_grip = true;
   sim.Reach(Mode::kVerifyGrasp);
   // Attempt 1 fails in verify; attempts 2 and 3 are retries from Recover.
@@ -595,6 +597,27 @@ TEST(MissionLogic, FailedGraspRetriesThenBlacklists) {
       EXPECT_NE(t.to, Mode::kServo);
     }
   }
+}
+
+TEST(MissionLogic, BlacklistedObjectsGetAnotherRoundWhenTheSweepIsDone) {
+  Sim sim;  // blacklist_retry_rounds = 1
+  sim.paint_blocks_grip = true;
+  sim.Reach(Mode::kVerifyGrasp);
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 400));
+  ASSERT_EQ(sim.Last().reason, "object blacklisted after 3 failures");
+  // The sweep finishes; instead of landing, the object is pardoned and attempted again.
+  ASSERT_TRUE(sim.RunUntil(Mode::kServo, 400));
+  bool pardoned = false;
+  for (const auto& t : sim.logic->status().recent_transitions) {
+    pardoned |= t.reason == "retrying 1 blacklisted object(s), round 1 of 1";
+  }
+  EXPECT_TRUE(pardoned);
+  EXPECT_EQ(sim.out.status.objects_blacklisted, 0);
+  // Three more failures blacklist it for good: then the agent lands.
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 600));
+  EXPECT_EQ(sim.Last().reason, "region done, no known objects");
+  EXPECT_EQ(sim.logic->status().grasp_failures, 6);
+  EXPECT_EQ(sim.out.status.objects_blacklisted, 1);
 }
 
 TEST(MissionLogic, RecoverTimeout) {

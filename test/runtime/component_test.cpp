@@ -174,6 +174,9 @@ TEST_F(Fixture, QosProfilesAreAppliedToWritersAndReaders) {
   EXPECT_EQ(state.deadline().period, eprosima::fastrtps::Duration_t(0, 500000000));
   EXPECT_EQ(state.lifespan().duration, eprosima::fastrtps::Duration_t(1, 0));
   EXPECT_EQ(state.liveliness().lease_duration, eprosima::fastrtps::Duration_t(2, 0));
+  // Only a sample proves an agent alive; and no WLP timer (Fast DDS 2.9's in-process WLP
+  // deadlock, bringup/qos_profiles.xml).
+  EXPECT_EQ(state.liveliness().kind, dds::MANUAL_BY_TOPIC_LIVELINESS_QOS);
   const dds::DataReaderQos state_r = p.r[1]->reader()->get_qos();
   EXPECT_EQ(state_r.deadline().period, eprosima::fastrtps::Duration_t(0, 500000000));
   EXPECT_EQ(state_r.lifespan().duration, eprosima::fastrtps::Duration_t(1, 0));

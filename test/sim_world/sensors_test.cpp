@@ -73,6 +73,42 @@ TEST(Imu, BiasRandomWalkGrowsWithSqrtTime) {
   EXPECT_NEAR(bias.std(), 1e-3 * std::sqrt(t_end_s), 0.1 * 1e-3 * std::sqrt(t_end_s));
 }
 
+// A touchdown stops the vehicle within one physics step and snaps its attitude level: an
+// integrating IMU reports that delta-v and delta-angle, so an estimator integrating the samples
+// ends at rest and level, as the vehicle is.
+TEST(Imu, ReportsTheDeltaVelocityAndAngleOfAnInstantStop) {
+  ImuOptions opt;
+  opt.accel_noise_density = opt.gyro_noise_density = 0.0;
+  opt.accel_bias_initial_std = opt.gyro_bias_initial_std = 0.0;
+  opt.accel_bias_random_walk = opt.gyro_bias_random_walk = 0.0;
+  ImuModel imu(opt, 3);
+  std::vector<ImuSample> out;
+  const Eigen::Quaterniond tilted(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitX()));
+  for (int64_t t = 0; t <= 1'000'000'000; t += kStepNs) {
+    VehicleTruth truth = Hovering(t);
+    const bool descending = t < 500'000'000;  // then stopped dead, level
+    truth.v_WB_W = descending ? Eigen::Vector3d(0, 0, -0.4) : Eigen::Vector3d::Zero();
+    truth.q_WB = descending ? tilted : Eigen::Quaterniond::Identity();
+    truth.specific_force_B = truth.q_WB.conjugate() * Eigen::Vector3d(0, 0, 9.80665);
+    imu.Update(truth);
+    imu.Pop(t + 1'000'000'000, &out);
+  }
+  ASSERT_GT(out.size(), 100u);
+  double dv_up = 0.0, droll = 0.0;
+  for (size_t i = 1; i < out.size(); ++i) {
+    const double dt = 1e-9 * static_cast<double>(out[i].stamp_ns - out[i - 1].stamp_ns);
+    dv_up += (out[i].accel_B_mps2.z() - 9.80665) * dt;  // nearly level: B z ~ W z
+    droll += out[i].gyro_B_radps.x() * dt;
+  }
+  // -0.4 m/s -> 0; while tilted, B z sees g cos(0.05) for 0.5 s.
+  EXPECT_NEAR(dv_up, 0.4 - 0.5 * 9.80665 * (1.0 - std::cos(0.05)), 1e-3);
+  EXPECT_NEAR(droll, -0.05, 1e-6);  // 0.05 rad -> level
+  // The stop is inside one sample: below the default range, so nothing saturates.
+  double peak = 0.0;
+  for (const auto& s : out) peak = std::max(peak, s.accel_B_mps2.norm());
+  EXPECT_NEAR(peak, 0.4 / 0.005 + 9.80665, 0.5);
+}
+
 TEST(Magnetometer, MeasuresEarthFieldInBody) {
   MagnetometerOptions opt;
   opt.noise_std_t = 0.0;

@@ -136,6 +136,8 @@ std::string MissionOptions::Validate() const {
     bad("transition_log_size", transition_log_size, "[1, 1000]");
   } else if (sweep_passes < 1 || sweep_passes > 100) {
     bad("sweep_passes", sweep_passes, "[1, 100]");
+  } else if (blacklist_retry_rounds < 0 || blacklist_retry_rounds > 10) {
+    bad("blacklist_retry_rounds", blacklist_retry_rounds, "[0, 10]");
   } else {
     const std::pair<const char*, double> entries[] = {
         {"timeouts.takeoff_s", timeouts.takeoff_s}, {"timeouts.explore_s", timeouts.explore_s},
@@ -628,6 +630,14 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
   }
   if (revisit_id_ >= 0) {
     segment_start_ = vehicle_.p_WB;
+    return;
+  }
+  if (retry_round_ < options_.blacklist_retry_rounds && memory_.CountBlacklisted() > 0) {
+    ++retry_round_;
+    const int n = memory_.Pardon(now_ns_);
+    Enter(mode_, "retrying " + std::to_string(n) + " blacklisted object(s), round " +
+                     std::to_string(retry_round_) + " of " +
+                     std::to_string(options_.blacklist_retry_rounds));
     return;
   }
   if (sweep_pass_ < options_.sweep_passes && !sweep_.waypoints.empty()) {

@@ -52,8 +52,13 @@ void ObjectMemory::Update(const std::vector<TrackedObject>& tracks, int64_t now_
   }
   objects_.erase(std::remove_if(objects_.begin(), objects_.end(),
                                 [&](const KnownObject& o) {
+                                  const double pardoned_s =
+                                      o.pardoned_ns < 0
+                                          ? AgeS(o, now_ns)
+                                          : 1e-9 * static_cast<double>(now_ns - o.pardoned_ns);
                                   return !o.blacklisted &&
-                                         AgeS(o, now_ns) > options_.forget_after_s;
+                                         std::min(AgeS(o, now_ns), pardoned_s) >
+                                             options_.forget_after_s;
                                 }),
                  objects_.end());
 }
@@ -98,6 +103,19 @@ void ObjectMemory::Remove(int id) {
   objects_.erase(std::remove_if(objects_.begin(), objects_.end(),
                                 [id](const KnownObject& o) { return o.id == id; }),
                  objects_.end());
+}
+
+int ObjectMemory::Pardon(int64_t now_ns) {
+  int n = 0;
+  for (auto& o : objects_) {
+    if (!o.blacklisted) continue;
+    o.blacklisted = false;
+    o.failures = 0;
+    ++o.pardons;
+    o.pardoned_ns = now_ns;
+    ++n;
+  }
+  return n;
 }
 
 int ObjectMemory::CountActive() const {

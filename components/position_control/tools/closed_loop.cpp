@@ -32,7 +32,7 @@ PositionControllerOptions DefaultControllerOptions() {
   o.model.drag_coefficients_ps = Eigen::Vector3d(v.drag_coeff_x, v.drag_coeff_y, v.drag_coeff_z) /
                                  v.mass_kg;
   o.nmpc.max_tilt_rad = 0.6;
-  o.nmpc.min_thrust_n = 5.0;
+  o.nmpc.min_thrust_n = 12.0;
   o.nmpc.max_thrust_n = 60.0;
   return o;
 }

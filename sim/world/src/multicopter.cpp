@@ -76,6 +76,10 @@ std::string MulticopterParams::Validate() const {
         "a number in [0, 5]");
   Check(o, in(collision_radius_m, 1e-3, 10.0), "collision_radius_m", collision_radius_m,
         "a number in (0, 10]");
+  Check(o, in(yaw_thrust_share, 0.0, 1.0), "yaw_thrust_share", yaw_thrust_share,
+        "a number in [0, 1]");
+  Check(o, in(ground_settle_rate_radps, 1e-3, 100.0), "ground_settle_rate_radps",
+        ground_settle_rate_radps, "a number in (0, 100]");
   Check(o, in(crash_tilt_rad, 1e-3, kPi), "crash_tilt_rad", crash_tilt_rad, "a number in (0, pi]");
   Check(o, pos(crash_impact_speed_mps), "crash_impact_speed_mps", crash_impact_speed_mps,
         "a number > 0");
@@ -162,11 +166,20 @@ void Multicopter::SettleOnGround() {
   state_.v_WB_W.setZero();
   state_.w_B.setZero();
   state_.on_ground = true;
-  if (!state_.crashed) {
-    const double yaw = RollPitchYawOf(state_.q_WB).z();
-    state_.q_WB = QuaternionFromRollPitchYaw(0.0, 0.0, yaw);
-    ref_yaw_ = yaw;
-  }
+  if (!state_.crashed) ref_yaw_ = RollPitchYawOf(state_.q_WB).z();
+}
+
+void Multicopter::TipLevel(double dt_s) {
+  state_.w_B.setZero();
+  if (state_.crashed) return;
+  const double yaw = RollPitchYawOf(state_.q_WB).z();
+  const Eigen::Quaterniond level = QuaternionFromRollPitchYaw(0.0, 0.0, yaw);
+  const Eigen::AngleAxisd to_level(state_.q_WB.conjugate() * level);  // in B
+  const double step = std::min(to_level.angle(), params_.ground_settle_rate_radps * dt_s);
+  if (step <= 0.0) return;
+  state_.q_WB = (state_.q_WB * Eigen::Quaterniond(Eigen::AngleAxisd(step, to_level.axis())))
+                    .normalized();
+  state_.w_B = to_level.axis() * (step / dt_s);
 }
 
 void Multicopter::Crash(const std::string& reason) {
@@ -242,21 +255,50 @@ Multicopter::X Multicopter::Derivative(const X& x, const AttitudeThrustInput& u,
   const Eigen::Vector3d moment_cmd = inertia.cwiseProduct(-kp * e_r - kd * e_w) + x.w.cross(jw) -
                                      inertia.cwiseProduct(Hat(x.w) * rt_rd * w_d - rt_rd * w_d_dot);
 
-  // Mixer with attitude priority: keep the torque, give up collective thrust first, then scale
-  // the torque down if even the full rotor range cannot produce it.
+  // Mixer with the priorities of a real flight controller (PX4's multirotor mixer): roll and
+  // pitch torque first (scaled down only if the full rotor range cannot produce them), then
+  // collective thrust, and yaw torque last, with whatever rotor range is left. Yaw is the weak
+  // axis of a multicopter (reaction torque only): letting it take thrust makes a yaw transient
+  // cost lift, and a vehicle descending fast cannot stop.
   Eigen::Matrix<double, kNumRotors, 1> f;
   if (state_.crashed) {
     f.setZero();
   } else {
     const double fmin = pr.rotor_min_thrust_n, fmax = pr.rotor_max_thrust_n;
     const double thrust_c = std::clamp(u.thrust_n, pr.min_thrust_n, pr.max_thrust_n);
-    Eigen::Matrix<double, kNumRotors, 1> f_m =
-        allocation_pinv_ * Eigen::Vector4d(0.0, moment_cmd.x(), moment_cmd.y(), moment_cmd.z());
-    const double spread = f_m.maxCoeff() - f_m.minCoeff();
-    if (spread > fmax - fmin) f_m *= (fmax - fmin) / spread;
-    const double lo = fmin - f_m.minCoeff(), hi = fmax - f_m.maxCoeff();
-    const double base = std::clamp(thrust_c / kNumRotors, lo, hi);
-    f = (f_m.array() + base).cwiseMax(fmin).cwiseMin(fmax).matrix();
+    Eigen::Matrix<double, kNumRotors, 1> f_rp =
+        allocation_pinv_ * Eigen::Vector4d(0.0, moment_cmd.x(), moment_cmd.y(), 0.0);
+    const Eigen::Matrix<double, kNumRotors, 1> f_y =
+        allocation_pinv_ * Eigen::Vector4d(0.0, 0.0, 0.0, moment_cmd.z());
+    const double spread = f_rp.maxCoeff() - f_rp.minCoeff();
+    if (spread > fmax - fmin) f_rp *= (fmax - fmin) / spread;
+    const double lo = fmin - f_rp.minCoeff(), hi = fmax - f_rp.maxCoeff();
+    const double nominal = std::clamp(thrust_c / kNumRotors, lo, hi);
+    // Largest yaw share k in [0, 1] keeping every rotor inside [fmin, fmax] for a collective.
+    const auto yaw_share = [&](double base) {
+      double k = 1.0;
+      for (int i = 0; i < kNumRotors; ++i) {
+        const double at = f_rp(i) + base;
+        if (f_y(i) > 1e-12) k = std::min(k, std::max(0.0, (fmax - at) / f_y(i)));
+        if (f_y(i) < -1e-12) k = std::min(k, std::max(0.0, (fmin - at) / f_y(i)));
+      }
+      return k;
+    };
+    // Yaw may move the collective by up to yaw_thrust_share of the command (PX4 lets yaw raise
+    // the thrust by 15 % near saturation), never further.
+    double base = nominal, k = yaw_share(nominal);
+    if (k < 1.0) {
+      const double span = pr.yaw_thrust_share * nominal;
+      for (int j = -8; j <= 8; ++j) {
+        const double b = std::clamp(nominal + span * j / 8.0, lo, hi);
+        const double kb = yaw_share(b);
+        if (kb > k + 1e-9 || (kb > k - 1e-9 && std::abs(b - nominal) < std::abs(base - nominal))) {
+          k = kb;
+          base = b;
+        }
+      }
+    }
+    f = (f_rp.array() + base + k * f_y.array()).cwiseMax(fmin).cwiseMin(fmax).matrix();
   }
   const Eigen::Vector4d wrench = allocation_ * f;
   if (rotors != nullptr) {
@@ -317,6 +359,7 @@ void Multicopter::Step(double dt_s, const AttitudeThrustInput& input,
       ref_roll_ = roll_target + (ref_roll_ - roll_target) * a_rp;
       ref_pitch_ = pitch_target + (ref_pitch_ - pitch_target) * a_rp;
       ref_yaw_rate_ = 0.0;
+      TipLevel(dt_s);
       ref_yaw_ = RollPitchYawOf(state_.q_WB).z();
       for (double& f : rotor_thrusts_n_) f = state_.crashed ? 0.0 : thrust_c / kNumRotors;
       saturated_ = false;

@@ -10,6 +10,7 @@ namespace magpie::sim {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+constexpr double kGravity = 9.80665;  // [m/s^2], as magpie/sim/multicopter.hpp
 
 int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
 
@@ -82,11 +83,27 @@ void ImuModel::Update(const VehicleTruth& truth) {
   ImuSample s;
   s.stamp_ns = truth.stamp_ns;
   s.deliver_ns = truth.stamp_ns + SecondsToNs(options_.latency_s);
-  s.accel_B_mps2 = Clip(truth.specific_force_B + accel_bias_ +
-                            rng_.Gaussian3(options_.accel_noise_density * sqrt_rate),
-                        options_.accel_range_mps2);
+  Eigen::Vector3d f_B = truth.specific_force_B;
+  Eigen::Vector3d w_B = truth.w_B;
+  const double interval_s =
+      has_previous_ ? 1e-9 * static_cast<double>(truth.stamp_ns - previous_.stamp_ns) : 0.0;
+  if (interval_s > 0.0) {
+    // Mean over the interval: f = (v1 - v0) / T + g in W, seen in the mid attitude; w from the
+    // attitude change.
+    const Eigen::Vector3d f_W =
+        (truth.v_WB_W - previous_.v_WB_W) / interval_s + Eigen::Vector3d(0.0, 0.0, kGravity);
+    const Eigen::Quaterniond q_mid = previous_.q_WB.slerp(0.5, truth.q_WB);
+    f_B = q_mid.conjugate() * f_W;
+    const Eigen::AngleAxisd turn(previous_.q_WB.conjugate() * truth.q_WB);
+    w_B = turn.axis() * (std::remainder(turn.angle(), 2.0 * kPi) / interval_s);
+  }
+  previous_ = truth;
+  has_previous_ = true;
+  s.accel_B_mps2 =
+      Clip(f_B + accel_bias_ + rng_.Gaussian3(options_.accel_noise_density * sqrt_rate),
+           options_.accel_range_mps2);
   s.gyro_B_radps =
-      Clip(truth.w_B + gyro_bias_ + rng_.Gaussian3(options_.gyro_noise_density * sqrt_rate),
+      Clip(w_B + gyro_bias_ + rng_.Gaussian3(options_.gyro_noise_density * sqrt_rate),
            options_.gyro_range_radps);
   line_.Push(s);
 }

@@ -234,7 +234,10 @@ void MissionComponent::Tick() {
     g.action(static_cast<uint8_t>(out.gripper.action));
     gripper_pub_->Publish(g);
   }
-  if (out.transitioned) {
+  // Every logged event of this tick: transitions, and events that keep the mode (a refused
+  // command, a new sweep pass, a retry round for blacklisted objects).
+  if (out.status.transitions_total != logged_transitions_) {
+    logged_transitions_ = out.status.transitions_total;
     for (const auto& t : out.status.recent_transitions) {
       if (t.stamp_ns != now) continue;
       log().Info() << ModeName(t.from) << " -> " << ModeName(t.to) << ": " << t.reason;

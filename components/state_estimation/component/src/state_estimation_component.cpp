@@ -2,6 +2,7 @@
 
 #include "magpie/runtime/msg_convert.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace magpie::estimation {
@@ -165,7 +166,11 @@ void StateEstimationComponent::Publish(const Estimate& e) {
 void StateEstimationComponent::LogHealthChange() {
   const Health h = estimator_->health();
   if (h == last_health_) return;
-  log().Info() << "health " << ToString(last_health_) << " -> " << ToString(h);
+  // The counters say why (gated fixes, VIO declared divergent or stale, ...): one line.
+  std::string counters = estimator_->counters().ToString();
+  std::replace(counters.begin(), counters.end(), '\n', ' ');
+  log().Info() << "health " << ToString(last_health_) << " -> " << ToString(h) << " ("
+               << counters << ")";
   last_health_ = h;
 }
 

@@ -71,6 +71,9 @@ struct MissionOptions {
   int release_retries = 2;              // extra off pulses, [0, 10]
   int transition_log_size = 32;         // transitions kept in MissionStatus, [1, 1000]
   int sweep_passes = 1;                 // fly the sweep this many times before "region done"
+  // Sweep done: blacklisted objects get this many more rounds of attempts (failures reset)
+  // before the agent lands, [0, 10].
+  int blacklist_retry_rounds = 1;
                                         // (moving objects can slip past one pass), [1, 100]
   MissionTimeouts timeouts;
   ServoOptions servo;
@@ -175,6 +178,7 @@ class MissionLogic {
   double carrot_s_ = 0.0;  // arc length of the reference along the current segment, m
   int revisit_id_ = -1;
   int sweep_pass_ = 1;  // the pass being flown
+  int retry_round_ = 0;  // blacklist rounds used
 
   // Target object and claim.
   int target_id_ = -1;

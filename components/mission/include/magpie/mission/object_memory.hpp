@@ -26,6 +26,8 @@ struct KnownObject {
   int failures = 0;
   bool blacklisted = false;
   int64_t yielded_until_ns = 0;  // given up to a peer's better claim until then
+  int pardons = 0;               // times taken off the blacklist for another round
+  int64_t pardoned_ns = -1;      // when last pardoned: not forgotten before forget_after_s of it
 };
 
 class ObjectMemory {
@@ -45,6 +47,10 @@ class ObjectMemory {
   // Counts a failed attempt; returns true when this blacklists the object.
   bool RecordFailure(int id);
   void Remove(int id);  // delivered (or vanished)
+  // Takes every blacklisted object off the blacklist with its failures reset (another round of
+  // attempts, e.g. once the sweep is done: a paint layer defeats the magnet only at times).
+  // Returns how many.
+  int Pardon(int64_t now_ns);
 
   const std::vector<KnownObject>& objects() const { return objects_; }
   int CountActive() const;  // not blacklisted

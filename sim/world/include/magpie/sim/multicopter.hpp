@@ -64,6 +64,9 @@ struct MulticopterParams {
   double rotor_max_thrust_n = 12.0;     // per rotor, > 0
   double rotor_min_thrust_n = 0.0;      // per rotor, [0, rotor_max_thrust_n)
   double rotor_moment_coeff_m = 0.016;  // yaw reaction torque per newton of thrust [m], > 0
+  // Mixer priorities: roll/pitch torque, then collective thrust, then yaw torque; yaw may move
+  // the collective by at most this fraction of the commanded thrust, [0, 1].
+  double yaw_thrust_share = 0.15;
   // Power model (momentum theory): P = sum f^1.5 / (FM sqrt(2 rho A)) / eta_motor.
   double rotor_diameter_m = 0.28;  // > 0
   double figure_of_merit = 0.6;    // (0, 1]
@@ -72,6 +75,9 @@ struct MulticopterParams {
   // Geometry for contact.
   double contact_height_m = 0.20;    // CoM height above the feet when resting, >= 0
   double collision_radius_m = 0.50;  // sphere enclosing the props, > 0
+  // On the ground a tilted vehicle tips level on its gear at this rate (a finite body rate the
+  // gyro sees, not an instant snap) [rad/s], (0, 100].
+  double ground_settle_rate_radps = 2.0;
   // Crash limits.
   double crash_tilt_rad = 1.2;                      // tilt of body z from world z, (0, pi]
   double crash_impact_speed_mps = 2.5;              // vertical touchdown speed, > 0
@@ -101,12 +107,14 @@ struct MulticopterParams {
     v("rotor_max_thrust_n", rotor_max_thrust_n);
     v("rotor_min_thrust_n", rotor_min_thrust_n);
     v("rotor_moment_coeff_m", rotor_moment_coeff_m);
+    v("yaw_thrust_share", yaw_thrust_share);
     v("rotor_diameter_m", rotor_diameter_m);
     v("figure_of_merit", figure_of_merit);
     v("motor_efficiency", motor_efficiency);
     v("air_density_kgpm3", air_density_kgpm3);
     v("contact_height_m", contact_height_m);
     v("collision_radius_m", collision_radius_m);
+    v("ground_settle_rate_radps", ground_settle_rate_radps);
     v("crash_tilt_rad", crash_tilt_rad);
     v("crash_impact_speed_mps", crash_impact_speed_mps);
     v("crash_landing_tilt_rad", crash_landing_tilt_rad);
@@ -182,6 +190,8 @@ private:
   X Derivative(const X& x, const AttitudeThrustInput& u, const Eigen::Vector3d& wind, double mass,
                std::array<double, kNumRotors>* rotors, Eigen::Vector3d* f_B) const;
   void SettleOnGround();
+  // Resting on the gear: rotate towards level at ground_settle_rate_radps (sets w_B).
+  void TipLevel(double dt_s);
 
   MulticopterParams params_;
   bool params_valid_ = true;

@@ -115,6 +115,11 @@ struct ImuSample {
   Eigen::Vector3d gyro_B_radps = Eigen::Vector3d::Zero();
 };
 
+// An integrating IMU, as MEMS parts with internal filtering are: each sample reports the mean
+// specific force and the mean angular rate over the interval since the previous sample (from
+// the change of true velocity and attitude, so a touchdown's impulse or a snap of the attitude
+// on the ground shows up exactly as its delta-v and delta-angle), plus bias and white noise,
+// saturated per axis at the range. The first sample reports the instantaneous truth.
 class ImuModel {
 public:
   ImuModel(const ImuOptions& options, uint64_t seed);
@@ -131,6 +136,8 @@ private:
   common::Rng rng_;
   Eigen::Vector3d accel_bias_, gyro_bias_;
   DelayLine<ImuSample> line_;
+  bool has_previous_ = false;
+  VehicleTruth previous_;  // truth at the previous sample
 };
 
 // ---------------------------------------------------------------- magnetometer

@@ -50,6 +50,7 @@ class MissionComponent : public runtime::Component {
   std::unique_ptr<MissionLogic> logic_;
   MissionInputs in_;
   MissionOutput last_;
+  int64_t logged_transitions_ = 0;  // MissionStatus.transitions_total already logged
   std::map<std::string, PeerState> peers_;
   int64_t start_ns_ = 0;
   bool started_ = false;
