@@ -9,3 +9,10 @@ get_property(magpie_plugins GLOBAL PROPERTY MAGPIE_PLUGINS)
 if(magpie_plugins)
   add_dependencies(magpie_mission ${magpie_plugins})
 endif()
+
+# The paper's servoing figure: single-agent pick-ups over seeds (docs/mission.md).
+magpie_add_executable(magpie_eval_servoing SOURCES tools/eval_servoing.cpp
+  LIBS magpie_mission_runner magpie_common ${OpenCV_LIBS})
+if(magpie_plugins)
+  add_dependencies(magpie_eval_servoing ${magpie_plugins})
+endif()

@@ -173,6 +173,33 @@ TEST(Multicopter, HardImpactIsACrash) {
   EXPECT_DOUBLE_EQ(mc.total_thrust_n(), 0.0);
 }
 
+TEST(Multicopter, TouchdownWithHorizontalSpeedSlidesOutUnderFriction) {
+  MulticopterParams params;
+  MulticopterState s = Airborne(params.contact_height_m + 0.0005);
+  s.v_WB_W = Eigen::Vector3d(1.4, 0.0, -0.3);  // chasing a 5 km/h disc, gear touching
+  s.q_WB = QuaternionFromRollPitchYaw(0.0, 0.1, 0.0);
+  Multicopter mc(params, s);
+  AttitudeThrustInput u;
+  u.thrust_n = 0.8 * params.mass_kg * kGravity;
+  mc.Step(kDt, u, Eigen::Vector3d::Zero(), 0.0);
+  mc.Step(kDt, u, Eigen::Vector3d::Zero(), 0.0);
+  ASSERT_TRUE(mc.state().on_ground);
+  EXPECT_FALSE(mc.state().crashed);
+  EXPECT_GT(mc.state().v_WB_W.x(), 1.3);  // not stopped dead
+  double peak_accel = 0.0, peak_rate = 0.0;
+  for (int i = 0; i < 400; ++i) {
+    mc.Step(kDt, u, Eigen::Vector3d::Zero(), 0.0);
+    peak_accel = std::max(peak_accel, mc.specific_force_B().norm());
+    peak_rate = std::max(peak_rate, mc.state().w_B.norm());
+  }
+  EXPECT_NEAR(mc.state().v_WB_W.norm(), 0.0, 1e-9);
+  // Slid 1.4^2 / (2 * 0.6 g) = 0.17 m; decelerated at 0.6 g; tipped level at the settle rate.
+  EXPECT_NEAR(mc.state().p_WB.x(), 0.167, 0.01);
+  EXPECT_NEAR(peak_accel, kGravity * std::sqrt(1.0 + 0.36), 0.05);
+  EXPECT_NEAR(peak_rate, params.ground_settle_rate_radps, 1e-6);
+  EXPECT_NEAR(TiltOf(mc.state().q_WB), 0.0, 1e-9);
+}
+
 TEST(Multicopter, PayloadMassNeedsMoreThrust) {
   const MulticopterParams params;
   const double payload = 0.5;

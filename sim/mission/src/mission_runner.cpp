@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -28,6 +29,7 @@
 #include "magpie/runtime/executor.hpp"
 #include "magpie/sim/sim_bridge.hpp"
 #include "magpie_msgs/msg/mission_status.hpp"
+#include "magpie_msgs/msg/object_tracks.hpp"
 #include "nav_msgs/msg/odometry.hpp"
 
 #ifndef MAGPIE_SOURCE_DIR
@@ -78,10 +80,13 @@ std::vector<double> Flat(const std::vector<Eigen::Vector2d>& polygon) {
 // odometry (for the estimation error against the simulator's truth).
 class Observer : public rt::Component {
  public:
-  Observer(const World* world, std::vector<std::string> agents)
-      : world_(world), agents_(std::move(agents)), status_(agents_.size()),
-        sq_error_(agents_.size(), 0.0), samples_(agents_.size(), 0) {}
+  Observer(const World* world, std::vector<std::string> agents, bool trace_first)
+      : world_(world), agents_(std::move(agents)), trace_first_(trace_first),
+        status_(agents_.size()), modes_(agents_.size()), sq_error_(agents_.size(), 0.0),
+        samples_(agents_.size(), 0) {}
   const magpie_msgs::msg::MissionStatus& status(size_t i) const { return status_[i]; }
+  const std::vector<std::pair<double, std::string>>& modes(size_t i) const { return modes_[i]; }
+  const std::vector<TraceSample>& trace() const { return trace_; }
   double rmse(size_t i) const {
     return samples_[i] ? std::sqrt(sq_error_[i] / static_cast<double>(samples_[i])) : 0.0;
   }
@@ -91,19 +96,55 @@ class Observer : public rt::Component {
     for (size_t i = 0; i < agents_.size(); ++i) {
       subs_status_.push_back(CreateSubscription<magpie_msgs::msg::MissionStatus>(
           "rt/" + agents_[i] + "/mission_status", "latched",
-          [this, i](const magpie_msgs::msg::MissionStatus& m) { status_[i] = m; }));
+          [this, i](const magpie_msgs::msg::MissionStatus& m) {
+            if (modes_[i].empty() || modes_[i].back().second != m.state()) {
+              modes_[i].emplace_back(rt::NsToS(StampNs(m.header().stamp())), m.state());
+            }
+            status_[i] = m;
+          }));
       subs_odom_.push_back(CreateSubscription<nav_msgs::msg::Odometry>(
           "rt/" + agents_[i] + "/odometry", "sensor",
           [this, i](const nav_msgs::msg::Odometry& m) { OnOdometry(i, m); }));
+    }
+    if (trace_first_ && !agents_.empty()) {
+      sub_tracks_ = CreateSubscription<magpie_msgs::msg::ObjectTracks>(
+          "rt/" + agents_[0] + "/object_tracks", "sensor",
+          [this](const magpie_msgs::msg::ObjectTracks& m) { OnTracks(m); });
     }
     return rt::CallbackReturn::kSuccess;
   }
 
  private:
+  // Error of the first agent's best confirmed track: distance (horizontal) to the nearest
+  // object still on the ground, at the track's stamp (evaluation reads the truth).
+  void OnTracks(const magpie_msgs::msg::ObjectTracks& m) {
+    double best = std::numeric_limits<double>::quiet_NaN();
+    for (const auto& t : m.tracks()) {
+      if (!t.confirmed()) continue;
+      const Eigen::Vector2d p(t.position().x(), t.position().y());
+      for (const auto& o : world_->objects()) {
+        if (o.status != ObjectStatus::kOnGround) continue;
+        const double e = (o.p_W.head<2>() - p).norm();
+        if (!(e >= best)) best = e;
+      }
+    }
+    last_track_error_m_ = best;
+    last_tracks_ns_ = world_->now_ns();
+  }
   void OnOdometry(size_t i, const nav_msgs::msg::Odometry& m) {
     // Decimate: one sample in ten per agent is plenty for an RMSE.
     if (++odom_count_[i] % 10 != 0) return;
     const MulticopterState& s = world_->vehicle_state(static_cast<int>(i));
+    if (trace_first_ && i == 0) {
+      TraceSample ts;
+      ts.t_s = rt::NsToS(world_->now_ns());
+      ts.altitude_m = s.p_WB.z();
+      ts.track_error_m = world_->now_ns() - last_tracks_ns_ <= 500'000'000
+                             ? last_track_error_m_
+                             : std::numeric_limits<double>::quiet_NaN();
+      ts.mode = status_[0].state();
+      trace_.push_back(ts);
+    }
     // Flight only: on the ground the estimate is not used (see docs/running.md, known issues).
     if (s.on_ground) return;
     const double lag_s = rt::NsToS(world_->now_ns() - StampNs(m.header().stamp()));
@@ -115,7 +156,13 @@ class Observer : public rt::Component {
   }
   const World* world_;
   std::vector<std::string> agents_;
+  bool trace_first_;
   std::vector<magpie_msgs::msg::MissionStatus> status_;
+  std::vector<std::vector<std::pair<double, std::string>>> modes_;
+  std::vector<TraceSample> trace_;
+  double last_track_error_m_ = std::numeric_limits<double>::quiet_NaN();
+  int64_t last_tracks_ns_ = std::numeric_limits<int64_t>::min() / 2;
+  std::shared_ptr<rt::Subscription<magpie_msgs::msg::ObjectTracks>> sub_tracks_;
   std::vector<double> sq_error_;
   std::vector<uint64_t> samples_;
   std::vector<uint64_t> odom_count_ = std::vector<uint64_t>(agents_.size(), 0);
@@ -228,6 +275,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     config.domain_id = domain;
     config.clock = "wall";  // in-process: the shared executor's SimClock is the clock already
     config.participant_profile = kInProcessProfile;
+    if (!options.log_level.empty()) config.log_level = options.log_level;
     const std::string origin = options.scenario_file + " (agent " + id + ")";
     SetParameter(&config, "mission", "agent_index", Scalar(std::to_string(i), origin));
     SetParameter(&config, "mission", "num_agents", Scalar(std::to_string(n), origin));
@@ -254,7 +302,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     if (!container) return fail(e);
     containers.push_back(std::move(container));
   }
-  Observer observer(&world, ids);
+  Observer observer(&world, ids, options.trace_first_agent);
   observer.Bind(*sim_ctx, "observer");
   if (!observer.Configure(&e) || !observer.Activate(&e)) return fail(e);
   std::vector<rt::Context*> contexts = {sim_ctx.get()};
@@ -352,6 +400,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     agents[i].failed_grasps = static_cast<int>(observer.status(i).failed_grasps());
     agents[i].estimation_rmse_m = observer.rmse(i);
     agents[i].final_mode = observer.status(i).state();
+    agents[i].modes = observer.modes(i);
   }
   r.agents = agents;
   for (const auto& o : world.objects()) {
@@ -371,6 +420,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   }
   r.drop_center = scenario.drop_zone.center;
   r.drop_size = scenario.drop_zone.size;
+  r.trace = observer.trace();
 
   for (auto& c : containers) c->Shutdown();
   observer.Shutdown();

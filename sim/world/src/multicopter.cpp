@@ -78,6 +78,8 @@ std::string MulticopterParams::Validate() const {
         "a number in (0, 10]");
   Check(o, in(yaw_thrust_share, 0.0, 1.0), "yaw_thrust_share", yaw_thrust_share,
         "a number in [0, 1]");
+  Check(o, in(ground_friction_coeff, 0.0, 2.0), "ground_friction_coeff", ground_friction_coeff,
+        "a number in [0, 2]");
   Check(o, in(ground_settle_rate_radps, 1e-3, 100.0), "ground_settle_rate_radps",
         ground_settle_rate_radps, "a number in (0, 100]");
   Check(o, in(crash_tilt_rad, 1e-3, kPi), "crash_tilt_rad", crash_tilt_rad, "a number in (0, pi]");
@@ -163,10 +165,22 @@ void Multicopter::Reset(const MulticopterState& state) {
 
 void Multicopter::SettleOnGround() {
   state_.p_WB.z() = params_.contact_height_m;
-  state_.v_WB_W.setZero();
+  // The gear stops the vertical motion; horizontal motion slides out under friction (Slide).
+  state_.v_WB_W.z() = 0.0;
+  if (state_.crashed) state_.v_WB_W.setZero();
   state_.w_B.setZero();
   state_.on_ground = true;
   if (!state_.crashed) ref_yaw_ = RollPitchYawOf(state_.q_WB).z();
+}
+
+void Multicopter::Slide(double dt_s) {
+  Eigen::Vector2d v = state_.v_WB_W.head<2>();
+  const double speed = v.norm();
+  if (speed <= 0.0) return;
+  const double dv = std::min(speed, params_.ground_friction_coeff * kGravity * dt_s);
+  v *= (speed - dv) / speed;
+  state_.p_WB.head<2>() += 0.5 * (state_.v_WB_W.head<2>() + v) * dt_s;
+  state_.v_WB_W.head<2>() = v;
 }
 
 void Multicopter::TipLevel(double dt_s) {
@@ -360,11 +374,14 @@ void Multicopter::Step(double dt_s, const AttitudeThrustInput& input,
       ref_pitch_ = pitch_target + (ref_pitch_ - pitch_target) * a_rp;
       ref_yaw_rate_ = 0.0;
       TipLevel(dt_s);
+      const Eigen::Vector3d v_before = state_.v_WB_W;
+      Slide(dt_s);
       ref_yaw_ = RollPitchYawOf(state_.q_WB).z();
       for (double& f : rotor_thrusts_n_) f = state_.crashed ? 0.0 : thrust_c / kNumRotors;
       saturated_ = false;
-      acceleration_W_.setZero();
-      specific_force_B_ = state_.q_WB.conjugate() * Eigen::Vector3d(0.0, 0.0, kGravity);
+      acceleration_W_ = (state_.v_WB_W - v_before) / dt_s;
+      specific_force_B_ =
+          state_.q_WB.conjugate() * (acceleration_W_ + Eigen::Vector3d(0.0, 0.0, kGravity));
       return;
     }
     state_.on_ground = false;  // Lift-off.

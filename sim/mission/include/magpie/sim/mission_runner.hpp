@@ -24,6 +24,16 @@ struct MissionRunOptions {
   std::optional<double> time_limit_s;     // overrides the scenario's
   int camera_width = 1024, camera_height = 768;
   double camera_rate_hz = 10.0;
+  bool trace_first_agent = false;         // fill MissionReport::trace (magpie_eval_servoing)
+  std::string log_level;                  // overrides the agent config's (debug|info|warn|error)
+};
+
+// The first agent over time (20 Hz), for the servoing figure.
+struct TraceSample {
+  double t_s = 0.0;
+  double altitude_m = 0.0;     // truth, CoM above the ground
+  double track_error_m = 0.0;  // best confirmed track vs nearest object on the ground (NaN: none)
+  std::string mode;            // mission state
 };
 
 struct AgentReport {
@@ -34,6 +44,7 @@ struct AgentReport {
   double estimation_rmse_m = 0.0;
   std::string final_mode;
   std::vector<Eigen::Vector3d> path;      // truth, sampled at 1 Hz (for the plot)
+  std::vector<std::pair<double, std::string>> modes;  // (t, state) at each change of state
 };
 
 struct ObjectReport {
@@ -62,6 +73,7 @@ struct MissionReport {
   std::vector<std::vector<Eigen::Vector2d>> regions;  // as the agents split the arena
   std::vector<Eigen::Vector2d> boundary;
   Eigen::Vector2d drop_center = Eigen::Vector2d::Zero(), drop_size = Eigen::Vector2d::Zero();
+  std::vector<TraceSample> trace;         // MissionRunOptions::trace_first_agent
 
   std::string ToJson() const;
 };

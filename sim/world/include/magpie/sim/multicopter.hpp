@@ -20,8 +20,11 @@
 // first order with tau = roll_pitch_tau_s until the motors saturate.
 //
 // Integration is RK4 with the command held over the step; call Step() at >= 200 Hz.
-// Ground: flat at z = 0. Resting on it, the landing gear holds the body level at
-// z = contact_height_m (no sinking); the vehicle lifts off when thrust exceeds weight.
+// Ground: flat at z = 0. Touching down stops the vertical motion; horizontal motion slides out
+// under friction (ground_friction_coeff) and a tilted vehicle tips level on its gear at
+// ground_settle_rate_radps, so the IMU sees finite accelerations and rates. Resting, the gear
+// holds the body at z = contact_height_m (no sinking); the vehicle lifts off when thrust exceeds
+// weight. Mixer priorities as in PX4: roll/pitch, then thrust, then yaw (yaw_thrust_share).
 // Crash: tilt above crash_tilt_rad, touchdown faster than crash_impact_speed_mps or with tilt
 // above crash_landing_tilt_rad, or Crash() called by the world (obstacle/vehicle contact).
 // A crashed vehicle has its motors off, falls and stays where it lands.
@@ -78,6 +81,9 @@ struct MulticopterParams {
   // On the ground a tilted vehicle tips level on its gear at this rate (a finite body rate the
   // gyro sees, not an instant snap) [rad/s], (0, 100].
   double ground_settle_rate_radps = 2.0;
+  // Touching down with horizontal speed, the gear slides to a stop under Coulomb friction
+  // (deceleration coeff * g) instead of stopping dead, [0, 2].
+  double ground_friction_coeff = 0.6;
   // Crash limits.
   double crash_tilt_rad = 1.2;                      // tilt of body z from world z, (0, pi]
   double crash_impact_speed_mps = 2.5;              // vertical touchdown speed, > 0
@@ -115,6 +121,7 @@ struct MulticopterParams {
     v("contact_height_m", contact_height_m);
     v("collision_radius_m", collision_radius_m);
     v("ground_settle_rate_radps", ground_settle_rate_radps);
+    v("ground_friction_coeff", ground_friction_coeff);
     v("crash_tilt_rad", crash_tilt_rad);
     v("crash_impact_speed_mps", crash_impact_speed_mps);
     v("crash_landing_tilt_rad", crash_landing_tilt_rad);
@@ -192,6 +199,8 @@ private:
   void SettleOnGround();
   // Resting on the gear: rotate towards level at ground_settle_rate_radps (sets w_B).
   void TipLevel(double dt_s);
+  // Resting on the gear: horizontal velocity decays under ground_friction_coeff * g.
+  void Slide(double dt_s);
 
   MulticopterParams params_;
   bool params_valid_ = true;
