@@ -341,7 +341,9 @@ TEST(MissionLogic, ServoObjectLostReturnsToExploreAndResumes) {
   sim.Reach(Mode::kServo);
   const Eigen::Vector3d resume = sim.logic->progress().resume_W;
   sim.visible = false;
-  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 3));
+  // Unseen for less than servo_track_timeout_s (3 s): still servoing on the last estimate.
+  EXPECT_FALSE(sim.RunUntil(Mode::kExplore, 2.5));
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 1.0));
   EXPECT_EQ(sim.Last().reason, "object lost while servoing");
   EXPECT_EQ(sim.logic->status().grasp_failures, 1);
   // The sweep resumes at the break-off point first.
@@ -879,7 +881,7 @@ TEST(MissionLogic, ContactFlagFromGripperComponentIsEnough) {
 TEST(MissionLogic, CoastingTrackCountsAsLost) {
   Sim sim;
   sim.Reach(Mode::kServo);
-  // The tracker keeps publishing the track, but without detections for 2 s.
+  // The tracker keeps publishing the track, but without detections for 4 s (> 3 s).
   sim.visible = false;
   for (int i = 0; i < 3 && sim.mode() == Mode::kServo; ++i) {
     TrackedObject coasting;
@@ -887,7 +889,7 @@ TEST(MissionLogic, CoastingTrackCountsAsLost) {
     coasting.color = "red";
     coasting.p_WO = sim.objects[0].p;
     coasting.stamp_ns = sim.t;
-    coasting.time_since_update_s = 2.0;
+    coasting.time_since_update_s = 4.0;
     sim.in.tracks = {coasting};
     sim.t += kTickNs;
     sim.in.stamp_ns = sim.in.vehicle.stamp_ns = sim.t;

@@ -47,6 +47,28 @@ TEST(MissionRunner, TwoAgentsCompleteASmallMissionWithoutCollision) {
   }
 }
 
+// Each agent's region is on the far side: both cross the arena head-on at the same altitude
+// right after take-off, and come back across to the drop box. The separation must hold.
+TEST(MissionRunner, AgentsWhoseRegionsForceThemToCrossKeepTheirSeparation) {
+  MissionRunOptions o = SmallMission();
+  o.scenario_file = Scenario("crossing");
+  o.trace_first_agent = false;
+  MissionReport r;
+  std::string error;
+  ASSERT_TRUE(RunMission(o, &r, &error)) << error;
+  EXPECT_EQ(r.outcome, "all_delivered");
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_EQ(r.crashes, 0);
+  EXPECT_GE(r.min_separation_m, 1.0);
+  // They really crossed: each swept the far side (its path reaches x beyond the middle).
+  ASSERT_EQ(r.agents.size(), 2u);
+  double mav1_min_x = 1e9, mav2_max_x = -1e9;
+  for (const auto& p : r.agents[0].path) mav1_min_x = std::min(mav1_min_x, p.x());
+  for (const auto& p : r.agents[1].path) mav2_max_x = std::max(mav2_max_x, p.x());
+  EXPECT_LT(mav1_min_x, 10.0);
+  EXPECT_GT(mav2_max_x, 20.0);
+}
+
 TEST(MissionRunner, SameSeedSameOutcome) {
   MissionRunOptions o = SmallMission();
   o.time_limit_s = 60.0;

@@ -108,6 +108,8 @@ std::string MissionOptions::Validate() const {
     bad("blind_height_m", blind_height_m, "[0, 5] m");
   } else if (!in(blind_track_timeout_s, 0.0, 20.0)) {
     bad("blind_track_timeout_s", blind_track_timeout_s, "[0, 20] s");
+  } else if (!in(servo_track_timeout_s, 0.0, 20.0)) {
+    bad("servo_track_timeout_s", servo_track_timeout_s, "[0, 20] s");
   } else if (min_hall_contacts < 1 || min_hall_contacts > 4) {
     bad("min_hall_contacts", min_hall_contacts, "[1, 4]");
   } else if (!in(contact_loss_grace_s, 0.0, 5.0)) {
@@ -663,7 +665,8 @@ bool MissionLogic::YieldIfOutclaimed(const MissionInputs& in, Mode to, const cha
 
 void MissionLogic::StepServo(const MissionInputs& in) {
   TrackedObject track;
-  if (!memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s, &track)) {
+  const double servo_timeout_s = std::max(options_.track_timeout_s, options_.servo_track_timeout_s);
+  if (!memory_.Fresh(target_id_, now_ns_, servo_timeout_s, &track)) {
     FailTarget();
     Enter(Mode::kExplore, "object lost while servoing");
     return;

@@ -55,6 +55,9 @@ struct MissionOptions {
                                         // above the object) the gripper may hide the object from
                                         // the camera: [0, 5] m ...
   double blind_track_timeout_s = 3.0;   // ... there the descent continues on the last estimate
+  // While servoing (approach and centring), the track may be unseen this long before the object
+  // counts as lost: braking from cruise speed tilts the camera away for a moment, [0, 20] s.
+  double servo_track_timeout_s = 3.0;
                                         // for this long, [0, 20] s
   int min_hall_contacts = 2;            // Hall sensors (of 4) needed for contact, [1, 4]
   double contact_loss_grace_s = 0.3;    // contact may drop out this long, [0, 5] s
