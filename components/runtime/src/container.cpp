@@ -200,13 +200,13 @@ void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::st
   visiting->erase(canonical);
 }
 
+}  // namespace
+
 std::string ExecutableDir() {
   std::error_code ec;
   fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   return ec ? std::string() : exe.parent_path().string();
 }
-
-}  // namespace
 
 bool LoadContainerConfig(const std::string& path, ContainerConfig* config, std::string* error) {
   ContainerConfig result;

@@ -13,16 +13,24 @@ void Usage(FILE* out) {
       "usage: magpie_mission --scenario FILE [--seed N] [--speed max|FACTOR] [--report FILE.json]\n"
       "                      [--plot FILE.png] [--time-limit S] [--agent-config FILE]\n"
       "                      [--camera WxH] [--camera-rate HZ] [--domain N] [--quiet]\n"
+      "                      [--log-level debug|info|warn|error] [--processes [--launcher CMD]]\n"
       "\n"
       "Flies the scenario with the simulator and every agent's full stack (plugins loaded from the\n"
       "agent container config, default bringup/common.yaml) in one process, on a lockstep\n"
-      "simulated clock: deterministic for a seed. Prints progress, then a summary table.\n");
+      "simulated clock: deterministic for a seed. Prints progress, then a summary table.\n"
+      "\n"
+      "--processes: each agent's stack runs in its own magpie_container process (config and log\n"
+      "  in the work directory), discovering the simulator over DDS with no master, following\n"
+      "  rt/clock; time is paced (--speed F, default 1: real time). --launcher CMD prefixes each\n"
+      "  container's command line, {id} replaced by the agent id (e.g. 'ip netns exec ns_{id}').\n"
+      "Exit status: 0 all delivered, 3 otherwise, 1 configuration error, 2 usage error.\n");
 }
 }  // namespace
 
 int main(int argc, char** argv) {
   magpie::sim::MissionRunOptions o;
   std::string report_path, plot_path;
+  bool speed_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -40,6 +48,7 @@ int main(int argc, char** argv) {
     } else if (a == "--seed") {
       o.seed = std::strtoull(next().c_str(), nullptr, 10);
     } else if (a == "--speed") {
+      speed_given = true;
       const std::string v = next();
       o.speed = v == "max" ? 0.0 : std::atof(v.c_str());
       if (v != "max" && !(o.speed > 0)) {
@@ -66,6 +75,12 @@ int main(int argc, char** argv) {
       o.domain_id = std::atoi(next().c_str());
     } else if (a == "--quiet") {
       o.progress_period_s = 0.0;
+    } else if (a == "--processes") {
+      o.processes = true;
+    } else if (a == "--launcher") {
+      o.launcher = next();
+    } else if (a == "--log-level") {
+      o.log_level = next();
     } else {
       std::fprintf(stderr, "magpie_mission: unexpected argument '%s'\n", a.c_str());
       Usage(stderr);
@@ -74,6 +89,11 @@ int main(int argc, char** argv) {
   }
   if (o.scenario_file.empty()) {
     Usage(stderr);
+    return 2;
+  }
+  if (o.processes && !speed_given) o.speed = 1.0;  // wall-paced: default real time
+  if (!o.launcher.empty() && !o.processes) {
+    std::fprintf(stderr, "magpie_mission: --launcher needs --processes\n");
     return 2;
   }
   magpie::sim::MissionReport r;

@@ -2,7 +2,12 @@
 
 #include "magpie/runtime/msg_convert.hpp"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <algorithm>
 
 #include <chrono>
 #include <cmath>
@@ -18,6 +23,7 @@
 #include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
@@ -212,6 +218,154 @@ void SetParameter(rt::ContainerConfig* config, const std::string& component,
   }
 }
 
+// The scenario-specific parameters of agent i (the same for both modes).
+struct Override {
+  std::string component, key;
+  rt::GivenValue value;
+};
+
+std::vector<Override> AgentOverrides(const Scenario& scenario, int i, int n,
+                                     const std::string& octomap, const std::string& origin) {
+  std::vector<Override> o;
+  o.push_back({"mission", "agent_index", Scalar(std::to_string(i), origin)});
+  o.push_back({"mission", "num_agents", Scalar(std::to_string(n), origin)});
+  o.push_back({"mission", "arena_boundary_m", List(Flat(scenario.boundary), origin)});
+  if (!scenario.regions.empty()) {
+    o.push_back({"mission", "region_m", List(Flat(scenario.regions[i]), origin)});
+  }
+  o.push_back({"mission", "drop_zone_m",
+               List({scenario.drop_zone.center.x(), scenario.drop_zone.center.y(),
+                     scenario.drop_zone.height_m}, origin)});
+  o.push_back({"mission", "octomap_file", Scalar(octomap, origin)});
+  const auto& g = scenario.geodetic_origin;
+  o.push_back({"state_estimation", "geodetic_origin",
+               List({g.latitude_deg, g.longitude_deg, g.altitude_m}, origin)});
+  const AgentSpec& spec = scenario.agents[i];
+  const Eigen::Vector3d a = spec.sensors.gps.antenna_offset_B_m;
+  o.push_back({"state_estimation", "gnss_antenna_B_m", List({a.x(), a.y(), a.z()}, origin)});
+  o.push_back({"object_detection", "camera_position_B_m",
+               List({spec.camera.p_BC_m.x(), spec.camera.p_BC_m.y(), spec.camera.p_BC_m.z()},
+                    origin)});
+  o.push_back({"object_detection", "camera_rpy_offset_rad",
+               List({spec.camera.rpy_offset_rad.x(), spec.camera.rpy_offset_rad.y(),
+                     spec.camera.rpy_offset_rad.z()}, origin)});
+  return o;
+}
+
+// The overrides as container YAML (merged key by key over the included agent config).
+std::string OverridesYaml(const std::vector<Override>& overrides) {
+  std::ostringstream y;
+  y << "components:\n";
+  std::vector<std::string> done;
+  for (const auto& first : overrides) {
+    if (std::find(done.begin(), done.end(), first.component) != done.end()) continue;
+    done.push_back(first.component);
+    y << "  " << first.component << ":\n    parameters:\n";
+    for (const auto& o : overrides) {
+      if (o.component != first.component) continue;
+      y << "      " << o.key << ": ";
+      if (o.value.is_sequence) {
+        y << "[";
+        for (size_t k = 0; k < o.value.sequence.size(); ++k) {
+          y << (k ? ", " : "") << o.value.sequence[k];
+        }
+        y << "]\n";
+      } else {
+        y << "\"" << o.value.scalar << "\"\n";
+      }
+    }
+  }
+  return y.str();
+}
+
+// --processes: one magpie_container per agent, started through the launcher prefix (e.g.
+// "ip netns exec magpie_{id}"), its output in log_path.
+pid_t SpawnContainer(const std::string& launcher, const std::string& id, const std::string& exe,
+                     const std::string& config, const std::string& log_path, std::string* error) {
+  std::vector<std::string> args;
+  std::istringstream words(launcher);
+  for (std::string w; words >> w;) {
+    for (size_t at; (at = w.find("{id}")) != std::string::npos;) w.replace(at, 4, id);
+    args.push_back(w);
+  }
+  args.push_back(exe);
+  args.push_back(config);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (log_fd < 0) {
+    *error = "cannot write " + log_path;
+    return -1;
+  }
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(log_fd, STDOUT_FILENO);
+    ::dup2(log_fd, STDERR_FILENO);
+    ::execvp(argv[0], argv.data());
+    std::fprintf(stderr, "magpie_mission: cannot start %s\n", argv[0]);
+    ::_exit(127);
+  }
+  ::close(log_fd);
+  if (pid < 0) *error = "fork failed for " + id;
+  return pid;
+}
+
+// Stops the containers (SIGTERM, then SIGKILL after timeout_s) and reaps them.
+void StopContainers(const std::vector<pid_t>& pids, double timeout_s) {
+  for (pid_t p : pids) {
+    if (p > 0) ::kill(p, SIGTERM);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  for (pid_t p : pids) {
+    if (p <= 0) continue;
+    int status = 0;
+    while (::waitpid(p, &status, WNOHANG) == 0) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        ::kill(p, SIGKILL);
+        ::waitpid(p, &status, 0);
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+}
+
+// --processes: before time starts, every simulator output an agent consumes must have matched
+// its reader in the agent's process, and every agent output the simulator or the observer
+// reads must have matched its writer (discovery over the network, in wall time).
+bool WaitForRemoteMatching(rt::Context* sim_ctx, double timeout_s, std::string* error) {
+  namespace dds = eprosima::fastdds::dds;
+  std::vector<dds::DataWriter*> writers;
+  sim_ctx->dds_publisher()->get_datawriters(writers);
+  std::vector<dds::DataReader*> readers;
+  sim_ctx->dds_subscriber()->get_datareaders(readers);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  for (;;) {
+    std::string missing;
+    for (auto* w : writers) {
+      const std::string topic = w->get_topic()->get_name();
+      if (topic.rfind("rt/truth/", 0) == 0) continue;  // evaluation only: nobody in an agent
+      dds::PublicationMatchedStatus st;
+      w->get_publication_matched_status(st);
+      if (st.current_count < 1) missing = topic;
+    }
+    for (auto* r : readers) {
+      dds::SubscriptionMatchedStatus st;
+      r->get_subscription_matched_status(st);
+      if (st.current_count < 1) missing = r->get_topicdescription()->get_name();
+    }
+    if (missing.empty()) return true;
+    if (std::chrono::steady_clock::now() > deadline) {
+      if (error) *error = "the agents' containers did not match the simulator's topics within " +
+                          std::to_string(static_cast<int>(timeout_s)) + " s (e.g. " + missing +
+                          "; see the container logs)";
+      return false;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
 }  // namespace
 
 bool RunMission(const MissionRunOptions& options, MissionReport* report, std::string* error) {
@@ -240,11 +394,19 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   rt::Executor executor(clock);
   std::string e;
   const std::string qos_file = std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml";
-  auto sim_ctx = rt::Context::Create({"sim", domain, qos_file, kInProcessProfile}, executor, &e);
+  if (options.processes && !(options.speed > 0.0)) {
+    return fail("--processes needs a finite --speed (the containers follow rt/clock in wall time)");
+  }
+  // --processes: the simulator's participant talks to other processes (the default profile).
+  auto sim_ctx = rt::Context::Create(
+      {"sim", domain, qos_file,
+       std::string(options.processes ? "magpie_participant" : kInProcessProfile)},
+      executor, &e);
   if (!sim_ctx) return fail(e);
   SimBridge sim(scenario);
   rt::GivenParameters sim_params;
   sim_params["stop_when_finished"] = Scalar("false", "(magpie_mission)");
+  sim_params["publish_clock"] = Scalar(options.processes ? "true" : "false", "(magpie_mission)");
   sim_params["camera_width"] = Scalar(std::to_string(options.camera_width), "--camera");
   sim_params["camera_height"] = Scalar(std::to_string(options.camera_height), "--camera");
   sim_params["camera_rate_hz"] = Scalar(std::to_string(options.camera_rate_hz), "--camera-rate");
@@ -264,10 +426,33 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
 
   std::vector<std::string> ids;
   std::vector<std::unique_ptr<rt::Container>> containers;
+  std::vector<pid_t> pids;
+  struct Reaper {  // containers never outlive the run, whatever path returns
+    std::vector<pid_t>* pids;
+    ~Reaper() { StopContainers(*pids, 10.0); }
+  } reaper{&pids};
   for (int i = 0; i < n; ++i) {
     const std::string id = world.agent_id(i);
     ids.push_back(id);
+    const std::string origin = options.scenario_file + " (agent " + id + ")";
+    const std::vector<Override> overrides = AgentOverrides(scenario, i, n, octomap, origin);
     const std::string cfg_path = work + "/" + id + ".yaml";
+    if (options.processes) {
+      std::ofstream(cfg_path) << "# generated by magpie_mission --processes\ninclude: "
+                              << agent_config << "\nagent_id: " << id
+                              << "\ndomain_id: " << domain << "\nclock: sim\n"
+                              << (options.log_level.empty() ? ""
+                                                            : "log_level: " + options.log_level + "\n")
+                              << OverridesYaml(overrides);
+      rt::ContainerConfig check;  // fail here, with the file and key, not in a child process
+      if (!rt::LoadContainerConfig(cfg_path, &check, &e)) return fail(e);
+      const std::string exe = (fs::path(rt::ExecutableDir()) / "magpie_container").string();
+      const pid_t pid = SpawnContainer(options.launcher, id, exe, cfg_path,
+                                       work + "/" + id + ".log", &e);
+      if (pid < 0) return fail(e);
+      pids.push_back(pid);
+      continue;
+    }
     std::ofstream(cfg_path) << "# generated by magpie_mission\ninclude: " << agent_config
                             << "\nagent_id: " << id << "\n";
     rt::ContainerConfig config;
@@ -276,28 +461,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     config.clock = "wall";  // in-process: the shared executor's SimClock is the clock already
     config.participant_profile = kInProcessProfile;
     if (!options.log_level.empty()) config.log_level = options.log_level;
-    const std::string origin = options.scenario_file + " (agent " + id + ")";
-    SetParameter(&config, "mission", "agent_index", Scalar(std::to_string(i), origin));
-    SetParameter(&config, "mission", "num_agents", Scalar(std::to_string(n), origin));
-    SetParameter(&config, "mission", "arena_boundary_m", List(Flat(scenario.boundary), origin));
-    if (!scenario.regions.empty()) {
-      SetParameter(&config, "mission", "region_m", List(Flat(scenario.regions[i]), origin));
-    }
-    SetParameter(&config, "mission", "drop_zone_m",
-                 List({scenario.drop_zone.center.x(), scenario.drop_zone.center.y(),
-                       scenario.drop_zone.height_m}, origin));
-    SetParameter(&config, "mission", "octomap_file", Scalar(octomap, origin));
-    const auto& g = scenario.geodetic_origin;
-    SetParameter(&config, "state_estimation", "geodetic_origin",
-                 List({g.latitude_deg, g.longitude_deg, g.altitude_m}, origin));
-    const AgentSpec& spec = scenario.agents[i];
-    const Eigen::Vector3d a = spec.sensors.gps.antenna_offset_B_m;
-    SetParameter(&config, "state_estimation", "gnss_antenna_B_m", List({a.x(), a.y(), a.z()}, origin));
-    SetParameter(&config, "object_detection", "camera_position_B_m",
-                 List({spec.camera.p_BC_m.x(), spec.camera.p_BC_m.y(), spec.camera.p_BC_m.z()}, origin));
-    SetParameter(&config, "object_detection", "camera_rpy_offset_rad",
-                 List({spec.camera.rpy_offset_rad.x(), spec.camera.rpy_offset_rad.y(),
-                       spec.camera.rpy_offset_rad.z()}, origin));
+    for (const auto& o : overrides) SetParameter(&config, o.component, o.key, o.value);
     auto container = rt::Container::Create(config, executor, &e);
     if (!container) return fail(e);
     containers.push_back(std::move(container));
@@ -305,9 +469,13 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   Observer observer(&world, ids, options.trace_first_agent);
   observer.Bind(*sim_ctx, "observer");
   if (!observer.Configure(&e) || !observer.Activate(&e)) return fail(e);
-  std::vector<rt::Context*> contexts = {sim_ctx.get()};
-  for (auto& c : containers) contexts.push_back(&c->context());
-  if (!WaitForLocalMatching(contexts, 30.0, &e)) return fail(e);
+  if (options.processes) {
+    if (!WaitForRemoteMatching(sim_ctx.get(), 60.0, &e)) return fail(e + " in " + work);
+  } else {
+    std::vector<rt::Context*> contexts = {sim_ctx.get()};
+    for (auto& c : containers) contexts.push_back(&c->context());
+    if (!WaitForLocalMatching(contexts, 30.0, &e)) return fail(e);
+  }
   if (!sim.Activate(&e)) return fail(e);
 
   // Bookkeeping sampled once per simulated second.
@@ -331,6 +499,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     return true;
   };
   bool took_off = false;
+  std::vector<std::string> child_incidents;
   auto stop = [&]() -> bool {
     const int64_t now = world.now_ns();
     if (now >= next_sample_ns) {
@@ -359,6 +528,17 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
       }
       std::printf("\n");
       std::fflush(stdout);
+    }
+    for (size_t k = 0; k < pids.size(); ++k) {  // --processes: a container that died
+      int status = 0;
+      if (pids[k] > 0 && ::waitpid(pids[k], &status, WNOHANG) == pids[k]) {
+        pids[k] = -1;
+        child_incidents.push_back(std::to_string(world.now_s()) + " s: " + ids[k] +
+                                  ": container exited (status " + std::to_string(status) +
+                                  ", log " + work + "/" + ids[k] + ".log)");
+        outcome = "aborted";
+        return true;
+      }
     }
     const bool all_delivered = world.score().objects_total > 0 &&
                                world.score().delivered() == world.score().objects_total;
@@ -393,6 +573,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   for (const auto& c : world.score().crashes) {
     r.incidents.push_back(std::to_string(c.t_s) + " s: " + name(c.agent) + ": crash (" + c.reason + ")");
   }
+  for (const auto& c : child_incidents) r.incidents.push_back(c);
   for (const auto& d : world.score().deliveries) {
     if (d.agent >= 0 && d.agent < n) ++agents[d.agent].delivered;
   }

@@ -42,6 +42,9 @@ struct ContainerConfig {
 // "<file>:<line>:<col>: malformed YAML: ..."). Returns false with `error` set.
 bool LoadContainerConfig(const std::string& path, ContainerConfig* config, std::string* error);
 
+// Directory of the running executable (/proc/self/exe), empty if unknown.
+std::string ExecutableDir();
+
 // Directories searched for "lib<plugin>.so": config.plugin_path, $MAGPIE_PLUGIN_PATH (colon
 // separated), then <dir of the running executable>/../lib.
 std::string FindPlugin(const std::string& plugin, const std::vector<std::string>& extra_dirs,

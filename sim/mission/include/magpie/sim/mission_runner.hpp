@@ -26,6 +26,13 @@ struct MissionRunOptions {
   double camera_rate_hz = 10.0;
   bool trace_first_agent = false;         // fill MissionReport::trace (magpie_eval_servoing)
   std::string log_level;                  // overrides the agent config's (debug|info|warn|error)
+  // Run each agent's flight stack in its own magpie_container process (generated config in
+  // work_dir, log in work_dir/<id>.log) discovering the simulator over DDS, on the simulated
+  // clock paced at `speed` (> 0 required: no lockstep across processes).
+  bool processes = false;
+  // --processes: command prefix for each container, "{id}" replaced by the agent id (e.g.
+  // "ip netns exec magpie_{id}" to give each MAV its own network namespace). Empty: none.
+  std::string launcher;
 };
 
 // The first agent over time (20 Hz), for the servoing figure.
