@@ -79,6 +79,8 @@ TEST(Servoing, ApproachStaysInConeAndCentresAtBallHeight) {
   v.p_WB = Eigen::Vector3d(0, 0, 5);
   ref = ServoApproachReference(o, v, Track({30, 0, 0}), 0, 4.7, 0.0);
   EXPECT_NEAR(GripperPosition(o, ref.p_W, 0.0).z(), 4.7, 1e-9);
+  // Every approach reference carries the speed limit (no 4 m/s dive to the ball height).
+  EXPECT_DOUBLE_EQ(ref.max_speed_mps, o.approach_max_speed_mps);
 }
 
 TEST(Servoing, LeadsMovingTarget) {

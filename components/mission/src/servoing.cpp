@@ -48,6 +48,8 @@ std::string ServoOptions::Validate() const {
     err << "max_lead_s = " << max_lead_s << ", expected [0, 10] s";
   } else if (!(max_reference_step_m > 0.0 && max_reference_step_m <= 100.0)) {
     err << "max_reference_step_m = " << max_reference_step_m << ", expected (0, 100] m";
+  } else if (!(approach_max_speed_mps > 0.0 && approach_max_speed_mps <= 15.0)) {
+    err << "approach_max_speed_mps = " << approach_max_speed_mps << ", expected (0, 15] m/s";
   }
   return err.str();
 }
@@ -117,6 +119,7 @@ PositionReference ServoApproachReference(const ServoOptions& o, const VehicleSta
   ref.p_W = BodyForGripper(o, target_G, yaw_rad);
   ref.v_W = Eigen::Vector3d(track.v_WO_W.x(), track.v_WO_W.y(), 0.0);
   ref.yaw_rad = yaw_rad;
+  ref.max_speed_mps = o.approach_max_speed_mps;
   return ref;
 }
 

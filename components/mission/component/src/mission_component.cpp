@@ -226,6 +226,7 @@ void MissionComponent::Tick() {
     SetVector(r.position(), out.reference.p_W);
     SetVector(r.velocity(), out.reference.v_W);
     r.yaw(out.reference.yaw_rad);
+    r.max_speed(out.reference.max_speed_mps);
     reference_pub_->Publish(r);
   }
   if (out.gripper.action != GripperAction::kNone) {

@@ -96,6 +96,7 @@ void PositionControlComponent::OnReference(const magpie_msgs::msg::PositionRefer
   r.p_W = ToEigen(m.position());
   r.v_W = ToEigen(m.velocity());
   r.yaw_rad = m.yaw();
+  r.max_speed_mps = m.max_speed();
   for (const auto& p : m.trajectory()) {
     TrajectoryPoint t;
     t.stamp_ns = r.stamp_ns + runtime::SToNs(p.time_from_start());

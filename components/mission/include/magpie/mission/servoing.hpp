@@ -44,6 +44,11 @@ struct ServoOptions {
   double max_lead_s = 3.0;            // [0, 10] s
   double max_reference_step_m = 4.0;  // horizontal reference kept within this of the gripper,
                                       // (0, 100] m
+  // Approach speed limit sent with the reference (PositionReference.max_speed): without it a
+  // switch from the sweep altitude to the ball height is a 6 m step the NMPC dives into at
+  // 4 m/s and cannot stop near the ground while also turning, (0, 15] m/s. Above the fastest
+  // object to intercept.
+  double approach_max_speed_mps = 2.5;
 
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }

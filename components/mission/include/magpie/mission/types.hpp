@@ -104,6 +104,7 @@ struct PositionReference {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // m, ENU, body (B) position reference
   Eigen::Vector3d v_W = Eigen::Vector3d::Zero();  // m/s, ENU, feed-forward velocity
   double yaw_rad = 0.0;
+  double max_speed_mps = 0.0;  // approach speed limit (PositionReference.max_speed), 0 = none
 };
 
 enum class MagnetCommand : uint8_t { kOff = 0, kOn };
