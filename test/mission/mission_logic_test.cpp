@@ -353,6 +353,31 @@ TEST(MissionLogic, ServoObjectLostReturnsToExploreAndResumes) {
   EXPECT_GT((sim.out.reference.p_W - sim.p).normalized().dot(to_resume.normalized()), 0.9);
 }
 
+TEST(MissionLogic, DescentStartsOnlyOnAFreshDetection) {
+  Sim sim;
+  sim.Reach(Mode::kServo);
+  // Out of view (still within servo_track_timeout_s): the MAV keeps centring on the prediction
+  // but does not start the descent on it.
+  sim.visible = false;
+  EXPECT_FALSE(sim.RunUntil(Mode::kGrasp, 2.5));
+  EXPECT_EQ(sim.mode(), Mode::kServo);
+  sim.visible = true;
+  EXPECT_TRUE(sim.RunUntil(Mode::kGrasp, 5.0));
+}
+
+TEST(MissionLogic, RecoverRetriesBelowTheSweepAltitudeWhenTheTargetIsInView) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  sim.visible = false;
+  ASSERT_TRUE(sim.RunUntil(Mode::kRecover, 5));
+  sim.visible = true;
+  ASSERT_TRUE(sim.RunUntil(Mode::kServo, 20));
+  EXPECT_EQ(sim.Last().reason, "retry (attempt 2)");
+  // Retried on the way up, well below the 8 m sweep altitude.
+  EXPECT_LT(sim.p.z(), sim.options.takeoff_altitude_m - 2.0);
+  EXPECT_GE(sim.p.z(), sim.options.recover_retry_altitude_m - sim.options.waypoint_tolerance_m);
+}
+
 TEST(MissionLogic, ServoTimeout) {
   MissionOptions o = Defaults();
   o.timeouts.servo_s = 3.0;

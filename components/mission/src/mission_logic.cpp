@@ -108,6 +108,8 @@ std::string MissionOptions::Validate() const {
     bad("blind_height_m", blind_height_m, "[0, 5] m");
   } else if (!in(blind_track_timeout_s, 0.0, 20.0)) {
     bad("blind_track_timeout_s", blind_track_timeout_s, "[0, 20] s");
+  } else if (!in(recover_retry_altitude_m, 0.5, 100.0)) {
+    bad("recover_retry_altitude_m", recover_retry_altitude_m, "[0.5, 100] m");
   } else if (!in(servo_track_timeout_s, 0.0, 20.0)) {
     bad("servo_track_timeout_s", servo_track_timeout_s, "[0, 20] s");
   } else if (min_hall_contacts < 1 || min_hall_contacts > 4) {
@@ -679,7 +681,10 @@ void MissionLogic::StepServo(const MissionInputs& in) {
     return;
   }
   const Eigen::Vector3d now_O = PredictObject(track, now_ns_, options_.servo.latency_s);
-  if (InBall(options_.servo, GripperNow(), now_O)) {
+  // Centred on a prediction is not enough: the descent starts only on a fresh detection (the
+  // grasp's own freshness test), else a 5 km/h disc that slipped out of view is "lost" at once.
+  const bool seen = memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s);
+  if (seen && InBall(options_.servo, GripperNow(), now_O)) {
     if (centred_since_ns_ < 0) centred_since_ns_ = now_ns_;
     if (now_ns_ - centred_since_ns_ >= ToNs(options_.servo.centered_dwell_s)) {
       Enter(Mode::kGrasp, "centred above the object");
@@ -806,9 +811,12 @@ void MissionLogic::StepRecover(const MissionInputs& in) {
     Enter(Mode::kExplore, "recover timeout");
     return;
   }
-  if (std::abs(vehicle_.p_WB.z() - options_.takeoff_altitude_m) > options_.waypoint_tolerance_m) {
-    return;
-  }
+  // Retry as soon as the target is in view again above recover_retry_altitude_m (a fast disc
+  // is long gone by the sweep altitude); give up only at the sweep altitude.
+  const double retry_z = std::min(options_.takeoff_altitude_m, options_.recover_retry_altitude_m);
+  if (vehicle_.p_WB.z() < retry_z - options_.waypoint_tolerance_m) return;
+  const bool at_top =
+      std::abs(vehicle_.p_WB.z() - options_.takeoff_altitude_m) <= options_.waypoint_tolerance_m;
   const KnownObject* o = memory_.Find(target_id_);
   TrackedObject track;
   if (o != nullptr && !o->blacklisted && o->yielded_until_ns <= now_ns_ &&
@@ -822,6 +830,7 @@ void MissionLogic::StepRecover(const MissionInputs& in) {
     Enter(Mode::kServo, "retry (attempt " + std::to_string(o->failures + 1) + ")");
     return;
   }
+  if (!at_top && (o == nullptr || !o->blacklisted)) return;  // climb on: a wider view
   Enter(Mode::kExplore, o != nullptr && o->blacklisted ? "object blacklisted after " +
                                                              std::to_string(o->failures) +
                                                              " failures"

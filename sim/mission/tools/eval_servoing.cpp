@@ -46,12 +46,14 @@ struct RunResult {
 void Usage(FILE* out) {
   std::fprintf(out,
                "usage: magpie_eval_servoing [--seeds K] [--first-seed S] [--report FILE.json]\n"
-               "                            [--plot FILE.png] [--time-limit S]\n"
+               "                            [--plot FILE.png] [--time-limit S] [--only CASE]\n"
+               "                            [--keep-failed]\n"
                "Single-agent pick-ups with the full stack: static, 1 km/h and 5 km/h discs in\n"
                "wind, K seeds each (default 20). Prints and writes static_success_rate,\n"
                "moving_1kmh_success_rate, moving_5kmh_success_rate, mean_pick_time_s,\n"
                "failed_grasp_recoveries; the plot shows track error and altitude of one moving\n"
-               "pick-up.\n");
+               "pick-up. --only static|moving_1kmh|moving_5kmh runs one case; --keep-failed keeps\n"
+               "the scenario files of failed runs (to replay with magpie_mission).\n");
 }
 
 // A 30 x 30 m field, the drop box near the start, one disc placed from the seed.
@@ -181,7 +183,9 @@ int main(int argc, char** argv) {
   int seeds = 20;
   uint64_t first_seed = 1;
   double time_limit_s = 240.0;
-  std::string report_path, plot_path;
+  std::string report_path, plot_path, only;
+  bool keep_failed = false;
+  std::vector<std::string> failed_files;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -204,6 +208,10 @@ int main(int argc, char** argv) {
       report_path = next();
     } else if (a == "--plot") {
       plot_path = next();
+    } else if (a == "--only") {
+      only = next();
+    } else if (a == "--keep-failed") {
+      keep_failed = true;
     } else {
       std::fprintf(stderr, "magpie_eval_servoing: unexpected argument '%s'\n", a.c_str());
       Usage(stderr);
@@ -225,6 +233,7 @@ int main(int argc, char** argv) {
   int picks = 0, recoveries = 0;
   bool plotted = false;
   for (const Case& c : kCases) {
+    if (!only.empty() && only != c.key) continue;
     int ok = 0;
     std::printf("%-12s", c.key);
     for (int k = 0; k < seeds; ++k) {
@@ -259,7 +268,8 @@ int main(int argc, char** argv) {
           plotted = true;
         }
       }
-      fs::remove(file);
+      if (res.picked || !keep_failed) fs::remove(file);
+      if (!res.picked && keep_failed) failed_files.push_back(file.string());
     }
     const double rate = static_cast<double>(ok) / seeds;
     std::printf("   %s_success_rate %.3f\n", c.key, rate);
@@ -270,7 +280,11 @@ int main(int argc, char** argv) {
   json << "  \"mean_pick_time_s\": " << mean_pick << ",\n"
        << "  \"failed_grasp_recoveries\": " << recoveries << "\n}\n";
   std::error_code ec;
-  fs::remove_all(work, ec);
+  if (keep_failed) {
+    for (const auto& f : failed_files) std::printf("failed: %s\n", f.c_str());
+  } else {
+    fs::remove_all(work, ec);
+  }
   if (!report_path.empty()) {
     std::ofstream out(report_path);
     out << json.str();

@@ -58,6 +58,9 @@ struct MissionOptions {
   // While servoing (approach and centring), the track may be unseen this long before the object
   // counts as lost: braking from cruise speed tilts the camera away for a moment, [0, 20] s.
   double servo_track_timeout_s = 3.0;
+  // Recover retries once the target is seen again above this height (capped at the sweep
+  // altitude), instead of climbing all the way first, [0.5, 100] m.
+  double recover_retry_altitude_m = 3.0;
                                         // for this long, [0, 20] s
   int min_hall_contacts = 2;            // Hall sensors (of 4) needed for contact, [1, 4]
   double contact_loss_grace_s = 0.3;    // contact may drop out this long, [0, 5] s
