@@ -4,6 +4,7 @@
 // when the gripper presses on an object.
 #include "magpie/mission/mission_logic.hpp"
 
+#include <algorithm>
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
@@ -645,6 +646,31 @@ TEST(MissionLogic, BlacklistedObjectsGetAnotherRoundWhenTheSweepIsDone) {
   EXPECT_EQ(sim.Last().reason, "region done, no known objects");
   EXPECT_EQ(sim.logic->status().grasp_failures, 6);
   EXPECT_EQ(sim.out.status.objects_blacklisted, 1);
+}
+
+TEST(MissionLogic, ARetriedObjectNotWhereItWasGetsAnotherSweep) {
+  Sim sim;
+  sim.paint_blocks_grip = true;
+  sim.Reach(Mode::kVerifyGrasp);
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 400));
+  ASSERT_EQ(sim.Last().reason, "object blacklisted after 3 failures");
+  sim.visible = false;  // it has moved away: the revisit finds nothing where it was
+  std::vector<std::string> events;
+  int64_t seen_total = sim.logic->status().transitions_total;
+  for (int i = 0; i < static_cast<int>(900.0 / kTickS) && sim.mode() != Mode::kLand; ++i) {
+    sim.Step();
+    if (sim.logic->status().transitions_total != seen_total) {
+      seen_total = sim.logic->status().transitions_total;
+      events.push_back(sim.Last().reason);
+    }
+  }
+  ASSERT_EQ(sim.mode(), Mode::kLand);
+  const auto has = [&](const std::string& r) {
+    return std::find(events.begin(), events.end(), r) != events.end();
+  };
+  EXPECT_TRUE(has("retrying 1 blacklisted object(s), round 1 of 1"));
+  EXPECT_TRUE(has("sweeping again: 1 retried object(s) not where they were"));
+  EXPECT_EQ(events.back(), "region done, no known objects");
 }
 
 TEST(MissionLogic, RecoverTimeout) {

@@ -618,6 +618,7 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
       if (Reached(above)) {
         memory_.Remove(revisit_id_);  // not seen where it was: gone (picked by someone, moved)
         revisit_id_ = -1;
+        if (retry_round_ > 0) ++retry_unseen_;
       } else {
         return;
       }
@@ -642,6 +643,16 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
     Enter(mode_, "retrying " + std::to_string(n) + " blacklisted object(s), round " +
                      std::to_string(retry_round_) + " of " +
                      std::to_string(options_.blacklist_retry_rounds));
+    return;
+  }
+  // A pardoned object that was not where it was remembered has moved (a moving disc): fly the
+  // sweep once more to find it, instead of landing with it still in the arena.
+  if (retry_unseen_ > 0 && !retry_swept_ && !sweep_.waypoints.empty()) {
+    retry_swept_ = true;
+    progress_ = planning::SweepProgress();
+    segment_start_ = vehicle_.p_WB;
+    Enter(mode_, "sweeping again: " + std::to_string(retry_unseen_) +
+                     " retried object(s) not where they were");
     return;
   }
   if (sweep_pass_ < options_.sweep_passes && !sweep_.waypoints.empty()) {

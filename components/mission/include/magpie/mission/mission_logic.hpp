@@ -185,6 +185,8 @@ class MissionLogic {
   int revisit_id_ = -1;
   int sweep_pass_ = 1;  // the pass being flown
   int retry_round_ = 0;  // blacklist rounds used
+  int retry_unseen_ = 0;     // pardoned objects not found where they were remembered
+  bool retry_swept_ = false; // the extra sweep for them has been flown
 
   // Target object and claim.
   int target_id_ = -1;
