@@ -48,6 +48,24 @@ TEST(ClosedLoop, ReferenceMaxSpeedLimitsTheApproach) {
   EXPECT_LT((a.vehicle->state().p_WB - a.reference.p_W).norm(), 0.05);
 }
 
+TEST(ClosedLoop, MaxSpeedKeepsTheFeedForwardOfAMovingGoal) {
+  // A servo reference: a disc driving at 1 km/h, with the approach limit set. The limit applies
+  // to the approach relative to the goal; once there, the MAV rides along without lag.
+  PositionControllerOptions o = DefaultControllerOptions();
+  o.reference_extrapolation_s = 30.0;
+  ClosedLoop loop(ClosedLoopOptions{});
+  LoopAgent& a = loop.AddAgent(1, 0, Eigen::Vector3d(0, 0, 2), o);
+  const Eigen::Vector3d goal0(3, 1, 2), v_goal(0.28, 0.0, 0.0);
+  a.reference.p_W = goal0;
+  a.reference.v_W = v_goal;
+  a.reference.max_speed_mps = 2.5;
+  double last_t = 0.0;
+  loop.Run(15.0, [&](double t) { last_t = t; });
+  const Eigen::Vector3d goal_now = goal0 + v_goal * last_t;
+  EXPECT_LT((a.vehicle->state().p_WB - goal_now).norm(), 0.05);
+  EXPECT_NEAR(a.vehicle->state().v_WB_W.x(), 0.28, 0.03);
+}
+
 TEST(ClosedLoop, OffsetFreeWithObserverUnderWindAndPayload) {
   const OffsetResult r = RunOffset(DefaultControllerOptions(), 0.3, Eigen::Vector3d(3, 0, 0));
   EXPECT_LE(r.offset_error_m, 0.05);

@@ -695,9 +695,9 @@ void MissionLogic::StepServo(const MissionInputs& in) {
   // Centred on a prediction is not enough: the descent starts only on a fresh detection (the
   // grasp's own freshness test), else a 5 km/h disc that slipped out of view is "lost" at once.
   const bool seen = memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s);
-  if (seen && InBall(options_.servo, GripperNow(), now_O)) {
+  if (InBall(options_.servo, GripperNow(), now_O)) {
     if (centred_since_ns_ < 0) centred_since_ns_ = now_ns_;
-    if (now_ns_ - centred_since_ns_ >= ToNs(options_.servo.centered_dwell_s)) {
+    if (seen && now_ns_ - centred_since_ns_ >= ToNs(options_.servo.centered_dwell_s)) {
       Enter(Mode::kGrasp, "centred above the object");
     }
   } else {

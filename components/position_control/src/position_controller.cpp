@@ -197,15 +197,20 @@ void PositionController::BuildReferences(int64_t stamp_ns, const Eigen::Vector3d
       p = ref.p_W + t * ref.v_W;
       v = tau < options_.reference_extrapolation_s ? ref.v_W : Eigen::Vector3d::Zero();
       if (v_max > 0.0) {
-        // Carrot: a point leaving the current position towards p at v_max.
-        const Eigen::Vector3d to_goal = p - p0_W;
+        // Carrot: a point leaving the current position towards p at v_max, in the frame that
+        // moves with the goal's velocity (a moving goal keeps its feed-forward; the limit is
+        // on the approach relative to it). A static goal: the plain carrot.
+        const double t_now = std::clamp(kNsToS * static_cast<double>(stamp_ns - ref.stamp_ns), 0.0,
+                                        options_.reference_extrapolation_s);
+        const Eigen::Vector3d origin = p0_W + (t - t_now) * v;
+        const Eigen::Vector3d to_goal = p - origin;
         const double reach = v_max * k * dt;
         const double dist = to_goal.norm();
         if (dist > reach) {
-          // The velocity reference tapers over the last v_max * 1 s so that it vanishes where
+          // The approach velocity tapers over the last v_max * 1 s so that it vanishes where
           // the carrot meets the goal (no velocity kick close to the goal).
-          p = p0_W + to_goal * (reach / dist);
-          v = to_goal * (std::min(v_max, dist - reach) / dist);
+          p = origin + to_goal * (reach / dist);
+          v += to_goal * (std::min(v_max, dist - reach) / dist);
         }
       }
     }
