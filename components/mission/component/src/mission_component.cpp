@@ -2,6 +2,7 @@
 
 #include "magpie/runtime/msg_convert.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Geometry>
@@ -136,6 +137,9 @@ CallbackReturn MissionComponent::OnConfigure() {
         v.v_WB_W = q_WB * ToEigen(m.twist().twist().linear());
         const Eigen::Vector3d x_W = q_WB * Eigen::Vector3d::UnitX();
         v.yaw_rad = std::atan2(x_W.y(), x_W.x());
+        const auto& cov = m.pose().covariance();
+        const double var_h = std::max(cov[0], cov[7]);
+        position_stddev_m_ = std::isfinite(var_h) && var_h > 0.0 ? std::sqrt(var_h) : 0.0;
         in_.has_vehicle = true;
       });
   tracks_sub_ = CreateSubscription<magpie_msgs::msg::ObjectTracks>(
@@ -169,6 +173,21 @@ CallbackReturn MissionComponent::OnConfigure() {
         in_.battery.stamp_ns = StampNs(m.header().stamp());
         in_.battery.voltage_v = m.voltage();
         in_.has_battery = true;
+        const float pct = m.percentage();
+        battery_percentage_ = std::isfinite(pct) ? std::clamp(pct, 0.0f, 1.0f) : 0.0f;
+      });
+  estimator_status_sub_ = CreateSubscription<magpie_msgs::msg::EstimatorStatus>(
+      AgentTopic("estimator/status"), "latched", [this](const magpie_msgs::msg::EstimatorStatus& m) {
+        using namespace magpie_msgs::msg::AgentState_Constants;
+        if (m.health() > HEALTH_DEGRADED) {
+          ++estimator_status_rejected_;
+          return;
+        }
+        if (m.health() != estimator_health_ && m.health() == HEALTH_DEGRADED) {
+          log().Warn() << "estimator degraded (" << m.health_name()
+                       << "): its odometry stops, the mission lands on odometry loss";
+        }
+        estimator_health_ = m.health();
       });
   agents_sub_ = CreateSubscription<magpie_msgs::msg::AgentState>(
       SwarmTopic("agent_state"), "state", [this](const magpie_msgs::msg::AgentState& m) {
@@ -198,6 +217,7 @@ CallbackReturn MissionComponent::OnCleanup() {
   gripper_sub_.reset();
   battery_sub_.reset();
   agents_sub_.reset();
+  estimator_status_sub_.reset();
   reference_pub_.reset();
   gripper_pub_.reset();
   agent_state_pub_.reset();
@@ -266,7 +286,9 @@ void MissionComponent::PublishAgentState() {
   SetVector(s.velocity(), in_.vehicle.v_WB_W);
   s.yaw(in_.vehicle.yaw_rad);
   s.mode(AgentStateModeCode(last_.mode));
-  s.estimator_health(HEALTH_NOMINAL);
+  s.estimator_health(estimator_health_);
+  s.position_stddev(position_stddev_m_);
+  s.battery_percentage(battery_percentage_);
   s.battery_voltage(static_cast<float>(in_.battery.voltage_v));
   s.has_claim(last_.claim.active);
   SetVector(s.claim_position(), last_.claim.p_WO);

@@ -62,7 +62,12 @@ CallbackReturn StateEstimationComponent::OnConfigure() {
   if (const std::string e = o.Validate(); !e.empty()) throw runtime::ParameterError(e);
   estimator_ = std::make_unique<Estimator>(o);
 
+  status_period_ns_ = runtime::SToNs(DeclareParameter<double>(
+      "status_period_s", 1.0,
+      {"estimator/status period (estimator time; also sent on every health change)", "s", 0.05, 60.0, {}}));
   odometry_pub_ = CreatePublisher<nav_msgs::msg::Odometry>(AgentTopic("odometry"), "sensor");
+  status_pub_ =
+      CreatePublisher<magpie_msgs::msg::EstimatorStatus>(AgentTopic("estimator/status"), "latched");
   imu_sub_ = CreateSubscription<sensor_msgs::msg::Imu>(
       AgentTopic("imu"), "sensor", [this](const sensor_msgs::msg::Imu& m) { OnImu(m); });
   vio_sub_ = CreateSubscription<nav_msgs::msg::Odometry>(
@@ -83,6 +88,7 @@ CallbackReturn StateEstimationComponent::OnCleanup() {
   gnss_sub_.reset();
   mag_sub_.reset();
   odometry_pub_.reset();
+  status_pub_.reset();
   estimator_.reset();
   return CallbackReturn::kSuccess;
 }
@@ -97,8 +103,17 @@ void StateEstimationComponent::OnImu(const sensor_msgs::msg::Imu& m) {
   // covariance beyond its limit): consumers then see odometry loss and run their documented
   // fallbacks (position_control: hover, then descend; mission: land) instead of steering on an
   // estimate that may be drifting away.
-  if (auto e = estimator_->AddImu(s); e && e->health != Health::kDegraded) Publish(*e);
-  LogHealthChange();
+  const uint64_t accepted_before = estimator_->counters().Accepted(Input::kImu);
+  const auto e = estimator_->AddImu(s);
+  if (e && e->health != Health::kDegraded) Publish(*e);
+  const bool changed = LogHealthChange();
+  // Estimator time: the newest accepted IMU stamp (a rejected sample's stamp is not trusted).
+  if (estimator_->counters().Accepted(Input::kImu) > accepted_before) {
+    status_time_ns_ = std::max(status_time_ns_, s.stamp_ns);
+  }
+  if (changed || !status_sent_ || status_time_ns_ >= next_status_ns_) {
+    PublishStatus(e ? &*e : nullptr);
+  }
 }
 
 void StateEstimationComponent::OnVio(const nav_msgs::msg::Odometry& m) {
@@ -163,15 +178,51 @@ void StateEstimationComponent::Publish(const Estimate& e) {
   ++published_;
 }
 
-void StateEstimationComponent::LogHealthChange() {
+void StateEstimationComponent::PublishStatus(const Estimate* e) {
+  using runtime::SetStampNs;
+  const Counters& c = estimator_->counters();
   const Health h = estimator_->health();
-  if (h == last_health_) return;
+  magpie_msgs::msg::EstimatorStatus m;
+  SetStampNs(m.header().stamp(), status_time_ns_);
+  m.header().frame_id("world");
+  m.agent_id(agent_id());
+  m.health(static_cast<uint8_t>(h));
+  m.health_name(ToString(h));
+  m.odometry_published(e != nullptr && h != Health::kDegraded);
+  if (e != nullptr) {
+    m.position_stddev(std::sqrt(std::max(e->pose_covariance(0, 0), e->pose_covariance(1, 1))));
+    m.yaw_stddev(std::sqrt(std::max(0.0, e->pose_covariance(5, 5))));
+  }
+  m.health_changes(health_changes_);
+  m.imu_accepted(c.Accepted(Input::kImu));
+  m.vio_accepted(c.Accepted(Input::kVio));
+  m.gnss_accepted(c.Accepted(Input::kGnss));
+  m.mag_accepted(c.Accepted(Input::kMag));
+  m.imu_rejected(c.TotalRejected(Input::kImu));
+  m.vio_rejected(c.TotalRejected(Input::kVio));
+  m.gnss_rejected(c.TotalRejected(Input::kGnss));
+  m.mag_rejected(c.TotalRejected(Input::kMag));
+  m.gnss_gated(c.Rejected(Input::kGnss, RejectReason::kGated));
+  m.vio_failures(c.vio_failures);
+  m.vio_timeouts(c.vio_timeouts);
+  m.gnss_recoveries(c.gnss_recoveries);
+  status_pub_->Publish(m);
+  status_sent_ = true;
+  ++status_published_;
+  next_status_ns_ = status_time_ns_ + status_period_ns_;
+}
+
+bool StateEstimationComponent::LogHealthChange() {
+  const Health h = estimator_->health();
+  if (h == last_health_) return false;
+  ++health_changes_;
   // The counters say why (gated fixes, VIO declared divergent or stale, ...): one line.
   std::string counters = estimator_->counters().ToString();
   std::replace(counters.begin(), counters.end(), '\n', ' ');
   log().Info() << "health " << ToString(last_health_) << " -> " << ToString(h) << " ("
                << counters << ")";
   last_health_ = h;
+  return true;
 }
 
 }  // namespace magpie::estimation

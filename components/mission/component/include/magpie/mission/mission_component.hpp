@@ -3,7 +3,8 @@
 //
 //   in:  rt/<a>/odometry (nav_msgs/Odometry, sensor), rt/<a>/object_tracks (ObjectTracks,
 //        sensor), rt/<a>/gripper/state (GripperState, sensor), rt/<a>/battery (BatteryState,
-//        sensor), rt/swarm/agent_state (AgentState, state: the other agents' claims)
+//        sensor), rt/swarm/agent_state (AgentState, state: the other agents' claims),
+//        rt/<a>/estimator/status (EstimatorStatus, latched: health relayed in AgentState)
 //   out: rt/<a>/position_reference (PositionReference, command) each tick,
 //        rt/<a>/gripper_command (GripperCommand, command) per requested pulse,
 //        rt/swarm/agent_state (AgentState, state) at `agent_state_rate_hz`,
@@ -20,6 +21,7 @@
 #include "magpie/planning/obstacle_map.hpp"
 #include "magpie/runtime/component.hpp"
 #include "magpie_msgs/msg/agent_state.hpp"
+#include "magpie_msgs/msg/estimator_status.hpp"
 #include "magpie_msgs/msg/gripper_command.hpp"
 #include "magpie_msgs/msg/gripper_state.hpp"
 #include "magpie_msgs/msg/mission_status.hpp"
@@ -59,6 +61,12 @@ class MissionComponent : public runtime::Component {
   int64_t agent_state_period_ns_ = 0, next_agent_state_ns_ = 0;
   int64_t next_status_ns_ = 0;
   uint64_t tracks_rejected_ = 0;
+  // Relayed in AgentState: the estimator's own health (EstimatorStatus; not-initialised until
+  // the first status), the odometry's 1-sigma horizontal position, the battery's percentage.
+  uint8_t estimator_health_ = 0;
+  uint64_t estimator_status_rejected_ = 0;  // health code out of range
+  double position_stddev_m_ = 0.0;
+  float battery_percentage_ = 0.0f;
   std::shared_ptr<runtime::Publisher<magpie_msgs::msg::PositionReference>> reference_pub_;
   std::shared_ptr<runtime::Publisher<magpie_msgs::msg::GripperCommand>> gripper_pub_;
   std::shared_ptr<runtime::Publisher<magpie_msgs::msg::AgentState>> agent_state_pub_;
@@ -68,6 +76,7 @@ class MissionComponent : public runtime::Component {
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::GripperState>> gripper_sub_;
   std::shared_ptr<runtime::Subscription<sensor_msgs::msg::BatteryState>> battery_sub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::AgentState>> agents_sub_;
+  std::shared_ptr<runtime::Subscription<magpie_msgs::msg::EstimatorStatus>> estimator_status_sub_;
   std::shared_ptr<runtime::Timer> timer_;
 };
 
