@@ -2,7 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "magpie/runtime/component.hpp"
@@ -136,6 +141,82 @@ TEST(Executor, LockstepRunsPublishChainsWithinTheSameInstant) {
     EXPECT_EQ(relay.b_stamps[i], relay.a_stamps[i]);
   }
   relay.Shutdown();
+}
+
+// Wall clock: samples published from a foreign thread (as a DDS receive thread delivers them)
+// while the executor also fires a 1 ms timer. Every sample arrives, callbacks never overlap, and
+// with inline dispatch some run on the delivering thread (the executor was parked).
+struct InlineRun {
+  std::atomic<int> received{0};
+  std::atomic<int> overlaps{0};  // a callback started while another was running
+  uint64_t inline_dispatches = 0;
+  std::set<std::thread::id> callback_threads;
+};
+
+void RunForeignPublisher(bool inline_dispatch, int n, InlineRun& run) {
+  WallClock clock;
+  Executor executor(clock);
+  executor.SetInlineDispatch(inline_dispatch);
+  std::string error;
+  auto ctx = Context::Create({"mav1", testing::UniqueDomain(inline_dispatch ? 2 : 3), testing::QosFile()},
+                             executor, &error);
+  ASSERT_TRUE(ctx) << error;
+  std::atomic<int> concurrent{0};
+  auto enter = [&] {
+    if (++concurrent > 1) ++run.overlaps;
+    std::this_thread::yield();  // widen the window an overlap would need
+  };
+  Publisher<magpie_msgs::msg::Heartbeat> pub(*ctx, "rt/mav1/inline", "command", nullptr);
+  Subscription<magpie_msgs::msg::Heartbeat> sub(
+      *ctx, "rt/mav1/inline", "command", nullptr,
+      [&](const magpie_msgs::msg::Heartbeat&, const MessageInfo&) {
+        enter();
+        run.callback_threads.insert(std::this_thread::get_id());
+        if (++run.received == n) executor.Shutdown();
+        --concurrent;
+      });
+  auto timer = executor.AddTimer(SToNs(0.001), [&] {
+    enter();
+    --concurrent;
+  });
+  std::atomic<bool> stop{false};
+  std::thread producer([&] {
+    for (int i = 0; i < n && !stop.load(); ++i) {
+      magpie_msgs::msg::Heartbeat m;
+      m.count(static_cast<uint64_t>(i));
+      pub.Publish(m);
+      // One sample in flight at a time (keep-last would drop what is not taken yet).
+      while (run.received.load() <= i && !stop.load()) std::this_thread::yield();
+    }
+  });
+  std::thread watchdog([&] {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (!stop.load() && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    executor.Shutdown();
+  });
+  executor.Spin();
+  stop.store(true);
+  producer.join();
+  watchdog.join();
+  executor.RemoveTimer(timer);
+  run.inline_dispatches = executor.inline_dispatches();
+}
+
+TEST(Executor, InlineDispatchSerialisesCallbacksAndLosesNothing) {
+  const int n = 400;
+  InlineRun on, off;
+  RunForeignPublisher(true, n, on);
+  EXPECT_EQ(on.received.load(), n);
+  EXPECT_EQ(on.overlaps.load(), 0);
+  EXPECT_GT(on.inline_dispatches, 0u);
+  EXPECT_GE(on.callback_threads.size(), 2u);  // the executor's and the producer's
+  RunForeignPublisher(false, n, off);
+  EXPECT_EQ(off.received.load(), n);
+  EXPECT_EQ(off.overlaps.load(), 0);
+  EXPECT_EQ(off.inline_dispatches, 0u);
+  EXPECT_EQ(off.callback_threads.size(), 1u);
 }
 
 }  // namespace

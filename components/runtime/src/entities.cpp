@@ -84,6 +84,9 @@ class SubscriptionBase::Listener final : public dds::DataReaderListener {
  public:
   Listener(SubscriptionBase* owner, Executor* executor) : owner_(owner), executor_(executor) {}
   void on_data_available(dds::DataReader*) override {
+    // Wall clock and the executor parked: run the callback here (one wake-up less); else mark
+    // ready and wake the executor thread.
+    if (executor_->TryDispatchInline(owner_)) return;
     owner_->ready.store(true);
     executor_->Notify();
   }

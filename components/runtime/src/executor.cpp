@@ -8,6 +8,14 @@ namespace magpie::runtime {
 namespace {
 // Longest sleep between checks of the shutdown flag (set from signal handlers without locking).
 constexpr auto kMaxSleep = std::chrono::milliseconds(50);
+// Set while this thread runs callbacks of some executor (no nested inline dispatch: a callback
+// publishing to a subscriber in the same process must not try_lock a mutex its thread holds).
+thread_local bool tl_in_callbacks = false;
+
+struct InCallbacks {
+  InCallbacks() { tl_in_callbacks = true; }
+  ~InCallbacks() { tl_in_callbacks = false; }
+};
 }  // namespace
 
 void Executor::AddWaitable(Waitable* w) { waitables_.push_back(w); }
@@ -40,6 +48,26 @@ void Executor::Notify() {
     wake_pending_ = true;
   }
   wake_cv_.notify_one();
+}
+
+bool Executor::TryDispatchInline(Waitable* w) {
+  if (tl_in_callbacks || !inline_enabled_.load(std::memory_order_relaxed)) return false;
+  std::unique_lock<std::mutex> dispatch(dispatch_mutex_, std::try_to_lock);
+  if (!dispatch.owns_lock()) return false;
+  // Re-checked under the lock: Spin() clears it (holding the lock) before it returns, and the
+  // subscription may have been destroyed since (destruction holds the lock too).
+  if (!inline_enabled_.load() ||
+      std::find(waitables_.begin(), waitables_.end(), w) == waitables_.end()) {
+    return false;
+  }
+  InCallbacks in_callbacks;
+  // Drop a stale ready flag: what it announced is taken here.
+  w->ready.store(false);
+  while (w->TakeAndDispatch()) ++callbacks_run_;
+  inline_dispatches_.fetch_add(1, std::memory_order_relaxed);
+  // A callback may have asked the executor to stop: wake it so Spin() returns.
+  if (IsShutdown()) Notify();
+  return true;
 }
 
 bool Executor::DrainWaitables() {
@@ -109,8 +137,13 @@ std::optional<int64_t> Executor::NextDeadlineNs() const {
 }
 
 void Executor::Spin() {
+  std::unique_lock<std::mutex> dispatch(dispatch_mutex_);
+  inline_enabled_.store(inline_dispatch_allowed_ && !clock_.IsSimulated());
   while (!IsShutdown()) {
-    SpinSome();
+    {
+      InCallbacks in_callbacks;
+      SpinSome();
+    }
     // A callback may have asked to stop: do not sleep on it.
     if (IsShutdown()) break;
     std::unique_lock<std::mutex> lock(wake_mutex_);
@@ -126,9 +159,14 @@ void Executor::Spin() {
         if (dt <= 0) continue;
       }
     }
+    // Parked: listener threads may dispatch inline while the dispatch lock is free.
+    dispatch.unlock();
     wake_cv_.wait_for(lock, sleep, [this] { return wake_pending_ || IsShutdown(); });
     wake_pending_ = false;
+    lock.unlock();  // lock order: dispatch before wake
+    dispatch.lock();
   }
+  inline_enabled_.store(false);
 }
 
 uint64_t Executor::SpinLockstep(SimClock& clock, int64_t until_ns,

@@ -1,6 +1,15 @@
 // The single-threaded executor of a container: every subscription callback and timer of every
-// component it serves runs on the thread that spins it, one at a time, so component code needs
-// no locks. DDS listener threads only mark a subscription ready and wake the executor.
+// component it serves runs one at a time, so component code needs no locks. DDS listener threads
+// mark a subscription ready and wake the executor thread, except in wall-clock Spin() (below).
+//
+// Inline dispatch (wall-clock Spin() only, on by default): a listener thread that finds the
+// executor parked between callbacks runs the subscription's callbacks itself, holding the
+// executor's dispatch lock, instead of waking the executor thread. Callbacks stay serialised
+// (the executor thread holds the same lock whenever it runs one), but may run on a DDS thread;
+// this saves one thread wake-up per sample from another process (~40 us on the 2-core
+// machine, see docs/architecture.md). Never in lockstep or with a simulated clock, so simulated
+// runs stay deterministic; never nested (a callback that publishes to a subscriber in the same
+// process marks it ready instead).
 //
 // Lockstep mode (SpinLockstep) is the simulator's: with a SimClock it runs every callback that is
 // ready at the current instant, including callbacks triggered by samples published by those
@@ -61,6 +70,14 @@ class Executor {
 
   // Thread-safe: called by listeners when data arrives.
   void Notify();
+  // Thread-safe, for DDS listeners: runs `w`'s callbacks now on the calling thread if inline
+  // dispatch is enabled, Spin() is parked between callbacks and the calling thread is not inside
+  // a callback already. Returns false if it did not (the caller then marks `w` ready and calls
+  // Notify()).
+  bool TryDispatchInline(Waitable* w);
+  // Inline dispatch on (default) or off; takes effect at the next Spin().
+  void SetInlineDispatch(bool enabled) { inline_dispatch_allowed_ = enabled; }
+  uint64_t inline_dispatches() const { return inline_dispatches_.load(); }
   // Thread-safe and async-signal-safe (a lock-free store): makes Spin* return soon.
   void Shutdown() { shutdown_.store(true); }
   bool IsShutdown() const { return shutdown_.load(); }
@@ -97,6 +114,12 @@ class Executor {
   uint64_t next_timer_order_ = 0;
   uint64_t callbacks_run_ = 0;
   std::atomic<bool> shutdown_{false};
+  // Held by whichever thread runs callbacks: the executor thread while it spins (released only
+  // while it sleeps) or a listener thread dispatching inline. Lock order: dispatch, then wake.
+  std::mutex dispatch_mutex_;
+  bool inline_dispatch_allowed_ = true;
+  std::atomic<bool> inline_enabled_{false};  // written under dispatch_mutex_
+  std::atomic<uint64_t> inline_dispatches_{0};
   std::mutex wake_mutex_;
   std::condition_variable wake_cv_;
   bool wake_pending_ = false;
