@@ -7,12 +7,17 @@
 #include <fstream>
 #include <limits>
 #include <queue>
+#include <tuple>
 #include <sstream>
 #include <unordered_map>
 #include <unordered_set>
 #include <array>
 
 namespace magpie::planning {
+namespace {
+constexpr double kSqrt2 = 1.4142135623730951;
+constexpr double kSqrt3 = 1.7320508075688772;
+}  // namespace
 
 std::string ObstacleMapOptions::Validate() const {
   std::ostringstream err;
@@ -306,16 +311,27 @@ PathResult ObstacleMap::FindPath(const Eigen::Vector3d& start_W,
   };
   std::unordered_map<long, Node> nodes;
   nodes.reserve(1 << 16);
-  using Entry = std::pair<double, long>;  // (f, index); ties by index: deterministic
+  // (f, -g, index): among equal f the deepest node first (with the octile heuristic a whole
+  // family of optimal grid paths has equal f), then by index: deterministic.
+  using Entry = std::tuple<double, double, long>;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> open;
-  const Eigen::Vector3d goal_c = Center(g[0], g[1], g[2]);
   const double v = options_.voxel_size_m;
-  auto h = [&](long ix, long iy, long iz) { return (Center(ix, iy, iz) - goal_c).norm(); };
+  // Heuristic: the 3D octile distance, the exact obstacle-free cost on the 26-connected grid
+  // (admissible and consistent). Plain Euclidean distance underestimates every diagonal detour
+  // and made A* expand a whole ellipsoid: ~790 k nodes for a 62 m transit past the tower in
+  // mbzirc2017, against a few thousand with this one.
+  auto h = [&](long ix, long iy, long iz) {
+    long d[3] = {std::labs(ix - g[0]), std::labs(iy - g[1]), std::labs(iz - g[2])};
+    std::sort(d, d + 3);  // d[0] <= d[1] <= d[2]
+    return v * (kSqrt3 * static_cast<double>(d[0]) + kSqrt2 * static_cast<double>(d[1] - d[0]) +
+                static_cast<double>(d[2] - d[1]));
+  };
   nodes[start_idx] = Node{0.0, -1};
-  open.push({h(s[0], s[1], s[2]), start_idx});
+  open.push({h(s[0], s[1], s[2]), -0.0, start_idx});
   bool found = false;
   while (!open.empty()) {
-    const auto [f, idx] = open.top();
+    const double f = std::get<0>(open.top());
+    const long idx = std::get<2>(open.top());
     open.pop();
     const long ix = idx % nx_;
     const long iy = (idx / nx_) % ny_;
@@ -339,7 +355,7 @@ PathResult ObstacleMap::FindPath(const Eigen::Vector3d& start_W,
           auto it = nodes.find(j);
           if (it == nodes.end() || nc + 1e-9 < it->second.cost) {
             nodes[j] = Node{nc, idx};
-            open.push({nc + h(jx, jy, jz), j});
+            open.push({nc + h(jx, jy, jz), -nc, j});
           }
         }
       }
