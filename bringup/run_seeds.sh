@@ -45,7 +45,7 @@ for seed in $(seq "$FIRST" "$LAST"); do
   runs=$((runs + 1))
   [[ "$n_delivered" == "$n_total" && "$n_collisions" == 0 ]] && complete=$((complete + 1))
 done
-percent=$(awk -v d="$delivered" -v t="$total" 'BEGIN {printf "%.1f", t > 0 ? 100 * d / t : 0}')
+percent=$(awk -v d="$delivered" -v t="$total" 'BEGIN {printf "%.1f", (t > 0 ? 100 * d / t : 0)}')
 echo
 echo "$runs runs: $delivered/$total objects delivered ($percent %), $collisions collisions," \
   "$complete runs complete without a collision"
