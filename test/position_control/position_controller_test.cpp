@@ -145,6 +145,39 @@ TEST(PositionController, OdometryLossHoversThenDescends) {
   EXPECT_EQ(c.Compute(710 * kMs).status.mode, ControlMode::kNominal);
 }
 
+// Open loop, a wrong external-force estimate must not make the vehicle climb: the observer is
+// taught a 2 m/s^2 downward "force" (odometry sinking although hover thrust is commanded, as
+// when the state estimate goes bad before it is declared degraded), then the odometry stops.
+TEST(PositionController, OpenLoopDescentNeverCommandsMoreThanNominalHover) {
+  PositionControllerOptions o = DefaultControllerOptions();
+  o.odometry_timeout_s = 0.1;
+  o.odometry_hover_s = 0.5;
+  PositionController c(o);
+  ASSERT_TRUE(c.SetReference(Hold({0, 0, 10})));
+  const double a = 2.0;
+  ControlOutput out;
+  int64_t t = 0;
+  for (; t <= 3000 * kMs; t += 10 * kMs) {
+    const double ts = static_cast<double>(t) * 1e-9;
+    Odometry odom = Hovering(t, {0, 0, 10.0 - 0.5 * a * ts * ts});
+    odom.v_WB_W.z() = -a * ts;
+    ASSERT_TRUE(c.SetOdometry(odom));
+    out = c.Compute(t);
+  }
+  ASSERT_LT(out.status.f_ext_W_n.z(), -0.5 * o.model.mass_kg * a);  // learned the fake force
+  const double last_z = 10.0 - 0.5 * a * 9.0;
+  out = c.Compute(t + 200 * kMs);
+  EXPECT_EQ(out.status.mode, ControlMode::kOdometryLostHover);
+  EXPECT_LE(out.command.thrust_n, HoverThrust(o) + 1e-9);
+  EXPECT_NEAR(out.status.last_odometry_z_m, last_z, 0.1);
+  EXPECT_NEAR(out.status.odometry_lost_s, 0.2 - 0.1 + 0.01, 0.011);
+  for (int64_t dt = 1000 * kMs; dt <= 30000 * kMs; dt += 1000 * kMs) {
+    out = c.Compute(t + dt);
+    EXPECT_EQ(out.status.mode, ControlMode::kOdometryLostDescend);
+    EXPECT_LT(out.command.thrust_n, HoverThrust(o) - 0.1) << dt;
+  }
+}
+
 TEST(PositionController, BadAgentStatesAreDroppedAndCounted) {
   PositionControllerOptions o = DefaultControllerOptions();
   o.own_id = 1;

@@ -274,7 +274,10 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
   const double odom_age_s = kNsToS * static_cast<double>(stamp_ns - odom.stamp_ns);
   if (odom_age_s > options_.odometry_timeout_s) {
     const double lost_s = odom_age_s - options_.odometry_timeout_s;
+    st.odometry_lost_s = lost_s;
+    st.last_odometry_z_m = odom.p_WB.z();
     cmd = Hover(stamp_ns);
+    cmd.thrust_n = std::min(cmd.thrust_n, model.mass_kg * model.gravity_mps2);
     if (lost_s < options_.odometry_hover_s) {
       st.mode = ControlMode::kOdometryLostHover;
     } else {

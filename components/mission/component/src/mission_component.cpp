@@ -184,8 +184,9 @@ CallbackReturn MissionComponent::OnConfigure() {
           return;
         }
         if (m.health() != estimator_health_ && m.health() == HEALTH_DEGRADED) {
-          log().Warn() << "estimator degraded (" << m.health_name()
-                       << "): its odometry stops, the mission lands on odometry loss";
+          log().Warn() << "estimator degraded (position sigma " << m.position_stddev()
+                       << " m, GNSS gated " << m.gnss_gated() << ", VIO failures "
+                       << m.vio_failures() << "): its odometry stops, the mission lands";
         }
         estimator_health_ = m.health();
       });

@@ -39,6 +39,10 @@ CallbackReturn PositionControlComponent::OnConfigure() {
       "idle_altitude_m", 0.3, {"a stale last reference at or below this world z means landed: motors off", "m", -1e4, 1e4, {}});
   motor_ramp_s_ = DeclareParameter<double>(
       "motor_ramp_s", 2.0, {"thrust ramp-down after landing", "s", 0.0, 30.0, {}});
+  open_loop_landing_margin_s_ = DeclareParameter<double>(
+      "open_loop_landing_margin_s", 10.0,
+      {"odometry lost: motors off only after the open-loop descent from the last known height "
+       "has lasted height / descend speed plus this", "s", 0.0, 600.0, {}});
   const bool enable_avoidance = DeclareParameter<bool>(
       "enable_avoidance", true, {"false only for negative-control experiments", "", {}, {}, {}});
   PositionControllerOptions o;
@@ -128,11 +132,26 @@ void PositionControlComponent::Tick() {
   controller_->SetAgentStates(agents);
   const int64_t now = NowNs();
   ControlOutput out = controller_->Compute(now);
-  const bool landed = last_reference_ns_ >= 0 && now - last_reference_ns_ > reference_timeout_ns_ &&
-                      last_reference_z_ <= idle_altitude_m_;
+  // Landed: the mission's last reference was at the ground and has gone stale. Without
+  // odometry that is not evidence the vehicle is down (the mission gives up on a land timeout):
+  // then the open-loop descent must first have lasted long enough to come down from the last
+  // known height. Cutting the motors in the air crashed a MAV in mbzirc2017 seed 17.
+  bool landed = last_reference_ns_ >= 0 && now - last_reference_ns_ > reference_timeout_ns_ &&
+                last_reference_z_ <= idle_altitude_m_;
+  if (landed && out.status.odometry_lost_s > 0.0) {
+    const auto& o = controller_->options();
+    const double height = std::max(0.0, out.status.last_odometry_z_m - idle_altitude_m_);
+    const double needed = o.odometry_hover_s + o.descend_speed_mps / o.descend_accel_mps2 +
+                          height / o.descend_speed_mps + open_loop_landing_margin_s_;
+    landed = out.status.mode == ControlMode::kOdometryLostDescend &&
+             out.status.odometry_lost_s >= needed;
+  }
   if (landed != motors_off_) {
-    log().Info() << (landed ? "landed (reference stale at the ground): ramping the motors down"
-                            : "reference again: motors on");
+    log().Info() << (!landed ? "reference again: motors on"
+                     : out.status.odometry_lost_s > 0.0
+                         ? "landed (reference stale at the ground, open-loop descent long enough "
+                           "from the last known height): ramping the motors down"
+                         : "landed (reference stale at the ground): ramping the motors down");
     motors_off_ = landed;
     motors_off_since_ns_ = now;
   }

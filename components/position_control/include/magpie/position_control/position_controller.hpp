@@ -16,7 +16,11 @@
 //     estimated external force) until the solver succeeds again;
 //   - odometry older than odometry_timeout_s: kOdometryLostHover (level attitude, hover thrust)
 //     for odometry_hover_s, then kOdometryLostDescend: open-loop descent (thrust lowered by
-//     descend_accel_mps2 * mass until descend_speed_mps would be reached, then hover thrust).
+//     descend_accel_mps2 * mass until descend_speed_mps would be reached, then hover thrust
+//     less the drag at that speed). Open loop, the hover thrust is never more than the nominal
+//     model's (mass * g): an external-force estimate made while the state estimate was going
+//     bad must not make the "descent" climb (seen in mbzirc2017 seed 17: a MAV hovered 90 s
+//     and drifted 170 m downwind).
 //     Fresh odometry returns to kNominal with a cold NMPC start.
 #pragma once
 

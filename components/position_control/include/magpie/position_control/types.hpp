@@ -85,6 +85,11 @@ struct ControllerStatus {
   // agent approaching faster than we can escape): a warning for the mission / operator.
   bool separation_violation_predicted = false;
   Eigen::Vector3d f_ext_W_n = Eigen::Vector3d::Zero();  // estimated external force, N
+  // Odometry loss: seconds since the odometry timed out (0 while fresh) and the height of the
+  // last odometry (world z, m), so the adapter can tell when an open-loop descent has surely
+  // reached the ground.
+  double odometry_lost_s = 0.0;
+  double last_odometry_z_m = 0.0;
   // Counters.
   uint64_t solver_failures = 0;
   uint64_t agents_dropped_stale = 0;    // older than lifespan or too far in the future

@@ -60,6 +60,7 @@ class PositionControlComponent : public runtime::Component {
   bool motors_off_ = false;
   int64_t motors_off_since_ns_ = 0;
   double motor_ramp_s_ = 2.0;
+  double open_loop_landing_margin_s_ = 10.0;
   ControlMode last_mode_ = ControlMode::kIdle;
 };
 
