@@ -238,6 +238,33 @@ TEST(Estimator, PersistentGnssOffsetIsFollowedAfterRecoveryTime) {
   EXPECT_EQ(r.back().est.health, Health::kNominal);  // VIO frame re-learnt around the new fix
 }
 
+TEST(Estimator, EstimateRunningAwayAfterAShockIsRecoveredFromGnss) {
+  // A 0.1 s shock the IMU reports wrongly (+40 m/s^2 east that the vehicle did not feel: a
+  // clipped, ringing accelerometer at touchdown) leaves a ~4 m/s velocity error, and no VIO
+  // corrects it: every fix is gated as the estimate runs away. The innovations are not constant
+  // (no persistent offset) but follow a smooth curve: after gnss_recovery_time_s the estimate
+  // is reset in position and velocity and follows GNSS again.
+  const Trajectory traj = synth::Static(Eigen::Vector3d(0, 0, 2), 0.0);
+  SensorConfig c;
+  c.duration_s = 30.0;
+  Faults f;
+  f.imu = [](double t, ImuSample* s) {
+    if (t >= 10.0 && t < 10.1) s->f_B.x() += 40.0;
+  };
+  f.vio = [](double t, VioSample*) { return t < 9.0; };  // VIO lost before the shock
+  EstimatorOptions o = TestOptions();
+  Estimator est(o);
+  const std::vector<Sample> r = RunEvents(&est, Generate(traj, c, f), traj);
+  EXPECT_GE(est.counters().gnss_drift_recoveries, 1u);
+  EXPECT_GE(est.counters().Rejected(Input::kGnss, RejectReason::kGated), 10u);
+  double late_max = 0.0;
+  for (const Sample& s : r) {
+    if (s.t > 10.0 + o.gnss_recovery_time_s + 3.0) late_max = std::max(late_max, s.Error());
+  }
+  EXPECT_LT(late_max, 0.1);
+  EXPECT_EQ(r.back().est.health, Health::kVioLost);  // GNSS + IMU, not degraded
+}
+
 TEST(Estimator, ScatteringMultipathNeverTriggersRecovery) {
   // 8 s of fixes scattered 3-6 m around the truth (longer than gnss_recovery_time_s, but the
   // innovations do not agree): all gated, no recovery, the estimate does not move.

@@ -130,6 +130,7 @@ inline int64_t ToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9
 
 // Hooks: return false to drop the sample; may modify it (faults).
 struct Faults {
+  std::function<void(double t, ImuSample*)> imu;  // may alter the sample (always delivered)
   std::function<bool(double t, GnssSample*)> gnss;
   std::function<bool(double t, VioSample*)> vio;
 };
@@ -157,6 +158,7 @@ inline std::vector<Event> Generate(const Trajectory& traj, const SensorConfig& c
     const Eigen::Quaterniond q = traj.q_WB(t);
     e.imu.f_B = q.conjugate() * (traj.Acceleration(t) + g_W) + c.accel_bias + noise3(c.accel_sigma);
     e.imu.w_B = traj.Rate(t) + c.gyro_bias + noise3(c.gyro_sigma);
+    if (faults.imu) faults.imu(t, &e.imu);
     ev.push_back(e);
   }
   for (int k = 1; k <= static_cast<int>(c.duration_s * c.gnss_rate_hz); ++k) {

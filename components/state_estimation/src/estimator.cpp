@@ -353,6 +353,25 @@ void Estimator::ApplyMeasurement(Measurement* m, const Vector3d& w_B, NominalSta
       ekf::UpdateGnss(options_, m->gnss.p_WA, m->gnss_R, 0.0, true, x, P);
       return;
     }
+    case Decision::kRecoverDrift: {
+      // The estimate drifts away from consistent fixes: forget position and velocity knowledge
+      // (the velocity error is the innovation's rate of change), then fuse the fix.
+      const Vector3d r = m->gnss.p_WA - (x->p_WB + x->q_WB * options_.p_BA);
+      Matrix3d reset = m->gnss_R;
+      reset.diagonal() += r.cwiseAbs2();
+      Matrix3d reset_v = Matrix3d::Identity() * std::pow(options_.init_velocity_sigma, 2);
+      reset_v.diagonal() += m->drift_velocity_W.cwiseAbs2();
+      for (int idx : {kIdxP, kIdxPo, kIdxV}) {
+        P->middleRows<3>(idx).setZero();
+        P->middleCols<3>(idx).setZero();
+      }
+      P->block<3, 3>(kIdxP, kIdxP) = reset;
+      P->block<3, 3>(kIdxPo, kIdxPo) = reset;
+      P->block<3, 3>(kIdxV, kIdxV) = reset_v;
+      x->v_WB_W += m->drift_velocity_W;
+      ekf::UpdateGnss(options_, m->gnss.p_WA, m->gnss_R, 0.0, true, x, P);
+      return;
+    }
     case Decision::kFuse:
       switch (m->kind) {
         case Kind::kGnss:
@@ -416,6 +435,31 @@ void Estimator::DecideGnss(Measurement* m, const NominalState& x, const StateCov
     ++counters_.gnss_recoveries;
     accept(Decision::kRecover);
     return;
+  }
+  // The estimate itself running away (e.g. a shock the IMU clipped left a velocity error, and
+  // without VIO nothing corrects it): the innovations are then not constant but follow a smooth
+  // curve. Fit innovation(t) = a + b t + c t^2 per axis over the window; if the fixes agree with
+  // that curve within the spread bound, the estimate is wrong in position and velocity: recover
+  // both (gnss_drift_recoveries). A scattering multipath does not fit a smooth curve.
+  if (m->stamp_ns - *gnss_reject_since_ns_ >= window && n >= 6) {
+    Eigen::Matrix<double, Eigen::Dynamic, 3> A(n, 3);
+    Eigen::Matrix<double, Eigen::Dynamic, 3> Y(n, 3);
+    const double t0 = static_cast<double>(m->stamp_ns);
+    for (int i = 0; i < n; ++i) {
+      const double t = (static_cast<double>(gnss_rejected_innovations_[i].first) - t0) * 1e-9;
+      A.row(i) << 1.0, t, t * t;
+      Y.row(i) = gnss_rejected_innovations_[i].second.transpose();
+    }
+    const Eigen::Matrix3d AtA = A.transpose() * A;
+    const Eigen::Matrix3d coeff = AtA.ldlt().solve(A.transpose() * Y);  // rows: a, b, c
+    const double fit_spread = (Y - A * coeff).rowwise().norm().maxCoeff();
+    if (coeff.allFinite() && fit_spread <= options_.gnss_recovery_max_spread_m) {
+      ++counters_.gnss_recoveries;
+      ++counters_.gnss_drift_recoveries;
+      m->drift_velocity_W = coeff.row(1).transpose();  // d(innovation)/dt at the newest fix
+      accept(Decision::kRecoverDrift);
+      return;
+    }
   }
   Reject(Input::kGnss, RejectReason::kGated);
   m->decision = Decision::kSkip;

@@ -82,7 +82,8 @@ std::string Counters::ToString() const {
           << rejected[i][r] << "\n";
     }
   }
-  out << "gnss_recoveries=" << gnss_recoveries << "\nvio_failures=" << vio_failures
+  out << "gnss_recoveries=" << gnss_recoveries << "\ngnss_drift_recoveries=" << gnss_drift_recoveries
+      << "\nvio_failures=" << vio_failures
       << "\nvio_timeouts=" << vio_timeouts << "\nvio_reanchors=" << vio_reanchors
       << "\nimu_gaps=" << imu_gaps << "\nrepropagations=" << repropagations << "\n";
   return out.str();

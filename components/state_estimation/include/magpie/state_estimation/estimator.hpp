@@ -123,6 +123,7 @@ private:
     kSkip,     // not applied (gated / probation / used for init); counted when decided
     kAnchor,   // VIO only: re-anchor the VIO frame offset on this sample
     kRecover,  // GNSS only: reset the position covariance, then apply
+    kRecoverDrift,  // GNSS only: reset position and velocity (estimate running away), then apply
   };
   struct Measurement {
     int64_t stamp_ns = 0;
@@ -134,6 +135,7 @@ private:
     MagSample mag;
     Eigen::Matrix<double, 6, 6> vio_R = Eigen::Matrix<double, 6, 6>::Zero();  // floored
     Eigen::Matrix3d gnss_R = Eigen::Matrix3d::Zero();                         // floored
+    Eigen::Vector3d drift_velocity_W = Eigen::Vector3d::Zero();  // kRecoverDrift: velocity error
   };
   struct Node {
     ImuSample imu;  // the IMU sample at this node's stamp (interpolated for the init node)

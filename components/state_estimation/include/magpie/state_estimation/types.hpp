@@ -110,6 +110,7 @@ struct Counters {
   // Sane samples that arrived before initialisation and were dropped (not a rejection).
   std::array<uint64_t, kNumInputs> ignored_before_init{};
   uint64_t gnss_recoveries = 0;  // persistent-offset recoveries (covariance reset)
+  uint64_t gnss_drift_recoveries = 0;  // of those: the estimate was running away (velocity reset)
   uint64_t vio_failures = 0;     // VIO declared divergent
   uint64_t vio_timeouts = 0;     // VIO declared stale
   uint64_t vio_reanchors = 0;    // VIO frame offset (re)initialised
