@@ -138,7 +138,9 @@ void PositionControlComponent::Tick() {
   // known height. Cutting the motors in the air crashed a MAV in mbzirc2017 seed 17.
   bool landed = last_reference_ns_ >= 0 && now - last_reference_ns_ > reference_timeout_ns_ &&
                 last_reference_z_ <= idle_altitude_m_;
-  if (landed && out.status.odometry_lost_s > 0.0) {
+  // Once off (landed with odometry), the motors stay off while the reference stays stale: an
+  // estimator that drops out on the ground (VIO at touchdown) must not spin them up again.
+  if (landed && !motors_off_ && out.status.odometry_lost_s > 0.0) {
     const auto& o = controller_->options();
     const double height = std::max(0.0, out.status.last_odometry_z_m - idle_altitude_m_);
     const double needed = o.odometry_hover_s + o.descend_speed_mps / o.descend_accel_mps2 +
