@@ -338,37 +338,29 @@ void Estimator::ApplyMeasurement(Measurement* m, const Vector3d& w_B, NominalSta
     case Decision::kAnchor:
       ekf::AnchorVio(options_, m->vio, m->vio_R, x, P);
       return;
-    case Decision::kRecover: {
+    case Decision::kRecover:
+    case Decision::kRecoverDrift: {
       // Persistent GNSS offset: the estimate (and the VIO frame position tied to it) is what is
       // wrong. Forget their position knowledge, keep everything else, then fuse the fix.
+      // Drift (the estimate running away from consistent fixes): forget the velocity knowledge
+      // too and correct the velocity by the innovation's rate of change.
+      const bool drift = m->decision == Decision::kRecoverDrift;
       const Vector3d r = m->gnss.p_WA - (x->p_WB + x->q_WB * options_.p_BA);
       Matrix3d reset = m->gnss_R;
       reset.diagonal() += r.cwiseAbs2();
-      for (int idx : {kIdxP, kIdxPo}) {
-        P->middleRows<3>(idx).setZero();
-        P->middleCols<3>(idx).setZero();
-      }
-      P->block<3, 3>(kIdxP, kIdxP) = reset;
-      P->block<3, 3>(kIdxPo, kIdxPo) = reset;
-      ekf::UpdateGnss(options_, m->gnss.p_WA, m->gnss_R, 0.0, true, x, P);
-      return;
-    }
-    case Decision::kRecoverDrift: {
-      // The estimate drifts away from consistent fixes: forget position and velocity knowledge
-      // (the velocity error is the innovation's rate of change), then fuse the fix.
-      const Vector3d r = m->gnss.p_WA - (x->p_WB + x->q_WB * options_.p_BA);
-      Matrix3d reset = m->gnss_R;
-      reset.diagonal() += r.cwiseAbs2();
-      Matrix3d reset_v = Matrix3d::Identity() * std::pow(options_.init_velocity_sigma, 2);
-      reset_v.diagonal() += m->drift_velocity_W.cwiseAbs2();
       for (int idx : {kIdxP, kIdxPo, kIdxV}) {
+        if (idx == kIdxV && !drift) continue;
         P->middleRows<3>(idx).setZero();
         P->middleCols<3>(idx).setZero();
       }
       P->block<3, 3>(kIdxP, kIdxP) = reset;
       P->block<3, 3>(kIdxPo, kIdxPo) = reset;
-      P->block<3, 3>(kIdxV, kIdxV) = reset_v;
-      x->v_WB_W += m->drift_velocity_W;
+      if (drift) {
+        Matrix3d reset_v = Matrix3d::Identity() * std::pow(options_.init_velocity_sigma, 2);
+        reset_v.diagonal() += m->drift_velocity_W.cwiseAbs2();
+        P->block<3, 3>(kIdxV, kIdxV) = reset_v;
+        x->v_WB_W += m->drift_velocity_W;
+      }
       ekf::UpdateGnss(options_, m->gnss.p_WA, m->gnss_R, 0.0, true, x, P);
       return;
     }
