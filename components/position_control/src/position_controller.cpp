@@ -157,6 +157,11 @@ AttitudeThrustCommand PositionController::Clamp(AttitudeThrustCommand c) const {
   return c;
 }
 
+double PositionController::OpenLoopDescentTimeS(double height_m) const {
+  return options_.odometry_hover_s + options_.descend_speed_mps / options_.descend_accel_mps2 +
+         std::max(0.0, height_m) / options_.descend_speed_mps;
+}
+
 AttitudeThrustCommand PositionController::Hover(int64_t stamp_ns) const {
   AttitudeThrustCommand c;
   c.stamp_ns = stamp_ns;

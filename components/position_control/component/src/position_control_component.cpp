@@ -141,10 +141,9 @@ void PositionControlComponent::Tick() {
   // Once off (landed with odometry), the motors stay off while the reference stays stale: an
   // estimator that drops out on the ground (VIO at touchdown) must not spin them up again.
   if (landed && !motors_off_ && out.status.odometry_lost_s > 0.0) {
-    const auto& o = controller_->options();
-    const double height = std::max(0.0, out.status.last_odometry_z_m - idle_altitude_m_);
-    const double needed = o.odometry_hover_s + o.descend_speed_mps / o.descend_accel_mps2 +
-                          height / o.descend_speed_mps + open_loop_landing_margin_s_;
+    const double needed =
+        controller_->OpenLoopDescentTimeS(out.status.last_odometry_z_m - idle_altitude_m_) +
+        open_loop_landing_margin_s_;
     landed = out.status.mode == ControlMode::kOdometryLostDescend &&
              out.status.odometry_lost_s >= needed;
   }

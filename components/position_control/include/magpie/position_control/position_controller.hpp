@@ -84,6 +84,10 @@ class PositionController {
   ControlOutput Compute(int64_t stamp_ns);
 
   const PositionControllerOptions& options() const { return options_; }
+  // Time from the odometry timing out until the open-loop fallback (hover, then the descent
+  // profile above) has come down `height_m`: odometry_hover_s + the acceleration phase +
+  // height_m / descend_speed_mps [s].
+  double OpenLoopDescentTimeS(double height_m) const;
   const Nmpc& nmpc() const { return nmpc_; }
   const DisturbanceObserver& observer() const { return observer_; }
   // Fault injection (tests, PX4 SYS_FAILURE style): the next `ticks` solves fail.
