@@ -25,6 +25,8 @@ components:
       colors_file: config/colors.yaml
       camera_position_B_m: [0.10, 0.0, -0.10]     # m, optical centre in the body frame
       camera_rpy_offset_rad: [0.0, 0.0, 0.0]      # rad, from the nadir mounting
+      edge_variance_px2: 0.1041667                # px^2, camera edge spread: 5/48 = the
+                                                  # simulated camera; measure yours (README)
   object_tracking:            # Kalman filters + Hungarian -> rt/<a>/object_tracks
     plugin: magpie_object_tracking
   gripper:                    # EPM pulses and Hall-sensor contact

@@ -322,6 +322,23 @@ TEST(ObjectDetectionComponent, MissingColorsFileFailsConfigureNamingTheParameter
          {{"colors_file", Scalar(ColorsFile())}, {"camera_position_B_m", Sequence({"0.1", "0"})}});
   EXPECT_FALSE(d.Configure(&error));
   EXPECT_NE(error.find("camera_position_B_m"), std::string::npos) << error;
+
+  ObjectDetectionComponent e;
+  e.Bind(*context, "object_detection",
+         {{"colors_file", Scalar(ColorsFile())},
+          {"occlusion_mask_file", Scalar("/nonexistent/gripper_mask.png")}});
+  EXPECT_FALSE(e.Configure(&error));
+  EXPECT_NE(error.find("occlusion_mask_file"), std::string::npos) << error;
+
+  ObjectDetectionComponent f;
+  runtime::GivenValue zero_sigma = Scalar("0");
+  zero_sigma.origin = "mav1.yaml: components.object_detection.parameters.plane_height_sigma_m";
+  f.Bind(*context, "object_detection",
+         {{"colors_file", Scalar(ColorsFile())}, {"plane_height_sigma_m", zero_sigma}});
+  EXPECT_FALSE(f.Configure(&error));
+  EXPECT_NE(error.find("plane_height_sigma_m: expected a number in [1e-06, 100] m, got 0"),
+            std::string::npos)
+      << error;
 }
 
 TEST(CameraMount, MatchesTheSimulatorsConvention) {

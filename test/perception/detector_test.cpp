@@ -362,5 +362,76 @@ TEST(Detector, CovarianceGrowsAlongTheRay) {
   EXPECT_NEAR(cov(0, 2), 0.0, 1e-12);
 }
 
+// Step 5b: at 10 m a 0.2 m disc is ~12 px wide and the size-derived depth is uncertain by
+// ~1 % (10 cm); the plane depth from a known altitude is far better. Fused: the error drops below
+// the size-only one, the size-only estimate is kept in p_C_size, and the weights are the
+// documented variances (an altitude 0.3 m off moves the fused depth by the plane's share).
+TEST(Detector, PlaneFusionSharpensTheDepthOfSmallDiscs) {
+  const CameraIntrinsics cam = TestCamera(true);
+  const Eigen::Isometry3d T_WB = BodyPose(Eigen::Vector3d(2, 1, 10), 0.1, -0.08, 0.4);
+  const Eigen::Isometry3d T_WC = T_WB * DownwardT_BC();
+  std::vector<SceneObject> objects;
+  const std::vector<Eigen::Vector2d> pixels{{512, 384}, {150, 120}, {880, 110}, {140, 650},
+                                            {900, 660}, {700, 250}};
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    objects.push_back(Object(Outline::kDisc, GroundPointAtPixel(cam, T_WC, pixels[i], 0.0), 0.2,
+                             i % 2 ? kBlue : kRed));
+  }
+  const cv::Mat img = Render(cam, T_WC, objects, kGround, 3.0, 12);
+  DetectorOptions paper;
+  paper.plane_fusion = false;
+  Detector fused_det(TestTable(), cam, DownwardT_BC()), paper_det(TestTable(), cam, DownwardT_BC(), paper);
+  const Result fused = Detect(&fused_det, img, T_WB), size_only = Detect(&paper_det, img, T_WB);
+  ASSERT_EQ(fused.accepted.size(), objects.size());
+  ASSERT_EQ(size_only.accepted.size(), objects.size());
+  auto truth_of = [&](const Detection& d) {
+    const SceneObject* best = &objects[0];
+    for (const SceneObject& o : objects) {
+      if ((o.center_W - d.p_W).norm() < (best->center_W - d.p_W).norm()) best = &o;
+    }
+    return best->center_W;
+  };
+  double fused_sq = 0.0, size_sq = 0.0;
+  for (size_t i = 0; i < objects.size(); ++i) {
+    const Detection& f = fused.accepted[i];
+    const Detection& s = size_only.accepted[i];
+    EXPECT_LT((s.p_C - s.p_C_size).norm(), 1e-12) << "plane_fusion false is the paper's estimate";
+    EXPECT_LT((f.p_C_size - s.p_C_size).norm(), 1e-9) << "same size-only estimate either way";
+    EXPECT_LT((f.p_W - truth_of(f)).norm(), 0.01) << f.p_W.transpose();
+    EXPECT_GT(f.depth_sigma_m, 0.0);
+    EXPECT_LT(f.depth_sigma_m, s.depth_sigma_m);
+    fused_sq += (f.p_W - truth_of(f)).squaredNorm();
+    size_sq += (s.p_W - truth_of(s)).squaredNorm();
+  }
+  EXPECT_LT(fused_sq, 0.25 * size_sq) << "fusion at least halves the RMS error at 10 m";
+
+  // An altitude 0.3 m too high: the plane depth is 0.3 m / ray_down too long; the fused depth
+  // moves by w_plane = var_size / (var_size + var_plane) of the difference to the size depth.
+  Eigen::Isometry3d T_high = T_WB;
+  T_high.translation().z() += 0.3;
+  const Result off = Detect(&fused_det, img, T_high);
+  ASSERT_EQ(off.accepted.size(), objects.size());
+  for (const Detection& d : off.accepted) {
+    const Eigen::Vector3d r_C = d.p_C / d.p_C.z();
+    const double ray_down = -((T_high * DownwardT_BC()).linear() * r_C).z();
+    const double z_plane = (T_high * DownwardT_BC()).translation().z() / ray_down;
+    const double var_size = std::pow(d.p_C_size.z() * 0.15 / (d.u1_px - d.u2_px).norm(), 2);
+    const double var_plane = std::pow(0.03 / ray_down, 2);
+    const double w_plane = var_size / (var_size + var_plane);
+    EXPECT_NEAR(d.p_C.z(), d.p_C_size.z() + w_plane * (z_plane - d.p_C_size.z()), 1e-9);
+    EXPECT_NEAR(d.depth_sigma_m, std::sqrt(var_size * var_plane / (var_size + var_plane)) * r_C.norm(),
+                1e-9);
+  }
+}
+
+TEST(DetectorOptions, FusionSigmasValidated) {
+  DetectorOptions o;
+  o.diameter_sigma_px = 0.0;
+  EXPECT_NE(o.Validate().find("diameter_sigma_px"), std::string::npos);
+  o = DetectorOptions();
+  o.plane_height_sigma_m = std::nan("");
+  EXPECT_NE(o.Validate().find("plane_height_sigma_m"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace magpie::perception

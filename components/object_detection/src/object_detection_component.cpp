@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+
+#include <opencv2/imgcodecs.hpp>
 
 #include "magpie/object_detection/camera_mount.hpp"
 
@@ -125,6 +128,42 @@ CallbackReturn ObjectDetectionComponent::OnConfigure() {
   options_.border_margin_px = DeclareParameter<int>(
       "border_margin_px", options_.border_margin_px,
       {"blobs closer to the image border are not fully in view and rejected", "px", 0, 100, {}});
+  options_.edge_variance_px2 = DeclareParameter<double>(
+      "edge_variance_px2", options_.edge_variance_px2,
+      {"variance the imaging adds to a blob's second moments per axis (1/12 ideal pixels; add "
+       "the lens PSF variance; 5/48 for the simulator's 1-px anti-aliasing ramp)",
+       "px^2",
+       0.0,
+       4.0,
+       {}});
+  options_.plane_fusion = DeclareParameter<bool>(
+      "plane_fusion", options_.plane_fusion,
+      {"fuse the size-derived depth with the ray's intersection with the object plane (false: "
+       "the paper's size-only inverse projection)",
+       "",
+       {},
+       {},
+       {}});
+  options_.diameter_sigma_px = DeclareParameter<double>(
+      "diameter_sigma_px", options_.diameter_sigma_px,
+      {"1-sigma of the measured diameter chord (weight of the size-derived depth)", "px", 1e-6,
+       10.0, {}});
+  options_.plane_height_sigma_m = DeclareParameter<double>(
+      "plane_height_sigma_m", options_.plane_height_sigma_m,
+      {"1-sigma of the camera height above the object plane: altitude estimate and ground "
+       "flatness (weight of the plane depth)",
+       "m",
+       1e-6,
+       100.0,
+       {}});
+  const std::string mask_file = DeclareParameter<std::string>(
+      "occlusion_mask_file", "",
+      {"8-bit image of the camera's size, non-zero where the gripper hides the ground; blobs "
+       "touching it are rejected as not fully in view (empty: none)",
+       "path",
+       {},
+       {},
+       {}});
   const double max_pose_age_s = DeclareParameter<double>(
       "max_pose_age_s", 0.1,
       {"max time between the image stamp and the nearest odometry sample", "s", 1e-4, 10.0, {}});
@@ -140,6 +179,16 @@ CallbackReturn ObjectDetectionComponent::OnConfigure() {
   colors_ = ColorTable();
   if (std::string e = LoadColorTableYaml(colors_file, &colors_); !e.empty()) {
     throw ParameterError("colors_file: " + e);
+  }
+  if (!mask_file.empty()) {
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(mask_file, ec)) {
+      options_.occlusion_mask = cv::imread(mask_file, cv::IMREAD_GRAYSCALE);
+    }
+    if (options_.occlusion_mask.empty()) {
+      throw ParameterError("occlusion_mask_file: " + mask_file +
+                           ": cannot read (expected an 8-bit image of the camera's size)");
+    }
   }
   if (std::string e = options_.Validate(); !e.empty()) throw ParameterError(e);
   T_BC_ = CameraMountT_BC(p_BC, rpy);

@@ -93,6 +93,12 @@ std::string DetectorOptions::Validate() const {
   if (!InRange(object_height_m, 0.0, 1e3)) {
     return "object_height_m: " + Num(object_height_m) + " expected in [0, 1000]";
   }
+  if (!InRange(diameter_sigma_px, 1e-6, 10.0)) {
+    return "diameter_sigma_px: " + Num(diameter_sigma_px) + " expected in (0, 10]";
+  }
+  if (!InRange(plane_height_sigma_m, 1e-6, 100.0)) {
+    return "plane_height_sigma_m: " + Num(plane_height_sigma_m) + " expected in (0, 100]";
+  }
   if (refine_iterations < 0 || refine_iterations > 10) {
     return "refine_iterations: " + std::to_string(refine_iterations) + " expected in [0, 10]";
   }
@@ -650,12 +656,11 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
   d->u1_px = NormalizedToPixel(camera_, u1);
   d->u2_px = NormalizedToPixel(camera_, u2);
   d->center_px = NormalizedToPixel(camera_, q);
-  d->p_C = ip.p_C;
+  d->p_C_size = ip.p_C;
   // Step 6: camera -> world.
-  d->p_W = T_WC * ip.p_C;
   const double expected_z = options_.ground_height_m + options_.object_height_m;
   const double camera_above = T_WC.translation().z() - expected_z;
-  d->height_error_m = d->p_W.z() - expected_z;
+  d->height_error_m = (T_WC * ip.p_C).z() - expected_z;
   // Step 4: altitude-size consistency: the size-derived depth must put the object on the
   // ground, i.e. the apparent size must match the one expected from the altitude.
   if (!(camera_above > 0.0) ||
@@ -663,6 +668,24 @@ bool Detector::Measure(const ImageView& image, bool bgr, const std::vector<cv::P
     d->reject = RejectReason::kAltitudeSize;
     return false;
   }
+  // Step 5b: depth fusion along the centre ray r = (q, 1) (p_C_size = Z_size * r, as q is its
+  // projection). Size: Z = f l / chord, so sigma_Z = Z sigma_chord / chord. Plane: r_W = R_WC r
+  // meets z = expected_z at Z_plane = (expected_z - c_W.z) / r_W.z, sigma = sigma_h / |r_W.z|.
+  const Eigen::Vector3d r_C(q.x(), q.y(), 1.0);
+  const double z_size = ip.p_C.z();
+  const double chord_px = std::max((d->u1_px - d->u2_px).norm(), 1e-3);
+  const double var_size = std::pow(z_size * options_.diameter_sigma_px / chord_px, 2);
+  double z_fused = z_size, var_fused = var_size;
+  const double ray_down = -(T_WC.linear() * r_C).z();
+  if (options_.plane_fusion && ray_down > 1e-3) {
+    const double z_plane = camera_above / ray_down;
+    const double var_plane = std::pow(options_.plane_height_sigma_m / ray_down, 2);
+    var_fused = 1.0 / (1.0 / var_size + 1.0 / var_plane);
+    z_fused = var_fused * (z_size / var_size + z_plane / var_plane);
+  }
+  d->p_C = z_fused * r_C;
+  d->depth_sigma_m = std::sqrt(var_fused) * r_C.norm();
+  d->p_W = T_WC * d->p_C;
   return true;
 }
 
@@ -673,7 +696,9 @@ Eigen::Matrix3d DetectionCovarianceWorld(const Detection& d, const Eigen::Matrix
   const double depth = std::max(d.p_C.z(), 1e-6);
   const Eigen::Vector3d ray = d.p_C / std::max(range, 1e-9);
   const double lateral = depth * center_sigma_px / std::max(focal_px, 1e-9);
-  const double along = range * diameter_sigma_px / std::max(d.major_px, 1e-3);
+  const double along = d.depth_sigma_m > 0.0
+                           ? d.depth_sigma_m
+                           : range * diameter_sigma_px / std::max(d.major_px, 1e-3);
   const Eigen::Matrix3d along_ray = ray * ray.transpose();
   const Eigen::Matrix3d cov_C =
       along * along * along_ray + lateral * lateral * (Eigen::Matrix3d::Identity() - along_ray);

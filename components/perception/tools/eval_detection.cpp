@@ -4,7 +4,7 @@
 //   magpie_eval_detection --seed N --frames K --resolution WxH --report FILE.json
 //       [--plot FILE.png] [--colors bringup/config/colors.yaml] [--altitude-min 3]
 //       [--altitude-max 10] [--tilt-deg 15] [--stride S] [--band B] [--edge-variance PX2]
-//       [--samples DIR]
+//       [--samples DIR] [--write-gripper-mask FILE.png] [--plane-fusion 0|1] [--pose-sigma-m S] [--attitude-sigma-deg D]
 //       [--ground-contrast C] [--noise-sigma S] [--vignetting V]   (renderer overrides)
 //
 // Each frame: a random MAV pose (altitude uniform in [altitude-min, altitude-max] m, roll and
@@ -21,6 +21,14 @@
 //   ms_per_frame / baseline_ms_per_frame: mean thread CPU time of Detector::Detect and of the
 //   plain OpenCV pipeline (BaselineDetect: cvtColor Lab, inRange, open, contours, moments) on
 //   the same frames, one thread (cv::setNumThreads(1)); wall-clock means are reported too.
+// The detector fuses the size-derived depth with the ray-plane depth (DetectorOptions::
+// plane_fusion); the paper's size-only errors are reported alongside (`*_size_only`) from the same
+// detections. --pose-sigma-m / --attitude-sigma-deg perturb the pose handed to the detector (not
+// the rendering) by Gaussian noise per axis, as a state estimate would (default 0: the detector's
+// own error, as in the paper's figure).
+// --write-gripper-mask FILE.png writes the gripper's footprint in the simulated camera at
+// --resolution (non-zero = hidden, dilated by 4 px) for object_detection's occlusion_mask_file,
+// and exits.
 // --samples DIR writes a colour-fitting image and prints the magpie_tune_colors command that fits
 // colors.yaml to the renderer's colour table (see components/perception/README.md).
 #include <time.h>
@@ -118,6 +126,7 @@ struct Truth {
 struct ErrorSample {
   double altitude_m, u, v, error_m;
   bool center;
+  double error_size_m;  // the paper's size-only estimate
 };
 
 int Usage(const char* msg) {
@@ -234,9 +243,11 @@ int main(int argc, char** argv) {
   std::uint64_t seed = 1;
   int frames = 200, width = 1024, height = 768, stride = 0, band = -1;
   double altitude_min = 3.0, altitude_max = 10.0, tilt_deg = 15.0;
+  double pose_sigma_m = 0.0, attitude_sigma_deg = 0.0;
+  int plane_fusion = 1;
   // Renderer overrides for diagnostics (negative: the renderer's defaults).
   double ground_contrast = -1.0, noise_sigma = -1.0, vignetting = -1.0, edge_variance = -1.0;
-  std::string report, plot, samples_dir;
+  std::string report, plot, samples_dir, mask_out;
   std::string colors_path = std::string(MAGPIE_SOURCE_DIR) + "/bringup/config/colors.yaml";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -274,6 +285,14 @@ int main(int argc, char** argv) {
       noise_sigma = std::atof(v.c_str());
     } else if (a == "--vignetting") {
       vignetting = std::atof(v.c_str());
+    } else if (a == "--plane-fusion") {
+      plane_fusion = std::atoi(v.c_str());
+    } else if (a == "--pose-sigma-m") {
+      pose_sigma_m = std::atof(v.c_str());
+    } else if (a == "--attitude-sigma-deg") {
+      attitude_sigma_deg = std::atof(v.c_str());
+    } else if (a == "--write-gripper-mask") {
+      mask_out = v;
     } else if (a == "--samples") {
       samples_dir = v;
     } else {
@@ -284,13 +303,30 @@ int main(int argc, char** argv) {
   if (!(altitude_min > 0.5 && altitude_max >= altitude_min)) {
     return Usage("--altitude-min/--altitude-max expect 0.5 < min <= max [m]");
   }
-  if (report.empty() && samples_dir.empty()) return Usage("--report is required");
+  if (report.empty() && samples_dir.empty() && mask_out.empty()) {
+    return Usage("--report is required");
+  }
+  if (!(pose_sigma_m >= 0.0 && pose_sigma_m <= 10.0) ||
+      !(attitude_sigma_deg >= 0.0 && attitude_sigma_deg <= 10.0)) {
+    return Usage("--pose-sigma-m expects [0, 10] m, --attitude-sigma-deg [0, 10] deg");
+  }
+  if (plane_fusion != 0 && plane_fusion != 1) return Usage("--plane-fusion expects 0 or 1");
   cv::setNumThreads(1);
 
   const sim::CameraModel sim_camera = sim::CameraModel::Default(width, height);
   if (std::string e = sim_camera.Validate(); !e.empty()) return Usage(e.c_str());
   const CameraIntrinsics camera = ToIntrinsics(sim_camera);
   const Eigen::Isometry3d T_BC = tools::DownwardCameraMount();
+  if (!mask_out.empty()) {
+    const cv::Mat mask = GripperMask(sim_camera, T_BC);
+    if (!cv::imwrite(mask_out, mask)) {
+      std::fprintf(stderr, "%s: cannot write\n", mask_out.c_str());
+      return 1;
+    }
+    std::printf("wrote %s (%dx%d, %d px hidden by the gripper)\n", mask_out.c_str(), mask.cols,
+                mask.rows, cv::countNonZero(mask));
+    return 0;
+  }
 
   // ---- Colour-fitting samples: large discs of every colour spread over the image. ----
   if (!samples_dir.empty()) {
@@ -369,6 +405,7 @@ int main(int argc, char** argv) {
   // second moments instead of an ideal pixel's 1/12 (derivation in docs/perception.md). This
   // is the simulated camera's edge-spread calibration, as a real camera's PSF would be.
   options.edge_variance_px2 = edge_variance >= 0 ? edge_variance : 5.0 / 48.0;
+  options.plane_fusion = plane_fusion == 1;
   Detector detector(table, camera, T_BC, options);
   if (!detector.ok()) {
     std::fprintf(stderr, "detector: %s\n", detector.error().c_str());
@@ -384,6 +421,8 @@ int main(int argc, char** argv) {
     renderers.push_back(std::make_unique<sim::Renderer>(sim_camera, ro));
   }
   std::mt19937_64 rng(seed);
+  std::mt19937_64 pose_rng(seed + 0x5eed);  // separate stream: the scenes do not change with it
+  std::normal_distribution<double> gauss(0.0, 1.0);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const double tilt = tilt_deg * M_PI / 180.0;
   std::vector<ErrorSample> errors;
@@ -488,8 +527,22 @@ int main(int argc, char** argv) {
     }
 
     const ImageView view = ViewOf(rgb, "rgb8");
+    // The pose the detector is given: the truth, or a state estimate's noisy version of it.
+    Eigen::Isometry3d T_WB_est = T_WB;
+    {
+      const double a = attitude_sigma_deg * M_PI / 180.0;
+      const Eigen::Vector3d dtheta(a * gauss(pose_rng), a * gauss(pose_rng), a * gauss(pose_rng));
+      const Eigen::Vector3d dp(pose_sigma_m * gauss(pose_rng), pose_sigma_m * gauss(pose_rng),
+                               pose_sigma_m * gauss(pose_rng));
+      if (dtheta.norm() > 0.0) {
+        T_WB_est.linear() =
+            T_WB.linear() * Eigen::AngleAxisd(dtheta.norm(), dtheta.normalized()).toRotationMatrix();
+      }
+      T_WB_est.translation() += dp;
+    }
+    const Eigen::Isometry3d T_WC_est = T_WB_est * T_BC;
     double c0 = ThreadCpuMs(), w0 = WallMs();
-    detector.Detect(view, T_WB, &detections, &rejected);
+    detector.Detect(view, T_WB_est, &detections, &rejected);
     ms.push_back(ThreadCpuMs() - c0);
     {
       GroundStats& g = ground_stats[kGrounds[static_cast<size_t>(f) % renderers.size()]];
@@ -537,8 +590,9 @@ int main(int argc, char** argv) {
       }
       height_errors.push_back(d.p_W.z() - best->p_W.z());
       horizontal_errors.push_back((d.p_W - best->p_W).head<2>().norm());
-      errors.push_back(
-          {altitude, best->center_px.x(), best->center_px.y(), (d.p_W - best->p_W).norm(), center});
+      errors.push_back({altitude, best->center_px.x(), best->center_px.y(),
+                        (d.p_W - best->p_W).norm(), center,
+                        (T_WC_est * d.p_C_size - best->p_W).norm()});
     }
     for (const Truth& t : truth) {
       gt_full += t.full ? 1 : 0;
@@ -559,8 +613,11 @@ int main(int argc, char** argv) {
     }
   }
 
-  std::vector<double> e_center, e_border;
-  for (const ErrorSample& e : errors) (e.center ? e_center : e_border).push_back(e.error_m);
+  std::vector<double> e_center, e_border, s_center, s_border;
+  for (const ErrorSample& e : errors) {
+    (e.center ? e_center : e_border).push_back(e.error_m);
+    (e.center ? s_center : s_border).push_back(e.error_size_m);
+  }
   const double precision =
       tp + fp > 0 ? static_cast<double>(tp) / static_cast<double>(tp + fp) : 1.0;
   const double recall =
@@ -578,18 +635,22 @@ int main(int argc, char** argv) {
   }
   std::string band_json = "[";
   for (size_t b = 0; b < bands.size(); ++b) {
-    std::vector<double> c, o;
+    std::vector<double> c, o, cs, os;
     for (const ErrorSample& e : errors) {
       if (e.altitude_m < bands[b].first || e.altitude_m >= bands[b].second) continue;
       (e.center ? c : o).push_back(e.error_m);
+      (e.center ? cs : os).push_back(e.error_size_m);
     }
-    char buf[320];
+    char buf[480];
     std::snprintf(buf, sizeof(buf),
                   "%s{\"altitude_min_m\": %.2f, \"altitude_max_m\": %.2f, \"n_center\": %zu, "
-                  "\"n_border\": %zu, \"error_center_m_p95\": %s, \"error_border_m_p95\": %s}",
+                  "\"n_border\": %zu, \"error_center_m_p95\": %s, \"error_border_m_p95\": %s, "
+                  "\"error_center_m_p95_size_only\": %s, \"error_border_m_p95_size_only\": %s}",
                   b ? ", " : "", bands[b].first, bands[b].second, c.size(), o.size(),
                   tools::JsonNumber(Percentile(c, 0.95)).c_str(),
-                  tools::JsonNumber(Percentile(o, 0.95)).c_str());
+                  tools::JsonNumber(Percentile(o, 0.95)).c_str(),
+                  tools::JsonNumber(Percentile(cs, 0.95)).c_str(),
+                  tools::JsonNumber(Percentile(os, 0.95)).c_str());
     band_json += buf;
   }
   band_json += "]";
@@ -642,6 +703,13 @@ int main(int argc, char** argv) {
       << "  \"error_center_m_p50\": " << tools::JsonNumber(Percentile(e_center, 0.5)) << ",\n"
       << "  \"error_border_m_p95\": " << tools::JsonNumber(Percentile(e_border, 0.95)) << ",\n"
       << "  \"error_border_m_p50\": " << tools::JsonNumber(Percentile(e_border, 0.5)) << ",\n"
+      << "  \"plane_fusion\": " << (options.plane_fusion ? "true" : "false") << ",\n"
+      << "  \"pose_sigma_m\": " << pose_sigma_m << ",\n"
+      << "  \"attitude_sigma_deg\": " << attitude_sigma_deg << ",\n"
+      << "  \"error_center_m_p95_size_only\": " << tools::JsonNumber(Percentile(s_center, 0.95))
+      << ",\n"
+      << "  \"error_border_m_p95_size_only\": " << tools::JsonNumber(Percentile(s_border, 0.95))
+      << ",\n"
       << "  \"n_center\": " << e_center.size() << ",\n  \"n_border\": " << e_border.size() << ",\n"
       << "  \"by_altitude\": " << band_json << ",\n"
       << "  \"ms_per_frame\": " << tools::JsonNumber(ms_mean) << ",\n"
@@ -661,9 +729,9 @@ int main(int argc, char** argv) {
   out.close();
   std::printf(
       "precision %.4f recall %.4f (%ld/%ld) fp %ld | error p95 centre %.4f m border %.4f m "
-      "| %.3f ms/frame (baseline %.3f ms, speedup %.1fx) -> %s\n",
+      "(size only: %.4f / %.4f) | %.3f ms/frame (baseline %.3f ms, speedup %.1fx) -> %s\n",
       precision, recall, tp_full, gt_full, fp, Percentile(e_center, 0.95),
-      Percentile(e_border, 0.95), ms_mean, base_mean, base_mean / ms_mean, report.c_str());
+      Percentile(e_border, 0.95), Percentile(s_center, 0.95), Percentile(s_border, 0.95), ms_mean, base_mean, base_mean / ms_mean, report.c_str());
   if (!plot.empty()) WritePlot(plot, errors, width, height, bands);
   return 0;
 }

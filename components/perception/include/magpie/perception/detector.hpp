@@ -7,7 +7,10 @@
 //   3. shape classification from contour properties, with sub-pixel ellipse moments;
 //   4. outlier removal: classification, shape-colour inconsistency, tilt-aspect and
 //      altitude-size inconsistency;
-//   5. inverse projection (inverse_projection.hpp, equations (1)-(6));
+//   5. inverse projection (inverse_projection.hpp, equations (1)-(6)), then (magpie's addition,
+//      docs/perception.md) the depth fused with the ray's intersection with the known object
+//      plane, each weighted by its variance: the size-derived depth is exact up close and poor
+//      for discs ~10 px wide, the plane depth is as good as the altitude at any distance;
 //   6. camera -> world with the MAV pose T_WB and the extrinsics T_BC.
 // Lens distortion is removed from points (ellipse centre, shape, diameter end points), never
 // from the whole image.
@@ -50,6 +53,14 @@ struct DetectorOptions {
                                           // of the camera's height above the object
   double ground_height_m = 0.0;           // world z of the ground plane [m], finite
   double object_height_m = 0.0;           // height of the object's top face above ground [m], >= 0
+  // Depth fusion (step 5b). The size-derived depth Z has 1-sigma Z * diameter_sigma_px / chord_px;
+  // the depth where the centre ray meets the plane z = ground_height_m + object_height_m has
+  // 1-sigma plane_height_sigma_m / |ray_W.z| (altitude error, ground unevenness). The two are
+  // combined by inverse variance. plane_fusion false: the paper's size-only estimate.
+  bool plane_fusion = true;
+  double diameter_sigma_px = 0.15;   // (0, 10] 1-sigma of the measured diameter chord [px]
+  double plane_height_sigma_m = 0.03;  // (0, 100] 1-sigma of the camera height above the
+                                       // object plane [m] (state estimate + ground flatness)
   int refine_iterations = 3;              // [0, 10] re-centring of the diameter chord
   int max_candidates = 64;                // [1, 10000] candidates refined per frame (largest first)
   // Pixels where objects are hidden (e.g. the gripper's footprint in the image): CV_8U of the
@@ -92,7 +103,9 @@ struct Detection {
   // 3D.
   Eigen::Vector3d p_C = Eigen::Vector3d::Zero();  // object centre, camera optical frame [m]
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // object centre, world ENU [m]
-  double height_error_m = 0.0;                    // p_W.z - expected object height [m]
+  Eigen::Vector3d p_C_size = Eigen::Vector3d::Zero();  // the paper's size-only estimate [m]
+  double depth_sigma_m = 0.0;  // 1-sigma of p_C along its viewing ray (range) [m]
+  double height_error_m = 0.0;  // size-only estimate's world z - expected object height [m]
 };
 
 struct DetectorStats {
@@ -160,7 +173,8 @@ private:
 
 // Position covariance [m^2] of a detection in the world frame, for the tracker: the centre is
 // uncertain by center_sigma_px across the viewing ray (sigma = Z * center_sigma_px / f) and the
-// depth by the relative diameter error along it (sigma = Z * diameter_sigma_px / major_px).
+// range by detection.depth_sigma_m along it (when 0, from the relative diameter error,
+// sigma = range * diameter_sigma_px / major_px).
 // R_WC: camera orientation at the image; focal_px: mean focal length.
 Eigen::Matrix3d DetectionCovarianceWorld(const Detection& detection, const Eigen::Matrix3d& R_WC,
                                          double focal_px, double center_sigma_px = 0.3,
