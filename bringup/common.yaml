@@ -29,6 +29,8 @@ components:
                                                   # simulated camera; measure yours (README)
   object_tracking:            # Kalman filters + Hungarian -> rt/<a>/object_tracks
     plugin: magpie_object_tracking
+    parameters:
+      accel_std_mps2: 1.0                         # m/s^2: a 5 km/h disc turning at 0.6 rad/s
   gripper:                    # EPM pulses and Hall-sensor contact
     plugin: magpie_gripper
   mission:                    # the decentralized FSM -> references, gripper, AgentState

@@ -1,5 +1,9 @@
 #include "magpie/mission/servoing.hpp"
 
+#include <random>
+
+#include "magpie/mission/object_memory.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -164,6 +168,92 @@ TEST(Servoing, OptionsValidation) {
   o = Options();
   o.ball_radius_m = std::nan("");
   EXPECT_NE(o.Validate().find("ball_radius_m"), std::string::npos);
+}
+
+// A disc at speed s turning at w lies on a circle: the CTRV prediction must be exact on it, hold
+// the turn for max_turn_s only and give the rotated velocity.
+TEST(Servoing, PredictsTurningObjectOnItsCircle) {
+  TrackedObject t = Track({1, 2, 0.05}, {1.2, 0.5, 0}, 0);
+  t.turn_rate_radps = -0.4;
+  const double s = std::hypot(1.2, 0.5), h0 = std::atan2(0.5, 1.2);
+  // Centre of the circle: to the right of the velocity for a right (negative) turn.
+  const Eigen::Vector2d centre = Eigen::Vector2d(1, 2) +
+                                 (s / t.turn_rate_radps) * Eigen::Vector2d(-std::sin(h0), std::cos(h0));
+  for (double dt : {0.3, 1.0, 1.9}) {
+    Eigen::Vector3d v;
+    const Eigen::Vector3d p = PredictObject(t, 0, dt, 2.0, &v);
+    const double h = h0 + t.turn_rate_radps * dt;
+    EXPECT_NEAR((p.head<2>() - centre).norm(), std::abs(s / t.turn_rate_radps), 1e-9);
+    EXPECT_NEAR(v.x(), s * std::cos(h), 1e-9);
+    EXPECT_NEAR(v.y(), s * std::sin(h), 1e-9);
+    EXPECT_DOUBLE_EQ(p.z(), 0.05);
+  }
+  // Beyond max_turn_s: straight on with the velocity reached at max_turn_s.
+  Eigen::Vector3d v_turn, v_late;
+  const Eigen::Vector3d p_turn = PredictObject(t, 0, 1.0, 1.0, &v_turn);
+  const Eigen::Vector3d p_late = PredictObject(t, 0, 3.0, 1.0, &v_late);
+  EXPECT_LT((p_late - (p_turn + 2.0 * v_turn)).norm(), 1e-9);
+  EXPECT_LT((v_late - v_turn).norm(), 1e-12);
+  // No turn rate: the straight line of before.
+  t.turn_rate_radps = 0.0;
+  EXPECT_LT((PredictObject(t, 0, 2.0) - Eigen::Vector3d(3.4, 3.0, 0.05)).norm(), 1e-12);
+}
+
+// The descent's trajectory follows the predicted arc and keeps descending.
+TEST(Servoing, DescentTrajectoryFollowsTheTurnAndDescends) {
+  const ServoOptions o = Options();
+  TrackedObject track = Track({0, 0, 0.1}, {1.39, 0, 0});
+  track.turn_rate_radps = 0.3;
+  VehicleState v;
+  v.p_WB = Eigen::Vector3d(0, 0, 1.9);
+  double z_ref = 1.6;
+  bool paused = true;
+  const PositionReference ref = ServoDescentReference(o, v, track, 0, 0.05, 0.0, &z_ref, &paused);
+  ASSERT_FALSE(paused);
+  ASSERT_EQ(ref.trajectory.size(), 24u);  // 0 .. 2.3 s every 0.1 s
+  for (const ReferencePoint& pt : ref.trajectory) {
+    Eigen::Vector3d v_O;
+    const Eigen::Vector3d o_p = PredictObject(track, 0, pt.t_s + o.latency_s, 2.0, &v_O);
+    EXPECT_NEAR(pt.p_W.x(), o_p.x(), 1e-9);
+    EXPECT_NEAR(pt.p_W.y(), o_p.y(), 1e-9);
+    EXPECT_NEAR(pt.p_W.z() + o.p_BG.z(), std::max(z_ref - o.descent_speed_mps * pt.t_s, 0.0),
+                1e-9);
+    EXPECT_NEAR(pt.v_W.head<2>().norm(), 1.39, 1e-9);
+  }
+  EXPECT_GT(ref.trajectory.back().p_W.y(), 0.5);  // the left turn is anticipated
+  EXPECT_LT((ref.trajectory.front().p_W - ref.p_W).norm(), 1e-12);
+}
+
+// Turn rate from a noisy track of a disc circling at 5 km/h and 0.4 rad/s, sampled at 10 Hz as
+// the tracker publishes: within 0.08 rad/s after 2 s; straight motion reads ~0; a slow disc 0.
+TEST(ObjectMemory, EstimatesTheTurnRateOfACirclingDisc) {
+  for (double w : {0.4, 0.0, -0.25}) {
+    ObjectMemory memory;
+    std::mt19937 rng(3);
+    std::normal_distribution<double> noise(0.0, 0.04);  // m/s per axis
+    const double s = 5.0 / 3.6;
+    std::vector<double> estimates;
+    for (int i = 0; i <= 40; ++i) {
+      const double t = 0.1 * i, h = 0.5 + w * t;
+      TrackedObject track = Track({std::cos(h), std::sin(h), 0.0},
+                                  {s * std::cos(h) + noise(rng), s * std::sin(h) + noise(rng), 0.0},
+                                  static_cast<int64_t>(std::llround(t * 1e9)));
+      track.track_id = 7;
+      memory.Update({track}, track.stamp_ns);
+      ASSERT_EQ(memory.objects().size(), 1u);
+      if (t >= 2.0) estimates.push_back(memory.objects()[0].last.turn_rate_radps);
+    }
+    for (double e : estimates) EXPECT_NEAR(e, w, 0.08) << "true turn rate " << w;
+  }
+  ObjectMemory slow;
+  for (int i = 0; i <= 20; ++i) {
+    TrackedObject track = Track({0.01 * i, 0, 0}, {0.1, 0.05 * (i % 2), 0}, i * 100'000'000LL);
+    slow.Update({track}, track.stamp_ns);
+  }
+  EXPECT_DOUBLE_EQ(slow.objects()[0].last.turn_rate_radps, 0.0);
+  ObjectMemoryOptions bad;
+  bad.turn_baseline_s = -1.0;
+  EXPECT_NE(bad.Validate().find("turn_baseline_s"), std::string::npos);
 }
 
 }  // namespace

@@ -192,3 +192,81 @@ TEST(ClosedLoop, NoisyOdometryHoverStaysBounded) {
 
 }  // namespace
 }  // namespace magpie::control
+
+namespace magpie::control {
+namespace {
+
+// A goal driving at 5 km/h, turning at turn_radps after 10 s, in 2 m/s wind; the reference is
+// refreshed at 20 Hz as the mission does. Returns the RMS distance to the goal over 15-30 s.
+// with_trajectory: the reference carries the goal's exact path over the next 2.3 s.
+double MovingGoalRmsError(double turn_radps, double max_speed_mps, bool with_trajectory) {
+  ClosedLoopOptions lo;
+  lo.wind_W_mps = Eigen::Vector3d(2.0, 0.0, 0.0);
+  ClosedLoop loop(lo);
+  LoopAgent& a = loop.AddAgent(1, 0, Eigen::Vector3d(0, 0, 2), DefaultControllerOptions());
+  const double speed = 5.0 / 3.6;
+  auto goal_at = [&](double t, Eigen::Vector3d* v) {
+    // heading 0.7 rad, turning from t = 10 s; closed form of the path.
+    const double t1 = std::max(0.0, t - 10.0), h0 = 0.7;
+    Eigen::Vector3d p = Eigen::Vector3d(0, 0, 2) +
+                        std::min(t, 10.0) * speed * Eigen::Vector3d(std::cos(h0), std::sin(h0), 0);
+    const double h = h0 + turn_radps * t1;
+    if (std::abs(turn_radps) > 1e-9) {
+      p += speed / turn_radps *
+           Eigen::Vector3d(std::sin(h) - std::sin(h0), std::cos(h0) - std::cos(h), 0.0);
+    } else {
+      p += t1 * speed * Eigen::Vector3d(std::cos(h0), std::sin(h0), 0);
+    }
+    *v = speed * Eigen::Vector3d(std::cos(h), std::sin(h), 0.0);
+    return p;
+  };
+  double sum = 0.0;
+  int n = 0;
+  int64_t last_ref_ns = -1;
+  loop.Run(30.0, [&](double t) {
+    if (last_ref_ns < 0 || loop.stamp_ns() - last_ref_ns >= 50'000'000) {
+      last_ref_ns = loop.stamp_ns();
+      PositionReference& r = a.reference;
+      r.stamp_ns = loop.stamp_ns();
+      r.p_W = goal_at(t, &r.v_W);
+      r.max_speed_mps = max_speed_mps;
+      r.trajectory.clear();
+      for (int i = 0; with_trajectory && i <= 23; ++i) {
+        TrajectoryPoint pt;
+        pt.stamp_ns = r.stamp_ns + i * 100'000'000LL;
+        pt.p_W = goal_at(t + 0.1 * i, &pt.v_W);
+        r.trajectory.push_back(pt);
+      }
+    }
+    if (t > 15.0) {
+      Eigen::Vector3d v;
+      sum += (a.vehicle->state().p_WB - goal_at(t, &v)).squaredNorm();
+      ++n;
+    }
+  });
+  return std::sqrt(sum / n);
+}
+
+// The max_speed carrot must not make the MAV lag a goal it is already on: a carrot starting at
+// the vehicle cut its approach velocity to zero within a node, an acceleration reference away
+// from the goal (a steady 0.18 m lag at 5 km/h before max_speed_direct_s).
+TEST(ClosedLoop, MaxSpeedDoesNotLagAMovingGoal) {
+  const double free = MovingGoalRmsError(0.0, 0.0, false);
+  const double limited = MovingGoalRmsError(0.0, 2.5, false);
+  EXPECT_LT(free, 0.04);
+  EXPECT_LT(limited, 0.04);
+  EXPECT_NEAR(limited, free, 0.005);
+}
+
+// A goal turning at 0.3 rad/s (0.4 m/s^2 centripetal at 5 km/h): its straight-line reference
+// (p + v t) lags the turn; the same goal sent as a trajectory is followed closely. This is why
+// the mission sends its CTRV prediction of a moving object as a trajectory.
+TEST(ClosedLoop, TrajectoryOfATurningGoalRemovesTheTurnLag) {
+  const double straight_line = MovingGoalRmsError(-0.3, 2.5, false);
+  const double trajectory = MovingGoalRmsError(-0.3, 2.5, true);
+  EXPECT_GT(straight_line, 0.12);
+  EXPECT_LT(trajectory, 0.05);
+}
+
+}  // namespace
+}  // namespace magpie::control

@@ -691,7 +691,8 @@ void MissionLogic::StepServo(const MissionInputs& in) {
     Enter(Mode::kExplore, "servo timeout");
     return;
   }
-  const Eigen::Vector3d now_O = PredictObject(track, now_ns_, options_.servo.latency_s);
+  const Eigen::Vector3d now_O = PredictObject(track, now_ns_, options_.servo.latency_s,
+                                              options_.servo.max_prediction_turn_s);
   // Centred on a prediction is not enough: the descent starts only on a fresh detection (the
   // grasp's own freshness test), else a 5 km/h disc that slipped out of view is "lost" at once.
   const bool seen = memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s);

@@ -1,6 +1,7 @@
 #include "magpie/mission/object_memory.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <sstream>
 
@@ -14,8 +15,55 @@ std::string ObjectMemoryOptions::Validate() const {
     err << "forget_after_s = " << forget_after_s << ", expected (0, 1e4] s";
   } else if (max_failures < 1 || max_failures > 100) {
     err << "max_failures = " << max_failures << ", expected [1, 100]";
+  } else if (!(turn_baseline_s >= 0.0 && turn_baseline_s <= 5.0)) {
+    err << "turn_baseline_s = " << turn_baseline_s << ", expected [0, 5] s";
+  } else if (!(turn_filter_tau_s >= 0.0 && turn_filter_tau_s <= 10.0)) {
+    err << "turn_filter_tau_s = " << turn_filter_tau_s << ", expected [0, 10] s";
+  } else if (!(max_turn_rate_radps >= 0.0 && max_turn_rate_radps <= 10.0)) {
+    err << "max_turn_rate_radps = " << max_turn_rate_radps << ", expected [0, 10] rad/s";
+  } else if (!(turn_min_speed_mps >= 0.0 && turn_min_speed_mps <= 10.0)) {
+    err << "turn_min_speed_mps = " << turn_min_speed_mps << ", expected [0, 10] m/s";
   }
   return err.str();
+}
+
+void ObjectMemory::UpdateTurnRate(KnownObject* o, TrackedObject* t) const {
+  const double previous = o->last.turn_rate_radps;
+  t->turn_rate_radps = previous;
+  const Eigen::Vector2d v = t->v_WO_W.head<2>();
+  if (options_.turn_baseline_s <= 0.0 || !(v.norm() >= options_.turn_min_speed_mps) ||
+      !v.allFinite()) {
+    t->turn_rate_radps = 0.0;
+    o->velocity_history.clear();
+    return;
+  }
+  auto& h = o->velocity_history;
+  if (!h.empty() && t->stamp_ns <= h.back().first) return;  // not newer: nothing to learn
+  const int64_t baseline_ns = static_cast<int64_t>(options_.turn_baseline_s * 1e9);
+  // The newest sample at least a baseline old; older ones are no longer needed.
+  int base = -1;
+  for (int i = static_cast<int>(h.size()) - 1; i >= 0; --i) {
+    if (t->stamp_ns - h[static_cast<size_t>(i)].first >= baseline_ns) {
+      base = i;
+      break;
+    }
+  }
+  if (base >= 0) {
+    const auto& [stamp0, v0] = h[static_cast<size_t>(base)];
+    const double dt = 1e-9 * static_cast<double>(t->stamp_ns - stamp0);
+    // Signed angle from v0 to v (ENU, + = counter-clockwise = left).
+    const double angle = std::atan2(v0.x() * v.y() - v0.y() * v.x(), v0.dot(v));
+    const double measured = std::clamp(angle / dt, -options_.max_turn_rate_radps,
+                                       options_.max_turn_rate_radps);
+    const double step_s =
+        h.empty() ? dt : 1e-9 * static_cast<double>(t->stamp_ns - h.back().first);
+    const double alpha = options_.turn_filter_tau_s > 0.0
+                             ? std::clamp(step_s / (options_.turn_filter_tau_s + step_s), 0.0, 1.0)
+                             : 1.0;
+    t->turn_rate_radps = previous + alpha * (measured - previous);
+    h.erase(h.begin(), h.begin() + base);
+  }
+  h.emplace_back(t->stamp_ns, v);
 }
 
 void ObjectMemory::Update(const std::vector<TrackedObject>& tracks, int64_t now_ns) {
@@ -43,11 +91,17 @@ void ObjectMemory::Update(const std::vector<TrackedObject>& tracks, int64_t now_
       KnownObject o;
       o.id = next_id_++;
       o.last = t;
+      o.last.turn_rate_radps = 0.0;
+      UpdateTurnRate(&o, &o.last);
       objects_.push_back(o);
       used.push_back(true);
       continue;
     }
-    if (t.stamp_ns >= objects_[match].last.stamp_ns) objects_[match].last = t;
+    if (t.stamp_ns >= objects_[match].last.stamp_ns) {
+      TrackedObject updated = t;
+      UpdateTurnRate(&objects_[match], &updated);
+      objects_[match].last = updated;
+    }
     used[match] = true;
   }
   objects_.erase(std::remove_if(objects_.begin(), objects_.end(),

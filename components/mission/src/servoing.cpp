@@ -50,6 +50,16 @@ std::string ServoOptions::Validate() const {
     err << "max_reference_step_m = " << max_reference_step_m << ", expected (0, 100] m";
   } else if (!(approach_max_speed_mps > 0.0 && approach_max_speed_mps <= 15.0)) {
     err << "approach_max_speed_mps = " << approach_max_speed_mps << ", expected (0, 15] m/s";
+  } else if (!(trajectory_radius_m >= 0.0 && trajectory_radius_m <= 100.0)) {
+    err << "trajectory_radius_m = " << trajectory_radius_m << ", expected [0, 100] m";
+  } else if (!(trajectory_horizon_s > 0.0 && trajectory_horizon_s <= 10.0)) {
+    err << "trajectory_horizon_s = " << trajectory_horizon_s << ", expected (0, 10] s";
+  } else if (!(trajectory_dt_s > 0.0 && trajectory_dt_s <= 1.0) ||
+             trajectory_horizon_s / trajectory_dt_s > 99.0) {
+    err << "trajectory_dt_s = " << trajectory_dt_s
+        << ", expected (0, 1] s and at most 100 points over trajectory_horizon_s";
+  } else if (!(max_prediction_turn_s >= 0.0 && max_prediction_turn_s <= 10.0)) {
+    err << "max_prediction_turn_s = " << max_prediction_turn_s << ", expected [0, 10] s";
   }
   return err.str();
 }
@@ -64,10 +74,25 @@ Eigen::Vector3d BodyForGripper(const ServoOptions& o, const Eigen::Vector3d& p_W
   return p_WG - RotateYaw(o.p_BG, yaw_rad);
 }
 
-Eigen::Vector3d PredictObject(const TrackedObject& track, int64_t now_ns, double lead_s) {
+Eigen::Vector3d PredictObject(const TrackedObject& track, int64_t now_ns, double lead_s,
+                              double max_turn_s, Eigen::Vector3d* v_W) {
   const double dt = 1e-9 * static_cast<double>(now_ns - track.stamp_ns) + lead_s;
+  const Eigen::Vector2d v0 = track.v_WO_W.head<2>();
+  const double w = std::isfinite(track.turn_rate_radps) ? track.turn_rate_radps : 0.0;
   Eigen::Vector3d p = track.p_WO;
-  p.head<2>() += dt * track.v_WO_W.head<2>();
+  Eigen::Vector2d v = v0;
+  const double t_turn = std::clamp(dt, 0.0, std::max(0.0, max_turn_s));
+  if (std::abs(w) * t_turn > 1e-6) {
+    // Constant turn rate: v(t) = R(w t) v0, p(t) = p0 + (1/w) [[sin, cos - 1], [1 - cos, sin]] v0.
+    const double a = w * t_turn, c = std::cos(a), sn = std::sin(a);
+    p.x() += (sn * v0.x() - (1.0 - c) * v0.y()) / w;
+    p.y() += ((1.0 - c) * v0.x() + sn * v0.y()) / w;
+    v = Eigen::Vector2d(c * v0.x() - sn * v0.y(), sn * v0.x() + c * v0.y());
+    p.head<2>() += (dt - t_turn) * v;  // straight on after max_turn_s (and for dt < 0)
+  } else {
+    p.head<2>() += dt * v0;
+  }
+  if (v_W != nullptr) *v_W = Eigen::Vector3d(v.x(), v.y(), 0.0);
   return p;
 }
 
@@ -105,7 +130,9 @@ PositionReference ServoApproachReference(const ServoOptions& o, const VehicleSta
   const double t_go =
       std::clamp((b + std::sqrt(std::max(0.0, b * b - 4.0 * a * c))) / (-2.0 * a), 0.0,
                  o.max_lead_s);
-  const Eigen::Vector3d aim_O = PredictObject(track, now_ns, o.latency_s + t_go);
+  Eigen::Vector3d v_aim;
+  const Eigen::Vector3d aim_O =
+      PredictObject(track, now_ns, o.latency_s + t_go, o.max_prediction_turn_s, &v_aim);
   Eigen::Vector3d target_G = aim_O;
   const double height = std::max(o.ball_height_m, ConeMinHeight(o, dxy));
   target_G.z() = std::min(now_O.z() + height, max_z_W);
@@ -117,9 +144,26 @@ PositionReference ServoApproachReference(const ServoOptions& o, const VehicleSta
   ref.valid = true;
   ref.stamp_ns = now_ns;
   ref.p_W = BodyForGripper(o, target_G, yaw_rad);
-  ref.v_W = Eigen::Vector3d(track.v_WO_W.x(), track.v_WO_W.y(), 0.0);
+  ref.v_W = v_aim;
   ref.yaw_rad = yaw_rad;
   ref.max_speed_mps = o.approach_max_speed_mps;
+  // Close to the aim (3D: far above it the speed-limited approach must stay in charge) the turn
+  // is anticipated with a trajectory at the current height.
+  if (o.trajectory_radius_m > 0.0 && (target_G - p_WG).norm() <= o.trajectory_radius_m &&
+      step.norm() <= o.max_reference_step_m) {
+    const int n = static_cast<int>(std::floor(o.trajectory_horizon_s / o.trajectory_dt_s + 1e-9));
+    for (int i = 0; i <= n; ++i) {
+      const double tau = i * o.trajectory_dt_s;
+      ReferencePoint pt;
+      pt.t_s = tau;
+      const Eigen::Vector3d future_O =
+          PredictObject(track, now_ns + static_cast<int64_t>(std::llround(tau * 1e9)),
+                        o.latency_s + t_go, o.max_prediction_turn_s, &pt.v_W);
+      pt.p_W = BodyForGripper(o, Eigen::Vector3d(future_O.x(), future_O.y(), target_G.z()),
+                              yaw_rad);
+      ref.trajectory.push_back(pt);
+    }
+  }
   return ref;
 }
 
@@ -127,7 +171,9 @@ PositionReference ServoDescentReference(const ServoOptions& o, const VehicleStat
                                         const TrackedObject& track, int64_t now_ns, double dt_s,
                                         double yaw_rad, double* z_ref_G, bool* paused) {
   const Eigen::Vector3d p_WG = GripperPosition(o, vehicle.p_WB, vehicle.yaw_rad);
-  const Eigen::Vector3d aim_O = PredictObject(track, now_ns, o.latency_s);
+  Eigen::Vector3d v_aim;
+  const Eigen::Vector3d aim_O =
+      PredictObject(track, now_ns, o.latency_s, o.max_prediction_turn_s, &v_aim);
   const double dxy = (p_WG.head<2>() - aim_O.head<2>()).norm();
   const double allowed = o.contact_radius_m + std::max(0.0, p_WG.z() - aim_O.z()) *
                                                   std::tan(o.descent_cone_half_angle_rad);
@@ -144,9 +190,28 @@ PositionReference ServoDescentReference(const ServoOptions& o, const VehicleStat
   ref.stamp_ns = now_ns;
   const Eigen::Vector3d target_G(aim_O.x(), aim_O.y(), *z_ref_G);
   ref.p_W = BodyForGripper(o, target_G, yaw_rad);
-  ref.v_W = Eigen::Vector3d(track.v_WO_W.x(), track.v_WO_W.y(),
-                            descending ? -o.descent_speed_mps : 0.0);
+  ref.v_W = Eigen::Vector3d(v_aim.x(), v_aim.y(), descending ? -o.descent_speed_mps : 0.0);
   ref.yaw_rad = yaw_rad;
+  // The object's predicted path (its turn included) with the descent continuing down to the
+  // bottom; a paused descent holds its height.
+  if (o.trajectory_radius_m > 0.0) {
+    const int n = static_cast<int>(std::floor(o.trajectory_horizon_s / o.trajectory_dt_s + 1e-9));
+    for (int i = 0; i <= n; ++i) {
+      const double tau = i * o.trajectory_dt_s;
+      ReferencePoint pt;
+      pt.t_s = tau;
+      const Eigen::Vector3d future_O =
+          PredictObject(track, now_ns + static_cast<int64_t>(std::llround(tau * 1e9)),
+                        o.latency_s, o.max_prediction_turn_s, &pt.v_W);
+      double z = *z_ref_G;
+      if (descending) {
+        z = std::max(bottom, *z_ref_G - o.descent_speed_mps * tau);
+        pt.v_W.z() = z > bottom ? -o.descent_speed_mps : 0.0;
+      }
+      pt.p_W = BodyForGripper(o, Eigen::Vector3d(future_O.x(), future_O.y(), z), yaw_rad);
+      ref.trajectory.push_back(pt);
+    }
+  }
   return ref;
 }
 

@@ -42,6 +42,7 @@ std::map<std::string, Setter> Setters(PositionControllerOptions* o) {
   s["max_yaw_rate_radps"] = Scalar(&o->max_yaw_rate_radps);
   s["reference_extrapolation_s"] = Scalar(&o->reference_extrapolation_s);
   s["max_speed_mps"] = Scalar(&o->max_speed_mps);
+  s["max_speed_direct_s"] = Scalar(&o->max_speed_direct_s);
   s["hold_last_command_s"] = Scalar(&o->hold_last_command_s);
   s["odometry_timeout_s"] = Scalar(&o->odometry_timeout_s);
   s["odometry_hover_s"] = Scalar(&o->odometry_hover_s);

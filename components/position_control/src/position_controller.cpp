@@ -63,6 +63,7 @@ std::string PositionControllerOptions::Validate() const {
   if (!(std::isfinite(max_yaw_rate_radps) && max_yaw_rate_radps > 0 && max_yaw_rate_radps <= 10)) {
     err << "max_yaw_rate_radps must be in (0, 10] rad/s; ";
   }
+  if (!InRange(max_speed_direct_s, 0, 5)) err << "max_speed_direct_s must be in [0, 5] s; ";
   if (!InRange(reference_extrapolation_s, 0, 60)) {
     err << "reference_extrapolation_s must be in [0, 60] s; ";
   }
@@ -204,14 +205,18 @@ void PositionController::BuildReferences(int64_t stamp_ns, const Eigen::Vector3d
       if (v_max > 0.0) {
         // Carrot: a point leaving the current position towards p at v_max, in the frame that
         // moves with the goal's velocity (a moving goal keeps its feed-forward; the limit is
-        // on the approach relative to it). A static goal: the plain carrot.
+        // on the approach relative to it). A static goal: the plain carrot. Goals closer than
+        // v_max * max_speed_direct_s are the NMPC's reference as they are: a carrot starting at
+        // the vehicle would cut its approach velocity to zero within a node or two, and that
+        // drop is an acceleration reference away from the goal (a steady 0.1-0.2 m lag behind
+        // a moving goal, test ClosedLoop.MaxSpeedDoesNotLagAMovingGoal).
         const double t_now = std::clamp(kNsToS * static_cast<double>(stamp_ns - ref.stamp_ns), 0.0,
                                         options_.reference_extrapolation_s);
         const Eigen::Vector3d origin = p0_W + (t - t_now) * v;
         const Eigen::Vector3d to_goal = p - origin;
         const double reach = v_max * k * dt;
         const double dist = to_goal.norm();
-        if (dist > reach) {
+        if (dist > reach && dist > v_max * options_.max_speed_direct_s) {
           // The approach velocity tapers over the last v_max * 1 s so that it vanishes where
           // the carrot meets the goal (no velocity kick close to the goal).
           p = origin + to_goal * (reach / dist);

@@ -17,6 +17,7 @@ using runtime::CallbackReturn;
 using runtime::SetVector;
 using runtime::StampNs;
 using runtime::ToEigen;
+constexpr size_t kMaxTrajectoryPoints = 100;  // PositionReference.idl: sequence<..., 100>
 template <class H>
 void SetStamp(H& header, int64_t ns) {
   runtime::SetStampNs(header.stamp(), ns);
@@ -248,6 +249,15 @@ void MissionComponent::Tick() {
     SetVector(r.velocity(), out.reference.v_W);
     r.yaw(out.reference.yaw_rad);
     r.max_speed(out.reference.max_speed_mps);
+    for (const ReferencePoint& p : out.reference.trajectory) {
+      if (r.trajectory().size() == kMaxTrajectoryPoints) break;  // the IDL bound
+      magpie_msgs::msg::PositionReferencePoint q;
+      q.time_from_start(p.t_s);
+      SetVector(q.position(), p.p_W);
+      SetVector(q.velocity(), p.v_W);
+      q.yaw(out.reference.yaw_rad);
+      r.trajectory().push_back(q);
+    }
     reference_pub_->Publish(r);
   }
   if (out.gripper.action != GripperAction::kNone) {

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "magpie/mission/types.hpp"
@@ -15,6 +16,15 @@ struct ObjectMemoryOptions {
   double match_radius_m = 1.0;   // re-association radius (same colour), (0, 20] m
   double forget_after_s = 120.0; // forget objects not seen this long (not blacklisted), (0, 1e4] s
   int max_failures = 3;          // blacklist an object after this many failed attempts, [1, 100]
+  // Turn rate of moving objects (TrackedObject::turn_rate_radps), for servoing's prediction: the
+  // heading change of the track velocity over turn_baseline_s (a longer baseline than one
+  // camera frame averages the velocity noise: at 1.4 m/s a 0.05 m/s velocity error is 0.036 rad
+  // of heading), low-passed with turn_filter_tau_s, clamped to max_turn_rate_radps, and 0 below
+  // turn_min_speed_mps (the heading of a slow object is noise).
+  double turn_baseline_s = 0.5;       // [0, 5] s; 0 = no turn-rate estimate
+  double turn_filter_tau_s = 0.3;     // [0, 10] s
+  double max_turn_rate_radps = 1.0;   // [0, 10] rad/s
+  double turn_min_speed_mps = 0.3;    // [0, 10] m/s
 
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }
@@ -28,6 +38,9 @@ struct KnownObject {
   int64_t yielded_until_ns = 0;  // given up to a peer's better claim until then
   int pardons = 0;               // times taken off the blacklist for another round
   int64_t pardoned_ns = -1;      // when last pardoned: not forgotten before forget_after_s of it
+  // Recent track velocities (stamp, v_xy) for the turn rate, oldest first, spanning about
+  // turn_baseline_s.
+  std::vector<std::pair<int64_t, Eigen::Vector2d>> velocity_history;
 };
 
 class ObjectMemory {
@@ -57,6 +70,9 @@ class ObjectMemory {
   int CountBlacklisted() const;
 
  private:
+  // Sets t->turn_rate_radps from o's velocity history and appends t's velocity to it.
+  void UpdateTurnRate(KnownObject* o, TrackedObject* t) const;
+
   ObjectMemoryOptions options_;
   std::vector<KnownObject> objects_;
   int next_id_ = 1;

@@ -16,6 +16,11 @@
 //    moving object, |d + v_O t| = s t with d = p_O - p_G (horizontal), capped at max_lead; it goes
 //    to 0 as the gripper centres. In the descent t_go = 0;
 //    the object's velocity is passed as feed-forward.
+//  - Turns: the object is predicted at constant speed and turn rate (CTRV, the track's
+//    turn_rate_radps), not in a straight line: at 5 km/h a 0.3 rad/s turn is 0.4 m/s^2 of
+//    centripetal acceleration that a straight-line reference lags by 0.15-0.4 m. Near the
+//    object (within trajectory_radius_m) and in the descent the reference carries that
+//    prediction as a trajectory over trajectory_horizon_s, so the controller anticipates the turn.
 #pragma once
 
 #include <string>
@@ -49,6 +54,13 @@ struct ServoOptions {
   // 4 m/s and cannot stop near the ground while also turning, (0, 15] m/s. Above the fastest
   // object to intercept.
   double approach_max_speed_mps = 2.5;
+  // CTRV trajectory sent with the reference when the gripper is within trajectory_radius_m
+  // (horizontal) of the aim point, and always in the descent; trajectory_horizon_s >= the
+  // controller's horizon plus the reference period, points every trajectory_dt_s.
+  double trajectory_radius_m = 1.0;     // [0, 100] m; 0 = never (p + v t only)
+  double trajectory_horizon_s = 2.3;    // (0, 10] s
+  double trajectory_dt_s = 0.1;         // (0, 1] s, at most 100 points
+  double max_prediction_turn_s = 2.0;   // the turn is predicted this far, straight after, [0, 10] s
 
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }
@@ -59,8 +71,11 @@ Eigen::Vector3d GripperPosition(const ServoOptions& o, const Eigen::Vector3d& p_
 // Body position that puts the gripper at p_WG.
 Eigen::Vector3d BodyForGripper(const ServoOptions& o, const Eigen::Vector3d& p_WG, double yaw_rad);
 
-// The object's position predicted `lead_s` after now (from its stamped estimate; z kept).
-Eigen::Vector3d PredictObject(const TrackedObject& track, int64_t now_ns, double lead_s);
+// The object's position predicted `lead_s` after now (from its stamped estimate; z kept), at
+// constant speed and turn rate (track.turn_rate_radps) for up to max_turn_s after the stamp,
+// then straight on. *v_W (optional) gets the predicted velocity.
+Eigen::Vector3d PredictObject(const TrackedObject& track, int64_t now_ns, double lead_s,
+                              double max_turn_s = 2.0, Eigen::Vector3d* v_W = nullptr);
 
 // Minimum gripper height above the object inside the cone at horizontal offset dxy, m.
 double ConeMinHeight(const ServoOptions& o, double dxy_m);

@@ -46,6 +46,9 @@ struct TrackedObject {
   std::string color;                                 // e.g. "red"
   double time_since_update_s = 0.0;  // since the last associated detection (ObjectTrack field):
                                      // the object was last seen at stamp - this
+  double turn_rate_radps = 0.0;  // rate of change of the velocity's heading, ENU (+ = left),
+                                 // estimated by ObjectMemory from successive tracks (the
+                                 // tracker's model is constant velocity); 0 = straight
 };
 
 struct GripperState {
@@ -98,6 +101,12 @@ struct MissionInputs {
   Command command = Command::kNone;
 };
 
+struct ReferencePoint {
+  double t_s = 0.0;                               // s after the reference's stamp
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  // m, ENU, body (B) position
+  Eigen::Vector3d v_W = Eigen::Vector3d::Zero();  // m/s, ENU
+};
+
 struct PositionReference {
   bool valid = false;  // false: send nothing (on the ground)
   int64_t stamp_ns = 0;
@@ -105,6 +114,10 @@ struct PositionReference {
   Eigen::Vector3d v_W = Eigen::Vector3d::Zero();  // m/s, ENU, feed-forward velocity
   double yaw_rad = 0.0;
   double max_speed_mps = 0.0;  // approach speed limit (PositionReference.max_speed), 0 = none
+  // Optional short-horizon trajectory (PositionReference.trajectory): when set, the controller
+  // follows it instead of extrapolating p_W + v_W t (and applies no max_speed carrot). Its
+  // first point is p_W, v_W at t_s = 0; increasing t_s.
+  std::vector<ReferencePoint> trajectory;
 };
 
 enum class MagnetCommand : uint8_t { kOff = 0, kOn };

@@ -55,6 +55,11 @@ struct PositionControllerOptions {
   double max_yaw_rate_radps = 1.0;  // (0, 10] rad/s
   double reference_extrapolation_s = 2.0;  // p_W + v_W * t for t up to this, [0, 60] s
   double max_speed_mps = 0.0;       // default approach speed limit, 0 = none, [0, 30] m/s
+  // Under a speed limit, goals closer than max_speed * this are handed to the NMPC as they are
+  // (no carrot), [0, 5] s. At 0 a small offset's carrot drops its approach velocity to zero
+  // within a node, an acceleration reference away from the goal (a steady 0.1-0.2 m lag
+  // behind a moving goal).
+  double max_speed_direct_s = 0.5;
   double hold_last_command_s = 0.1;  // solver failure: repeat last good command, [0, 5] s
   double odometry_timeout_s = 0.1;   // odometry older than this is lost, (0, 5] s
   double odometry_hover_s = 1.0;     // level hover before descending, [0, 60] s
