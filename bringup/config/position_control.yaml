@@ -18,6 +18,10 @@ position_control:
   reference_extrapolation_s: 2.0  # p + v t without trajectory, t up to this, [0, 60]
   max_speed_mps: 0.0          # default approach speed limit (PositionReference.max_speed = 0),
                               # 0 = none (the tilt bound limits), [0, 30]
+  max_speed_direct_s: 0.5     # under a speed limit, goals within max_speed * this are flown to
+                              # directly (no carrot), [0, 5]
+  max_vertical_speed_mps: 1.0 # under a speed limit, the carrot climbs/sinks at most this fast
+                              # (servo approach from the sweep altitude), 0 = 3D limit only, [0, 30]
   hold_last_command_s: 0.1    # solver failure: repeat last good command this long, [0, 5]
   odometry_timeout_s: 0.1     # odometry older than this is lost (MRS: 0.1 s), (0, 5]
   odometry_hover_s: 1.0       # then hover level this long before descending, [0, 60]

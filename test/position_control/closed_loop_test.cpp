@@ -268,5 +268,38 @@ TEST(ClosedLoop, TrajectoryOfATurningGoalRemovesTheTurnLag) {
   EXPECT_LT(trajectory, 0.05);
 }
 
+// The servo approach from the sweep altitude: 6.5 m down and 3 m across with a 2.5 m/s limit.
+// The 3D limit alone lets the NMPC sink at 2.5 m/s (thrust at its lower bound at the start);
+// max_vertical_speed_mps 1 keeps the sink rate near 1 m/s (the carrot keeps its straight
+// line, so the horizontal part slows in proportion), and the goal is reached either way.
+TEST(ClosedLoop, VerticalSpeedLimitTamesTheServoDive) {
+  auto fly = [](double vertical_limit, double* max_sink, double* min_thrust, double* max_h) {
+    PositionControllerOptions o = DefaultControllerOptions();
+    o.max_vertical_speed_mps = vertical_limit;
+    ClosedLoop loop(ClosedLoopOptions{});
+    LoopAgent& a = loop.AddAgent(1, 0, Eigen::Vector3d(0, 0, 8.0), o);
+    a.reference.p_W = Eigen::Vector3d(3.0, 0.0, 1.5);
+    a.reference.max_speed_mps = 2.5;
+    *max_sink = 0.0;
+    *max_h = 0.0;
+    loop.Run(12.0, [&](double) {
+      *max_sink = std::max(*max_sink, -a.vehicle->state().v_WB_W.z());
+      *max_h = std::max(*max_h, a.vehicle->state().v_WB_W.head<2>().norm());
+    });
+    *min_thrust = a.min_thrust_cmd_n;
+    return (a.vehicle->state().p_WB - a.reference.p_W).norm();
+  };
+  double sink3d, thrust3d, h3d, sink, thrust, h;
+  const double err3d = fly(0.0, &sink3d, &thrust3d, &h3d);
+  const double err = fly(1.0, &sink, &thrust, &h);
+  EXPECT_GT(sink3d, 2.0);
+  EXPECT_LT(sink, 1.25);
+  EXPECT_GT(thrust, thrust3d + 5.0);
+  EXPECT_LT(err3d, 0.05);
+  EXPECT_LT(err, 0.05);
+  std::printf("sink 3D %.2f m/s (min thrust %.1f N) vs limited %.2f m/s (%.1f N), horizontal %.2f m/s\n",
+              sink3d, thrust3d, sink, thrust, h);
+}
+
 }  // namespace
 }  // namespace magpie::control

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "magpie/position_control/disturbance_observer.hpp"
 #include "magpie/position_control/model.hpp"
 
 namespace magpie::control {
@@ -80,6 +81,30 @@ TEST(Model, EulerRoundTrip) {
   EXPECT_NEAR(rpy[0], 0.1, 1e-12);
   EXPECT_NEAR(rpy[1], -0.2, 1e-12);
   EXPECT_NEAR(rpy[2], 0.3, 1e-12);
+}
+
+// The observer learns a constant unmodelled force (here the vehicle is 2 m/s^2 heavier than the
+// model) when allowed to, and holds its estimate while told the command is saturated, still
+// following the measured position and velocity.
+TEST(DisturbanceObserver, LearnsAForceAndHoldsItWhileSaturated) {
+  ModelParams params;
+  const InputVector u(0.0, 0.0, params.gravity_mps2);  // hover command
+  const Eigen::Vector3d true_f(0.0, 0.0, -2.0);
+  for (bool adapt : {true, false}) {
+    DisturbanceObserver obs(DisturbanceObserverOptions(), params);
+    StateVector x = StateVector::Zero();
+    x[2] = 5.0;
+    const double dt = 0.01;
+    for (int i = 0; i <= 300; ++i) {
+      ASSERT_TRUE(obs.Update(static_cast<int64_t>(i) * 10'000'000, x, 0.0, u, adapt || i == 0));
+      x = DiscreteStep(params, x, u, 0.0, true_f, dt);
+    }
+    if (adapt) {
+      EXPECT_NEAR(obs.force_mps2().z(), -2.0, 0.1);
+    } else {
+      EXPECT_NEAR(obs.force_mps2().norm(), 0.0, 1e-12);
+    }
+  }
 }
 
 }  // namespace

@@ -41,7 +41,7 @@ Eigen::Matrix3d DisturbanceObserver::force_covariance_n2() const {
 }
 
 bool DisturbanceObserver::Update(int64_t stamp_ns, const StateVector& measured, double yaw,
-                                 const InputVector& u_applied) {
+                                 const InputVector& u_applied, bool adapt_force) {
   if (!measured.allFinite() || !std::isfinite(yaw) || !u_applied.allFinite()) return false;
   const double m = params_.mass_kg;
   const double dt = initialized_ ? 1e-9 * static_cast<double>(stamp_ns - stamp_ns_) : 0.0;
@@ -77,7 +77,7 @@ bool DisturbanceObserver::Update(int64_t stamp_ns, const StateVector& measured, 
     Qd(i, i) = qa * dt * dt * dt / 3.0;
     Qd(i, 3 + i) = Qd(3 + i, i) = qa * dt * dt / 2.0;
     Qd(3 + i, 3 + i) = qa * dt;
-    Qd(8 + i, 8 + i) = std::pow(options_.force_random_walk_n / m, 2) * dt;
+    Qd(8 + i, 8 + i) = adapt_force ? std::pow(options_.force_random_walk_n / m, 2) * dt : 0.0;
   }
   Qd(6, 6) = Qd(7, 7) = std::pow(options_.attitude_noise_rad, 2) * dt;
   x_.head<kNx>() = x1;
@@ -95,7 +95,8 @@ bool DisturbanceObserver::Update(int64_t stamp_ns, const StateVector& measured, 
     Reset();
     return false;
   }
-  const Eigen::Matrix<double, 11, kNx> K = llt.solve(PHt.transpose()).transpose();
+  Eigen::Matrix<double, 11, kNx> K = llt.solve(PHt.transpose()).transpose();
+  if (!adapt_force) K.bottomRows<3>().setZero();  // suboptimal gain; Joseph form stays valid
   const StateVector innovation = measured - x_.head<kNx>();
   x_ += K * innovation;
   // Joseph form keeps P symmetric positive definite.

@@ -43,6 +43,7 @@ std::map<std::string, Setter> Setters(PositionControllerOptions* o) {
   s["reference_extrapolation_s"] = Scalar(&o->reference_extrapolation_s);
   s["max_speed_mps"] = Scalar(&o->max_speed_mps);
   s["max_speed_direct_s"] = Scalar(&o->max_speed_direct_s);
+  s["max_vertical_speed_mps"] = Scalar(&o->max_vertical_speed_mps);
   s["hold_last_command_s"] = Scalar(&o->hold_last_command_s);
   s["odometry_timeout_s"] = Scalar(&o->odometry_timeout_s);
   s["odometry_hover_s"] = Scalar(&o->odometry_hover_s);

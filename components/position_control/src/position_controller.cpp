@@ -64,6 +64,9 @@ std::string PositionControllerOptions::Validate() const {
     err << "max_yaw_rate_radps must be in (0, 10] rad/s; ";
   }
   if (!InRange(max_speed_direct_s, 0, 5)) err << "max_speed_direct_s must be in [0, 5] s; ";
+  if (!InRange(max_vertical_speed_mps, 0, 30)) {
+    err << "max_vertical_speed_mps must be in [0, 30] m/s; ";
+  }
   if (!InRange(reference_extrapolation_s, 0, 60)) {
     err << "reference_extrapolation_s must be in [0, 60] s; ";
   }
@@ -214,8 +217,14 @@ void PositionController::BuildReferences(int64_t stamp_ns, const Eigen::Vector3d
                                         options_.reference_extrapolation_s);
         const Eigen::Vector3d origin = p0_W + (t - t_now) * v;
         const Eigen::Vector3d to_goal = p - origin;
+        // Distances are measured with z stretched by v_max / max_vertical_speed, so that the
+        // carrot, moving at v_max in that metric, climbs or sinks at most at the vertical limit.
+        const double kz = options_.max_vertical_speed_mps > 0.0
+                              ? std::max(1.0, v_max / options_.max_vertical_speed_mps)
+                              : 1.0;
         const double reach = v_max * k * dt;
-        const double dist = to_goal.norm();
+        const double dist =
+            Eigen::Vector3d(to_goal.x(), to_goal.y(), kz * to_goal.z()).norm();
         if (dist > reach && dist > v_max * options_.max_speed_direct_s) {
           // The approach velocity tapers over the last v_max * 1 s so that it vanishes where
           // the carrot meets the goal (no velocity kick close to the goal).
@@ -271,7 +280,12 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
                            last_command_.thrust_n / model.mass_kg);
   if (!odometry_fused_) {
     if (options_.enable_disturbance_observer) {
-      observer_.Update(odom.stamp_ns, x_meas, rpy[2], u_last);
+      // A thrust command near its maximum is not what the vehicle did (rotors at their limit
+      // give the attitude loop priority over the collective): hold the force estimate instead
+      // of learning the mismatch.
+      const bool saturated = last_command_.thrust_n >= 0.95 * options_.nmpc.max_thrust_n;
+      if (saturated) ++status_.observer_frozen_updates;
+      observer_.Update(odom.stamp_ns, x_meas, rpy[2], u_last, !saturated);
     }
     odometry_fused_ = true;
   }

@@ -41,8 +41,12 @@ class DisturbanceObserver {
   // Propagates with u_applied (the command in effect since the last update: roll_ref, pitch_ref,
   // T = thrust_n / mass_kg) to stamp_ns and fuses the measured x = [p v roll pitch] at yaw.
   // Returns false (state untouched) for non-finite input or a non-increasing stamp.
+  // adapt_force false: p, v and attitude are fused but F_ext is held (its gain rows zeroed, no
+  // random walk): while the command is saturated the vehicle does not do what the model says
+  // (rotors at their limit give the attitude loop priority over the collective), and learning
+  // that mismatch as an external force made a MAV fly away (servoing eval, 5 km/h seed 2).
   bool Update(int64_t stamp_ns, const StateVector& measured, double yaw,
-              const InputVector& u_applied);
+              const InputVector& u_applied, bool adapt_force = true);
 
   // External force in W: specific (m/s^2, what the NMPC uses) and in newtons.
   Eigen::Vector3d force_mps2() const { return x_.tail<3>(); }

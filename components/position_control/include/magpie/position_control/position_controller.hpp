@@ -60,6 +60,10 @@ struct PositionControllerOptions {
   // within a node, an acceleration reference away from the goal (a steady 0.1-0.2 m lag
   // behind a moving goal).
   double max_speed_direct_s = 0.5;
+  // Under a speed limit, the carrot's vertical speed is also kept below this (0 = only the
+  // 3D limit), [0, 30] m/s: a servo approach from the sweep altitude is a 6 m step down that
+  // the 3D limit alone lets the NMPC dive at full speed, at minimum thrust.
+  double max_vertical_speed_mps = 0.0;
   double hold_last_command_s = 0.1;  // solver failure: repeat last good command, [0, 5] s
   double odometry_timeout_s = 0.1;   // odometry older than this is lost, (0, 5] s
   double odometry_hover_s = 1.0;     // level hover before descending, [0, 60] s

@@ -97,6 +97,7 @@ struct ControllerStatus {
   uint64_t agents_dropped_jump = 0;     // implausible position jump vs the agent's history
   uint64_t odometry_rejected = 0;       // non-finite or non-increasing stamp
   uint64_t references_rejected = 0;     // non-finite or malformed trajectory
+  uint64_t observer_frozen_updates = 0;  // observer updates with F_ext held (saturated command)
 };
 
 }  // namespace magpie::control
