@@ -251,6 +251,16 @@ TEST(ObjectMemory, EstimatesTheTurnRateOfACirclingDisc) {
     slow.Update({track}, track.stamp_ns);
   }
   EXPECT_DOUBLE_EQ(slow.objects()[0].last.turn_rate_radps, 0.0);
+  // After 5 s out of sight the heading change (here 3 rad) is no turn rate: straight again.
+  ObjectMemory gap;
+  TrackedObject a = Track({0, 0, 0}, {1.0, 0, 0}, 0), b = Track({0, 0, 0}, {1.0, 0, 0}, 100'000'000);
+  a.track_id = b.track_id = 3;
+  gap.Update({a}, a.stamp_ns);
+  gap.Update({b}, b.stamp_ns);
+  TrackedObject c = Track({5, 0, 0}, {std::cos(3.0), std::sin(3.0), 0}, 5'100'000'000LL);
+  c.track_id = 3;
+  gap.Update({c}, c.stamp_ns);
+  EXPECT_DOUBLE_EQ(gap.objects()[0].last.turn_rate_radps, 0.0);
   ObjectMemoryOptions bad;
   bad.turn_baseline_s = -1.0;
   EXPECT_NE(bad.Validate().find("turn_baseline_s"), std::string::npos);

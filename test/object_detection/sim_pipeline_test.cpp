@@ -45,6 +45,7 @@ public:
   std::vector<magpie_msgs::msg::ObjectTracks> tracks;
   std::vector<magpie_msgs::msg::GripperState> states;
   std::map<int64_t, double> truth_z;  // stamp -> base_link z [m]
+  std::vector<std::pair<int64_t, int64_t>> images;  // (header stamp, received at) [ns]
   double magnetize_at_s = 3.0;
 
 protected:
@@ -63,6 +64,10 @@ protected:
     tracks_ = CreateSubscription<magpie_msgs::msg::ObjectTracks>(
         AgentTopic("object_tracks"), "sensor",
         [this](const magpie_msgs::msg::ObjectTracks& m) { tracks.push_back(m); });
+    images_ = CreateSubscription<sensor_msgs::msg::Image>(
+        AgentTopic("camera/image_raw"), "sensor", [this](const sensor_msgs::msg::Image& m) {
+          images.emplace_back(StampNs(m.header().stamp()), NowNs());
+        });
     states_ = CreateSubscription<magpie_msgs::msg::GripperState>(
         AgentTopic("gripper/state"), "sensor",
         [this](const magpie_msgs::msg::GripperState& m) { states.push_back(m); });
@@ -84,6 +89,7 @@ private:
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::ObjectDetections>> detections_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::ObjectTracks>> tracks_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::GripperState>> states_;
+  std::shared_ptr<runtime::Subscription<sensor_msgs::msg::Image>> images_;
   std::shared_ptr<runtime::Timer> timer_;
 };
 
@@ -153,6 +159,16 @@ objects:
     EXPECT_NEAR(m.camera_altitude(), z->second - 0.10, 0.005);
   }
   EXPECT_GE(settled, 25);
+  // The camera: stamped at exposure (every 0.1 s), published camera_latency_s (0.03 s) later,
+  // rendered meanwhile on a render thread.
+  ASSERT_GE(probe.images.size(), 55u);
+  for (size_t i = 0; i < probe.images.size(); ++i) {
+    const auto& [stamp, received] = probe.images[i];
+    if (i >= 2) {
+      EXPECT_EQ(stamp - probe.images[i - 1].first, SToNs(0.1)) << stamp;
+    }
+    EXPECT_EQ(received - stamp, SToNs(0.03)) << stamp;
+  }
   // One confirmed track at the disc, not moving.
   ASSERT_FALSE(probe.tracks.empty());
   const auto& last = probe.tracks.back().tracks();

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 namespace magpie::perception {
 namespace {
 
@@ -20,12 +22,13 @@ const Track* FindTrack(const Tracker& t, std::uint64_t id) {
 }
 
 // A disc moving at constant speed, detected at 10 Hz with 3 cm noise and 20 % missed frames.
-void RunMovingDisc(double speed_kmh) {
+double RunMovingDisc(double speed_kmh, TrackerOptions options = TrackerOptions(),
+                     double noise_m = 0.03, double max_velocity_error = 0.1) {
   const double speed = speed_kmh / 3.6;
   const Eigen::Vector2d dir = Eigen::Vector2d(3.0, 1.0).normalized();
-  Tracker tracker;
+  Tracker tracker(options);
   std::mt19937 rng(static_cast<unsigned>(speed_kmh * 100));
-  std::normal_distribution<double> noise(0.0, 0.03);
+  std::normal_distribution<double> noise(0.0, noise_m);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::set<std::uint64_t> ids;
   double max_late_velocity_error = 0.0;
@@ -39,10 +42,11 @@ void RunMovingDisc(double speed_kmh) {
       d.color = "yellow";
       dets.push_back(d);
     }
-    ASSERT_TRUE(tracker.Update(static_cast<std::int64_t>(k) * kNsPerS / 10, dets));
+    EXPECT_TRUE(tracker.Update(static_cast<std::int64_t>(k) * kNsPerS / 10, dets));
     for (const Track& tr : tracker.tracks()) ids.insert(tr.id);
     if (t >= 10.0) {
-      ASSERT_EQ(tracker.tracks().size(), 1u);
+      EXPECT_EQ(tracker.tracks().size(), 1u);
+      if (tracker.tracks().size() != 1u) return 1e9;
       const Track& tr = tracker.tracks()[0];
       EXPECT_EQ(tr.state, TrackState::kConfirmed);
       EXPECT_EQ(tr.color, "yellow");
@@ -51,11 +55,24 @@ void RunMovingDisc(double speed_kmh) {
     }
   }
   EXPECT_EQ(ids.size(), 1u) << "the disc must keep one track id";
-  EXPECT_LE(max_late_velocity_error, 0.1);
+  EXPECT_LE(max_late_velocity_error, max_velocity_error);
+  return max_late_velocity_error;
 }
 
 TEST(Tracker, MovingDisc1KmhKeepsOneIdAndVelocity) { RunMovingDisc(1.0); }
 TEST(Tracker, MovingDisc5KmhKeepsOneIdAndVelocity) { RunMovingDisc(5.0); }
+// The mission's setting (bringup/common.yaml: accel_std_mps2 1.0, so that the velocity follows
+// turning discs): with the fused detections' noise (~1 cm at sweep altitude on the true pose,
+// docs/perception.md) the velocity error stays within 0.1 m/s; with 3 cm it is up to ~0.2 m/s
+// on a straight line, the price of the faster response.
+TEST(Tracker, MovingDiscsKeepIdAndVelocityWithTheMissionsProcessNoise) {
+  TrackerOptions o;
+  o.accel_std_mps2 = 1.0;
+  const double e1 = RunMovingDisc(1.0, o, 0.01), e5 = RunMovingDisc(5.0, o, 0.01);
+  const double n1 = RunMovingDisc(1.0, o, 0.03, 0.25), n5 = RunMovingDisc(5.0, o, 0.03, 0.25);
+  std::printf("max velocity error, 1 cm noise: 1 km/h %.3f, 5 km/h %.3f m/s; 3 cm: %.3f, %.3f\n",
+              e1, e5, n1, n5);
+}
 
 TEST(Tracker, ConfirmsAfterMOfNAndDeletesAfterMisses) {
   TrackerOptions o;

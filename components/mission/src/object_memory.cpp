@@ -48,6 +48,13 @@ void ObjectMemory::UpdateTurnRate(KnownObject* o, TrackedObject* t) const {
       break;
     }
   }
+  if (base >= 0 && t->stamp_ns - h[static_cast<size_t>(base)].first > 4 * baseline_ns) {
+    // A gap (the object was out of sight): the heading change over it may have wrapped and is
+    // no current turn rate. Start over, straight until a baseline has been seen again.
+    h.clear();
+    base = -1;
+    t->turn_rate_radps = 0.0;
+  }
   if (base >= 0) {
     const auto& [stamp0, v0] = h[static_cast<size_t>(base)];
     const double dt = 1e-9 * static_cast<double>(t->stamp_ns - stamp0);

@@ -68,7 +68,21 @@ CallbackReturn SimBridge::OnConfigure() {
       "command_timeout_s", 0.5,
       {"FCU failsafe: descend when no attitude command came for this long", "s", 0.01, 10.0, {}});
   render_threads_ = static_cast<int>(DeclareParameter<int64_t>(
-      "render_threads", 2, {"threads rendering the agents' camera frames (1: executor thread only)", "", 1.0, 64.0, {}}));
+      "render_threads", 2,
+      {"threads rendering the agents' camera frames (with camera_latency_s 0 the executor "
+       "thread is one of them)",
+       "",
+       1.0,
+       64.0,
+       {}}));
+  camera_latency_ns_ = runtime::SToNs(DeclareParameter<double>(
+      "camera_latency_s", 0.03,
+      {"exposure to publication: frames are stamped at exposure and render on the render "
+       "threads while the world steps on (0: rendered and published in the exposure tick)",
+       "s",
+       0.0,
+       1.0,
+       {}}));
   stop_when_finished_ = DeclareParameter<bool>(
       "stop_when_finished", true,
       {"stop the container when all objects are delivered, all crashed or the time limit", "", {}, {}, {}});
@@ -150,6 +164,9 @@ CallbackReturn SimBridge::OnConfigure() {
 }
 
 CallbackReturn SimBridge::OnCleanup() {
+  for (auto& j : render_jobs_) j.wait();  // workers write into agents_' buffers
+  render_jobs_.clear();
+  frame_stamp_ns_ = -1;
   agents_.clear();
   timer_.reset();
   clock_pub_.reset();
@@ -164,6 +181,7 @@ void SimBridge::Tick() {
     CheckCommandTimeout(i);
     PublishSensors(i);
   }
+  if (frame_stamp_ns_ >= 0 && now >= frame_publish_ns_) FinishFrames();
   if (camera_period_ns_ > 0 && now >= next_camera_ns_) {
     next_camera_ns_ += camera_period_ns_;
     RenderCameras();
@@ -263,25 +281,38 @@ void SimBridge::PublishSensors(int agent) {
 }
 
 void SimBridge::RenderCameras() {
+  if (frame_stamp_ns_ >= 0) FinishFrames();  // latency >= period: the previous round first
   // The world is read here, on the executor thread; render threads only read these copies.
   discs_ = world_->RenderDiscs();
   for (int i = 0; i < world_->num_agents(); ++i) {
     agents_[i].T_WC = world_->T_WC(i);
     agents_[i].gripper_retraction_m = world_->gripper_retraction_m(i);
   }
-  // Frames are independent pure renders into each agent's own buffer: render them on up to
-  // `render_threads` threads, then publish on the executor thread in agent order (deterministic).
+  frame_stamp_ns_ = world_->now_ns();
+  frame_publish_ns_ = frame_stamp_ns_ + camera_latency_ns_;
+  // Frames are independent pure renders into each agent's own buffer. With a latency they all
+  // go to render_threads workers (agent i to worker i mod render_threads) and the executor
+  // thread steps the world meanwhile; without, the executor thread renders its share now.
+  // Either way they are published on the executor thread in agent order at a fixed simulated
+  // time, so the run stays deterministic.
   const int n = world_->num_agents();
-  std::vector<std::future<void>> jobs;
-  for (int i = 0; i < n; ++i) {
-    if (render_threads_ > 1 && i % render_threads_ != 0) {
-      jobs.push_back(std::async(std::launch::async, [this, i] { RenderFrame(i); }));
-    } else {
-      RenderFrame(i);
-    }
+  const int workers = std::min(render_threads_, n);
+  for (int w = camera_latency_ns_ > 0 ? 0 : 1; w < workers; ++w) {
+    render_jobs_.push_back(std::async(std::launch::async, [this, w, n, workers] {
+      for (int i = w; i < n; i += workers) RenderFrame(i);
+    }));
   }
-  for (auto& j : jobs) j.get();
-  for (int i = 0; i < n; ++i) PublishFrame(i);
+  if (camera_latency_ns_ == 0) {
+    for (int i = 0; i < n; i += std::max(workers, 1)) RenderFrame(i);
+    FinishFrames();
+  }
+}
+
+void SimBridge::FinishFrames() {
+  for (auto& j : render_jobs_) j.get();
+  render_jobs_.clear();
+  for (int i = 0; i < world_->num_agents(); ++i) PublishFrame(i, frame_stamp_ns_);
+  frame_stamp_ns_ = -1;
 }
 
 void SimBridge::RenderFrame(int agent) {
@@ -304,9 +335,9 @@ void SimBridge::RenderFrame(int agent) {
   a.renderer->Render(a.T_WC, scene, frame_seed, &view, std::clamp(retraction, 0.0, 0.5));
 }
 
-void SimBridge::PublishFrame(int agent) {
+void SimBridge::PublishFrame(int agent, int64_t stamp_ns) {
   AgentIo& a = agents_[agent];
-  const int64_t now = world_->now_ns();
+  const int64_t now = stamp_ns;  // the exposure time
   if (a.counters.images == 0) {
     sensor_msgs::msg::CameraInfo info;
     SetHeader(info.header(), now, a.id + "/camera");

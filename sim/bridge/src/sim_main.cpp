@@ -2,7 +2,8 @@
 // follow rt/clock), or for measuring the world's speed.
 //
 //   magpie_sim --scenario FILE [--seed N] [--duration S] [--speed max|FACTOR] [--report FILE.json]
-//              [--domain N] [--camera WxH] [--camera-rate HZ] [--idle idle|hover] [--octomap FILE]
+//              [--domain N] [--camera WxH] [--camera-rate HZ] [--camera-latency S]
+//              [--idle idle|hover] [--octomap FILE]
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -41,6 +42,8 @@ void Usage(FILE* out) {
       "  --qos FILE          QoS profiles XML (default %s)\n"
       "  --camera WxH        camera resolution (default 1024x768)\n"
       "  --camera-rate HZ    camera frame rate (default 15, 0 = off)\n"
+      "  --camera-latency S  exposure to publication, frames render meanwhile (default 0.03;\n"
+      "                      0 = render and publish in the exposure tick)\n"
       "  --idle idle|hover   what vehicles without commands do (default idle)\n"
       "  --octomap FILE      export the static obstacles as OctoMap .bt\n",
       MAGPIE_DEFAULT_QOS);
@@ -101,6 +104,8 @@ int main(int argc, char** argv) {
       params["camera_height"] = Given(v.substr(x + 1), a);
     } else if (a == "--camera-rate") {
       params["camera_rate_hz"] = Given(next(), a);
+    } else if (a == "--camera-latency") {
+      params["camera_latency_s"] = Given(next(), a);
     } else if (a == "--idle") {
       params["idle_command"] = Given(next(), a);
     } else if (a == "--octomap") {

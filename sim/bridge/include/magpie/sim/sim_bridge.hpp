@@ -13,6 +13,7 @@
 // simulation is deterministic for a scenario and seed.
 #pragma once
 
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -88,8 +89,9 @@ class SimBridge : public runtime::Component {
   void Tick();
   void PublishSensors(int agent);
   void RenderCameras();
+  void FinishFrames();           // waits for the pending frames and publishes them
   void RenderFrame(int agent);   // pure: may run on a render thread
-  void PublishFrame(int agent);
+  void PublishFrame(int agent, int64_t stamp_ns);
   void PublishTruth(int agent);
   void OnCommand(int agent, const magpie_msgs::msg::AttitudeThrustCommand& c);
   void CheckCommandTimeout(int agent);
@@ -103,6 +105,11 @@ class SimBridge : public runtime::Component {
   std::vector<Distractor> distractors_;
   std::vector<RenderDisc> discs_;  // the world's discs at the current frame
   int render_threads_ = 2;
+  // Frames exposed at frame_stamp_ns_ (-1: none pending) render on worker threads while the
+  // world steps on, and are published at the first tick at or after frame_publish_ns_.
+  int64_t camera_latency_ns_ = 0;
+  int64_t frame_stamp_ns_ = -1, frame_publish_ns_ = 0;
+  std::vector<std::future<void>> render_jobs_;
   std::shared_ptr<runtime::Timer> timer_;
   std::shared_ptr<runtime::Publisher<rosgraph_msgs::msg::Clock>> clock_pub_;
   SensorSamples samples_;
