@@ -12,6 +12,26 @@ Eigen::Vector3d RotateYaw(const Eigen::Vector3d& v, double yaw) {
   return Eigen::Vector3d(c * v.x() - s * v.y(), s * v.x() + c * v.y(), v.z());
 }
 
+// Appends the object's predicted path over trajectory_horizon_s (every trajectory_dt_s, CTRV) to
+// ref as a body reference with the gripper over the object; gripper_z(tau) gives the gripper
+// height and vertical velocity (z, v_z) at tau after now.
+template <class GripperZ>
+void AppendObjectPath(const ServoOptions& o, const TrackedObject& track, int64_t now_ns,
+                      double lead_s, double yaw_rad, GripperZ gripper_z, PositionReference* ref) {
+  const int n = static_cast<int>(std::floor(o.trajectory_horizon_s / o.trajectory_dt_s + 1e-9));
+  for (int i = 0; i <= n; ++i) {
+    ReferencePoint pt;
+    pt.t_s = i * o.trajectory_dt_s;
+    const Eigen::Vector3d future_O =
+        PredictObject(track, now_ns + static_cast<int64_t>(std::llround(pt.t_s * 1e9)), lead_s,
+                      o.max_prediction_turn_s, &pt.v_W);
+    const Eigen::Vector2d z = gripper_z(pt.t_s);
+    pt.v_W.z() = z.y();
+    pt.p_W = BodyForGripper(o, Eigen::Vector3d(future_O.x(), future_O.y(), z.x()), yaw_rad);
+    ref->trajectory.push_back(pt);
+  }
+}
+
 }  // namespace
 
 std::string ServoOptions::Validate() const {
@@ -151,18 +171,8 @@ PositionReference ServoApproachReference(const ServoOptions& o, const VehicleSta
   // is anticipated with a trajectory at the current height.
   if (o.trajectory_radius_m > 0.0 && (target_G - p_WG).norm() <= o.trajectory_radius_m &&
       step.norm() <= o.max_reference_step_m) {
-    const int n = static_cast<int>(std::floor(o.trajectory_horizon_s / o.trajectory_dt_s + 1e-9));
-    for (int i = 0; i <= n; ++i) {
-      const double tau = i * o.trajectory_dt_s;
-      ReferencePoint pt;
-      pt.t_s = tau;
-      const Eigen::Vector3d future_O =
-          PredictObject(track, now_ns + static_cast<int64_t>(std::llround(tau * 1e9)),
-                        o.latency_s + t_go, o.max_prediction_turn_s, &pt.v_W);
-      pt.p_W = BodyForGripper(o, Eigen::Vector3d(future_O.x(), future_O.y(), target_G.z()),
-                              yaw_rad);
-      ref.trajectory.push_back(pt);
-    }
+    AppendObjectPath(o, track, now_ns, o.latency_s + t_go, yaw_rad,
+                     [&](double) { return Eigen::Vector2d(target_G.z(), 0.0); }, &ref);
   }
   return ref;
 }
@@ -195,22 +205,14 @@ PositionReference ServoDescentReference(const ServoOptions& o, const VehicleStat
   // The object's predicted path (its turn included) with the descent continuing down to the
   // bottom; a paused descent holds its height.
   if (o.trajectory_radius_m > 0.0) {
-    const int n = static_cast<int>(std::floor(o.trajectory_horizon_s / o.trajectory_dt_s + 1e-9));
-    for (int i = 0; i <= n; ++i) {
-      const double tau = i * o.trajectory_dt_s;
-      ReferencePoint pt;
-      pt.t_s = tau;
-      const Eigen::Vector3d future_O =
-          PredictObject(track, now_ns + static_cast<int64_t>(std::llround(tau * 1e9)),
-                        o.latency_s, o.max_prediction_turn_s, &pt.v_W);
-      double z = *z_ref_G;
-      if (descending) {
-        z = std::max(bottom, *z_ref_G - o.descent_speed_mps * tau);
-        pt.v_W.z() = z > bottom ? -o.descent_speed_mps : 0.0;
-      }
-      pt.p_W = BodyForGripper(o, Eigen::Vector3d(future_O.x(), future_O.y(), z), yaw_rad);
-      ref.trajectory.push_back(pt);
-    }
+    const double z0 = *z_ref_G;
+    AppendObjectPath(o, track, now_ns, o.latency_s, yaw_rad,
+                     [&](double tau) {
+                       if (!descending) return Eigen::Vector2d(z0, 0.0);
+                       const double z = std::max(bottom, z0 - o.descent_speed_mps * tau);
+                       return Eigen::Vector2d(z, z > bottom ? -o.descent_speed_mps : 0.0);
+                     },
+                     &ref);
   }
   return ref;
 }
