@@ -151,6 +151,7 @@ struct InlineRun {
   std::atomic<int> overlaps{0};  // a callback started while another was running
   uint64_t inline_dispatches = 0;
   std::set<std::thread::id> callback_threads;
+  std::thread::id executor_thread;  // the thread that ran Spin()
 };
 
 void RunForeignPublisher(bool inline_dispatch, int n, InlineRun& run) {
@@ -196,6 +197,7 @@ void RunForeignPublisher(bool inline_dispatch, int n, InlineRun& run) {
     }
     executor.Shutdown();
   });
+  run.executor_thread = std::this_thread::get_id();
   executor.Spin();
   stop.store(true);
   producer.join();
@@ -211,12 +213,15 @@ TEST(Executor, InlineDispatchSerialisesCallbacksAndLosesNothing) {
   EXPECT_EQ(on.received.load(), n);
   EXPECT_EQ(on.overlaps.load(), 0);
   EXPECT_GT(on.inline_dispatches, 0u);
-  EXPECT_GE(on.callback_threads.size(), 2u);  // the executor's and the producer's
+  // Some callbacks ran on the delivering thread, not the executor's (whether any also ran on
+  // the executor's depends on timing: when every sample finds it parked, none do).
+  on.callback_threads.erase(on.executor_thread);
+  EXPECT_GE(on.callback_threads.size(), 1u);
   RunForeignPublisher(false, n, off);
   EXPECT_EQ(off.received.load(), n);
   EXPECT_EQ(off.overlaps.load(), 0);
   EXPECT_EQ(off.inline_dispatches, 0u);
-  EXPECT_EQ(off.callback_threads.size(), 1u);
+  EXPECT_EQ(off.callback_threads, std::set<std::thread::id>{off.executor_thread});
 }
 
 }  // namespace
