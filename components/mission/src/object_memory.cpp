@@ -62,8 +62,8 @@ void ObjectMemory::UpdateTurnRate(KnownObject* o, TrackedObject* t) const {
     const double angle = std::atan2(v0.x() * v.y() - v0.y() * v.x(), v0.dot(v));
     const double measured = std::clamp(angle / dt, -options_.max_turn_rate_radps,
                                        options_.max_turn_rate_radps);
-    const double step_s =
-        h.empty() ? dt : 1e-9 * static_cast<double>(t->stamp_ns - h.back().first);
+    // Time since the previous sample (h holds at least the base one here).
+    const double step_s = 1e-9 * static_cast<double>(t->stamp_ns - h.back().first);
     const double alpha = options_.turn_filter_tau_s > 0.0
                              ? std::clamp(step_s / (options_.turn_filter_tau_s + step_s), 0.0, 1.0)
                              : 1.0;

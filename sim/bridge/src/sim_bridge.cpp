@@ -181,7 +181,7 @@ void SimBridge::Tick() {
     CheckCommandTimeout(i);
     PublishSensors(i);
   }
-  if (frame_stamp_ns_ >= 0 && now >= frame_publish_ns_) FinishFrames();
+  if (frame_stamp_ns_ >= 0 && now >= frame_stamp_ns_ + camera_latency_ns_) FinishFrames();
   if (camera_period_ns_ > 0 && now >= next_camera_ns_) {
     next_camera_ns_ += camera_period_ns_;
     RenderCameras();
@@ -289,7 +289,6 @@ void SimBridge::RenderCameras() {
     agents_[i].gripper_retraction_m = world_->gripper_retraction_m(i);
   }
   frame_stamp_ns_ = world_->now_ns();
-  frame_publish_ns_ = frame_stamp_ns_ + camera_latency_ns_;
   // Frames are independent pure renders into each agent's own buffer. With a latency they all
   // go to render_threads workers (agent i to worker i mod render_threads) and the executor
   // thread steps the world meanwhile; without, the executor thread renders its share now.
@@ -337,10 +336,9 @@ void SimBridge::RenderFrame(int agent) {
 
 void SimBridge::PublishFrame(int agent, int64_t stamp_ns) {
   AgentIo& a = agents_[agent];
-  const int64_t now = stamp_ns;  // the exposure time
   if (a.counters.images == 0) {
     sensor_msgs::msg::CameraInfo info;
-    SetHeader(info.header(), now, a.id + "/camera");
+    SetHeader(info.header(), stamp_ns, a.id + "/camera");
     info.width(camera_.width);
     info.height(camera_.height);
     info.distortion_model("plumb_bob");
@@ -350,7 +348,7 @@ void SimBridge::PublishFrame(int agent, int64_t stamp_ns) {
     info.p() = {camera_.fx, 0.0, camera_.cx, 0.0, 0.0, camera_.fy, camera_.cy, 0.0, 0.0, 0.0, 1.0, 0.0};
     a.camera_info->Publish(info);
   }
-  SetHeader(a.image_msg.header(), now, a.id + "/camera");
+  SetHeader(a.image_msg.header(), stamp_ns, a.id + "/camera");
   // Frames nobody subscribed to are rendered (the camera runs) but not serialised.
   if (a.image->matched_readers() > 0) a.image->Publish(a.image_msg);
   ++a.counters.images;

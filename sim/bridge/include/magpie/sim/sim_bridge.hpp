@@ -106,9 +106,9 @@ class SimBridge : public runtime::Component {
   std::vector<RenderDisc> discs_;  // the world's discs at the current frame
   int render_threads_ = 2;
   // Frames exposed at frame_stamp_ns_ (-1: none pending) render on worker threads while the
-  // world steps on, and are published at the first tick at or after frame_publish_ns_.
+  // world steps on, and are published at the first tick at or after it + camera_latency_ns_.
   int64_t camera_latency_ns_ = 0;
-  int64_t frame_stamp_ns_ = -1, frame_publish_ns_ = 0;
+  int64_t frame_stamp_ns_ = -1;
   std::vector<std::future<void>> render_jobs_;
   std::shared_ptr<runtime::Timer> timer_;
   std::shared_ptr<runtime::Publisher<rosgraph_msgs::msg::Clock>> clock_pub_;
