@@ -66,10 +66,10 @@ Scene MakeScene() {
   return scene;
 }
 
-void BM_RenderFast(benchmark::State& state) {
+void RenderFrames(benchmark::State& state, const RenderOptions& options) {
   const CameraModel cam =
       CameraModel::Default(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
-  Renderer renderer(cam, RenderOptions{});
+  Renderer renderer(cam, options);
   const Scene scene = MakeScene();
   cv::Mat rgb;
   uint64_t seed = 0;
@@ -86,11 +86,27 @@ void BM_RenderFast(benchmark::State& state) {
   // The cheapest single frame (thread CPU time): the cost on a core nobody else disturbs.
   state.counters["best_frame_ms"] = best_ms;
 }
+void BM_RenderFast(benchmark::State& state) { RenderFrames(state, RenderOptions{}); }
+
+// The same frames with the SSE2 kernels only (RenderOptions::use_avx2 = false): same bytes, the
+// AVX2 kernels' gain side by side.
+void BM_RenderFastSse2(benchmark::State& state) {
+  RenderOptions options;
+  options.use_avx2 = false;
+  RenderFrames(state, options);
+}
+
 // The machine is shared: besides mean and median, report the minimum over repetitions (the
 // cost on an otherwise idle core).
 double MinOf(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
 
 BENCHMARK(BM_RenderFast)
+    ->Args({1024, 768})
+    ->Args({2048, 1536})
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(7)
+    ->ComputeStatistics("min", MinOf);
+BENCHMARK(BM_RenderFastSse2)
     ->Args({1024, 768})
     ->Args({2048, 1536})
     ->Unit(benchmark::kMillisecond)

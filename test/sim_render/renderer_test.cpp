@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -177,6 +179,112 @@ TEST(Renderer, SameSeedGivesIdenticalBytes) {
   ASSERT_EQ(img_a.total() * img_a.elemSize(), img_b.total() * img_b.elemSize());
   EXPECT_EQ(std::memcmp(img_a.data, img_b.data, img_a.total() * img_a.elemSize()), 0);
   EXPECT_EQ(std::memcmp(img_a.data, img_c.data, img_a.total() * img_a.elemSize()), 0);
+}
+
+// A busy scene for byte comparisons: discs (one lifted and tilted) and all distractor kinds
+// spread over the view, several crossing the band borders used below.
+Scene BusyScene() {
+  Scene scene;
+  const char* colors[] = {"red", "green", "blue", "yellow", "orange", "white"};
+  for (int i = 0; i < 12; ++i) {
+    Disc d;
+    d.center_W = {-2.5 + 0.45 * i, -1.6 + 0.29 * i, 0.0};
+    d.color = colors[i % 6];
+    scene.discs.push_back(d);
+  }
+  Disc carried;  // lifted and tilted
+  carried.center_W = {1.0, 2.0 - 0.1, 2.9};
+  carried.normal_W = Eigen::Vector3d(0.2, 0.1, 1.0).normalized();
+  scene.discs.push_back(carried);
+  for (int k = 0; k < 4; ++k) {
+    Distractor d;
+    d.kind = static_cast<Distractor::Kind>(k);
+    d.center_W = {-1.5 + 1.0 * k, 0.6 - 0.5 * k, 0.0};
+    d.size_m = 0.35;
+    d.aspect = k == Distractor::kStripe ? 0.1 : 0.5;
+    d.yaw_rad = 0.4 * k;
+    scene.distractors.push_back(d);
+  }
+  return scene;
+}
+
+bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
+  return a.size() == b.size() && a.type() == b.type() &&
+         std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
+}
+
+TEST(Renderer, Avx2KernelsGiveTheSameBytesAsSse2) {
+  // Nadir, yawed and tilted, near and far (coarse mip levels), the horizon in view, and the
+  // 2048 px camera; the gripper at two retractions.
+  struct Case {
+    Eigen::Isometry3d T_WC;
+    int width;
+    double retraction;
+  };
+  const std::vector<Case> cases = {
+      {DownPose({1.0, 2.0, 3.0}), 1024, 0.0},
+      {DownPose({1.0, 2.0, 5.0}, 0.15, 0.7), 1024, 0.02},
+      {DownPose({-3.0, 7.0, 40.0}, 0.3, 2.1), 1024, 0.0},
+      {DownPose({0.0, 0.0, 3.0}, 80.0 * M_PI / 180.0, 0.3), 1024, 0.0},
+      {DownPose({1.0, 2.0, 6.0}, 0.05, -1.2), 2048, 0.0},
+  };
+  RenderOptions sse2_options;
+  sse2_options.use_avx2 = false;
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const CameraModel cam = CameraModel::Default(cases[i].width, cases[i].width * 3 / 4);
+    Renderer fast(cam, RenderOptions{});
+    Renderer sse2(cam, sse2_options);
+    cv::Mat a;
+    cv::Mat b;
+    ASSERT_TRUE(fast.Render(cases[i].T_WC, BusyScene(), 7 + i, &a, cases[i].retraction));
+    ASSERT_TRUE(sse2.Render(cases[i].T_WC, BusyScene(), 7 + i, &b, cases[i].retraction));
+    EXPECT_TRUE(SameBytes(a, b)) << "case " << i;
+  }
+}
+
+TEST(Renderer, BandsGiveTheSameBytesAsTheWholeFrame) {
+  const CameraModel cam = CameraModel::Default();
+  const Scene scene = BusyScene();
+  for (const Eigen::Isometry3d& T_WC :
+       {DownPose({1.0, 2.0, 3.0}, 0.1, 0.7), DownPose({0.0, 0.0, 3.0}, 80.0 * M_PI / 180.0)}) {
+    Renderer whole(cam, RenderOptions{});
+    cv::Mat expected;
+    ASSERT_TRUE(whole.Render(T_WC, scene, 3, &expected, 0.01));
+    // Band borders inside node cells and at them, a one-row band, rendered out of order by two
+    // renderers into a frame that starts out grey.
+    const std::vector<std::pair<int, int>> bands = {
+        {377, 600}, {0, 1}, {1, 100}, {100, 112}, {600, 768}, {112, 377}};
+    Renderer r0(cam, RenderOptions{});
+    Renderer r1(cam, RenderOptions{});
+    cv::Mat banded(cam.height, cam.width, CV_8UC3, cv::Scalar::all(128));
+    for (size_t k = 0; k < bands.size(); ++k) {
+      Renderer& r = k % 2 == 0 ? r0 : r1;
+      ASSERT_TRUE(r.RenderRows(T_WC, scene, 3, &banded, 0.01, bands[k].first, bands[k].second));
+    }
+    EXPECT_TRUE(SameBytes(expected, banded));
+    // The frame counts once, in the band holding row 0 (rendered by r1).
+    EXPECT_EQ(r0.counters().frames_rendered + r1.counters().frames_rendered, 1u);
+  }
+  // A band leaves the other rows alone.
+  Renderer r(cam, RenderOptions{});
+  cv::Mat part(cam.height, cam.width, CV_8UC3, cv::Scalar::all(128));
+  ASSERT_TRUE(r.RenderRows(DownPose({0.0, 0.0, 4.0}), scene, 1, &part, 0.0, 200, 300));
+  EXPECT_EQ(cv::countNonZero(part.rowRange(0, 200).reshape(1) != 128), 0);
+  EXPECT_EQ(cv::countNonZero(part.rowRange(300, cam.height).reshape(1) != 128), 0);
+  EXPECT_GT(cv::countNonZero(part.rowRange(200, 300).reshape(1) != 128), 0);
+}
+
+TEST(Renderer, BadBandIsRejectedAndCounted) {
+  const CameraModel cam = CameraModel::Default(320, 240);
+  Renderer r(cam, RenderOptions{});
+  cv::Mat rgb(cam.height, cam.width, CV_8UC3, cv::Scalar::all(9));
+  const Eigen::Isometry3d T_WC = DownPose({0.0, 0.0, 4.0});
+  EXPECT_FALSE(r.RenderRows(T_WC, Scene{}, 1, &rgb, 0.0, -1, 10));
+  EXPECT_FALSE(r.RenderRows(T_WC, Scene{}, 1, &rgb, 0.0, 10, 241));
+  EXPECT_FALSE(r.RenderRows(T_WC, Scene{}, 1, &rgb, 0.0, 10, 10));
+  EXPECT_EQ(r.counters().frames_rejected, 3u);
+  EXPECT_EQ(r.counters().frames_rendered, 0u);
+  EXPECT_EQ(cv::countNonZero(rgb.reshape(1) != 9), 0);
 }
 
 TEST(Renderer, DifferentSeedGivesDifferentNoiseOfTheRightSize) {

@@ -12,10 +12,25 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+// AVX2 kernels are compiled with a target attribute (no -mavx2 for the translation unit, so no
+// AVX2 instruction leaks into code that runs before the CPU check) and picked at run time.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define MAGPIE_RENDER_AVX2 1
+#endif
 
 namespace magpie {
 namespace sim {
 namespace {
+
+bool CpuHasAvx2() {
+#if defined(MAGPIE_RENDER_AVX2)
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2");
+#else
+  return false;
+#endif
+}
 
 // ---- Colour table -----------------------------------------------------------------------------
 const std::vector<NamedColor> kColorTable = {
@@ -702,6 +717,7 @@ struct Renderer::Impl {
   std::vector<BlockWalk> walk;
   std::vector<uint8_t> node_ok;
   std::vector<uint8_t> cell_level;
+  bool avx2 = false;  // AVX2 kernels (RenderOptions::use_avx2 and the CPU has them)
 
   int Gain(int u, int v) const { return std::max(0, row_gain[v] - col_gain3[3 * u]); }
 };
@@ -715,6 +731,7 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
   const int w = camera.width;
   const int h = camera.height;
   im.rays = GetRayMap(camera);
+  im.avx2 = options.use_avx2 && CpuHasAvx2();
 
   // Node grid every kBlockPx pixels, the last node on the last pixel.
   for (int u = 0;; u += kBlockPx) {
@@ -764,6 +781,7 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
     im.tex_all.push_back(static_cast<uint8_t>(kSkyEntry));
     im.mean_pos = im.tex_all.size();
     im.tex_all.push_back(static_cast<uint8_t>(kMeanEntry));
+    im.tex_all.insert(im.tex_all.end(), 3, 0);  // the AVX2 gather reads 4 bytes per texel
     im.tex.levels.clear();
   }
 
@@ -907,6 +925,96 @@ inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint3
 #endif
 }
 
+#if defined(MAGPIE_RENDER_AVX2)
+// ShadeRow with 32 bytes per step: the same integer operations in the same order, so the same
+// bytes as the SSE2 / scalar path.
+__attribute__((target("avx2"))) void ShadeRowAvx2(const uint8_t* src, const uint16_t* b, int a,
+                                                   const int16_t* noise, int n, uint8_t* dst) {
+  int i = 0;
+  const __m256i va = _mm256_set1_epi16(static_cast<int16_t>(std::clamp(a, 0, 32767)));
+  for (; i + 32 <= n; i += 32) {
+    const __m256i s_lo = _mm256_slli_epi16(
+        _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i))), 8);
+    const __m256i s_hi = _mm256_slli_epi16(
+        _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i + 16))), 8);
+    const __m256i b_lo = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b + i));
+    const __m256i b_hi = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b + i + 16));
+    const __m256i n_lo = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(noise + i));
+    const __m256i n_hi = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(noise + i + 16));
+    const __m256i p_lo =
+        _mm256_adds_epi16(_mm256_mulhi_epu16(s_lo, _mm256_subs_epu16(va, b_lo)), n_lo);
+    const __m256i p_hi =
+        _mm256_adds_epi16(_mm256_mulhi_epu16(s_hi, _mm256_subs_epu16(va, b_hi)), n_hi);
+    // packus works per 128-bit lane: [lo 0-7, hi 0-7 | lo 8-15, hi 8-15] -> in order.
+    const __m256i packed = _mm256_permute4x64_epi64(_mm256_packus_epi16(p_lo, p_hi), 0xD8);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i), packed);
+  }
+  if (i < n) ShadeRow(src + i, b + i, a, noise + i, n - i, dst + i);
+}
+
+// BlockFetch with eight lanes and two gathers (palette indices, then palette colours): the same
+// texel offsets modulo 2^32, so the same bytes. Reads up to 3 bytes past the last texel offset
+// (the texture buffer is padded) and writes up to 28 bytes past the block (overwritten by the
+// next block; the row buffer has slack).
+__attribute__((target("avx2"))) void BlockFetchAvx2(uint32_t x0, uint32_t y0, uint32_t dx,
+                                                     uint32_t dy, uint32_t ex, uint32_t ey,
+                                                     int log2n, uint32_t base, int count,
+                                                     const uint8_t* tex, const uint32_t* palette,
+                                                     uint8_t* out) {
+  const uint32_t m = (1u << log2n) - 1u;
+  // Lane i starts at pixel i: x(i) = x0 + i d + i (i - 1) e / 2, and advances by 8 pixels with
+  // s(i) = x(i + 8) - x(i) = 8 d + (8 i + 28) e, which itself grows by 64 e.
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i tri = _mm256_setr_epi32(0, 0, 1, 3, 6, 10, 15, 21);  // i (i - 1) / 2
+  const __m256i s_lane = _mm256_setr_epi32(28, 36, 44, 52, 60, 68, 76, 84);  // 8 i + 28
+  // (No lambdas here: they would not inherit the target attribute.)
+  const __m256i vdx = _mm256_set1_epi32(static_cast<int>(dx));
+  const __m256i vdy = _mm256_set1_epi32(static_cast<int>(dy));
+  const __m256i vex = _mm256_set1_epi32(static_cast<int>(ex));
+  const __m256i vey = _mm256_set1_epi32(static_cast<int>(ey));
+  __m256i vx = _mm256_add_epi32(
+      _mm256_set1_epi32(static_cast<int>(x0)),
+      _mm256_add_epi32(_mm256_mullo_epi32(lane, vdx), _mm256_mullo_epi32(tri, vex)));
+  __m256i vy = _mm256_add_epi32(
+      _mm256_set1_epi32(static_cast<int>(y0)),
+      _mm256_add_epi32(_mm256_mullo_epi32(lane, vdy), _mm256_mullo_epi32(tri, vey)));
+  __m256i sx = _mm256_add_epi32(_mm256_slli_epi32(vdx, 3), _mm256_mullo_epi32(s_lane, vex));
+  __m256i sy = _mm256_add_epi32(_mm256_slli_epi32(vdy, 3), _mm256_mullo_epi32(s_lane, vey));
+  const __m256i gx = _mm256_set1_epi32(static_cast<int>(64 * ex));
+  const __m256i gy = _mm256_set1_epi32(static_cast<int>(64 * ey));
+  const __m256i mx = _mm256_set1_epi32(static_cast<int>(m));
+  const __m256i my = _mm256_set1_epi32(static_cast<int>(m << log2n));
+  const __m256i vb = _mm256_set1_epi32(static_cast<int>(base));
+  const __m128i shift_y = _mm_cvtsi32_si128(22 - log2n);
+  for (int q = 0; q < count; q += 8) {
+    const __m256i ix = _mm256_and_si256(_mm256_srli_epi32(vx, 22), mx);
+    const __m256i iy = _mm256_and_si256(_mm256_srl_epi32(vy, shift_y), my);
+    const __m256i off = _mm256_add_epi32(vb, _mm256_or_si256(ix, iy));
+    const __m128i halves[2] = {_mm256_castsi256_si128(off), _mm256_extracti128_si256(off, 1)};
+    for (int hf = 0; hf < 2; ++hf) {
+      const auto lo = static_cast<uint64_t>(_mm_cvtsi128_si64(halves[hf]));
+      const auto hi = static_cast<uint64_t>(_mm_extract_epi64(halves[hf], 1));
+      const uint64_t t0 = palette[tex[static_cast<uint32_t>(lo)]];
+      const uint64_t t1 = palette[tex[lo >> 32]];
+      const uint64_t t2 = palette[tex[static_cast<uint32_t>(hi)]];
+      const uint32_t t3 = palette[tex[hi >> 32]];
+      const uint64_t first = t0 | (t1 << 24) | (t2 << 48);
+      const uint32_t second = static_cast<uint32_t>(t2 >> 16) | (t3 << 8);
+      std::memcpy(out + 3 * q + 12 * hf, &first, 8);
+      std::memcpy(out + 3 * q + 12 * hf + 8, &second, 4);
+    }
+    vx = _mm256_add_epi32(vx, sx);
+    vy = _mm256_add_epi32(vy, sy);
+    sx = _mm256_add_epi32(sx, gx);
+    sy = _mm256_add_epi32(sy, gy);
+  }
+}
+
+#else
+constexpr auto& BlockFetchAvx2 = BlockFetch;  // never selected: Impl::avx2 stays false
+constexpr auto& ShadeRowAvx2 = ShadeRow;
+#endif
+
 // Mip level of a node cell: the texel closest to the pixel footprint (metres per pixel along the
 // cell's edges from its top-left node n00 to n01 (right) and n10 (below)).
 // Level L = round(log2(footprint / texel0)), clamped, by comparing squares against 2^(2L - 1)
@@ -996,20 +1104,28 @@ bool Renderer::GroundPointAtPixel(const Eigen::Isometry3d& T_WC, double u, doubl
 
 bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_t frame_seed,
                       cv::Mat* rgb, double gripper_retraction_m) {
-  if (rgb == nullptr) {
+  return RenderRows(T_WC, scene, frame_seed, rgb, gripper_retraction_m, 0, camera_.height);
+}
+
+bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_t frame_seed,
+                          cv::Mat* rgb, double gripper_retraction_m, int v_begin, int v_end) {
+  const int w = camera_.width;
+  const int h = camera_.height;
+  if (rgb == nullptr || v_begin < 0 || v_end > h || v_begin >= v_end) {
     ++counters_.frames_rejected;
     return false;
   }
+  // A frame rendered in bands counts (and counts its rejected objects) once: in the band that
+  // holds row 0.
+  const bool first_band = v_begin == 0;
   Impl& im = *impl_;
-  const int w = camera_.width;
-  const int h = camera_.height;
   rgb->create(h, w, CV_8UC3);
   const Eigen::Matrix3d R_WC = T_WC.linear();
   const Eigen::Vector3d p_WC = T_WC.translation();
   if (!R_WC.allFinite() || !p_WC.allFinite() || p_WC.z() <= 1e-6 ||
       std::abs(R_WC.determinant() - 1.0) > 1e-6) {
-    rgb->setTo(cv::Scalar::all(0));
-    ++counters_.frames_rejected;
+    rgb->rowRange(v_begin, v_end).setTo(cv::Scalar::all(0));
+    if (first_band) ++counters_.frames_rejected;
     return false;
   }
 
@@ -1018,7 +1134,7 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   const GripperImage* gripper = &kNoGripper;
   if (options_.gripper_visible) {
     if (!(gripper_retraction_m >= 0.0 && gripper_retraction_m <= 0.5)) {
-      ++counters_.objects_rejected;
+      if (first_band) ++counters_.objects_rejected;
       gripper_retraction_m =
           std::isfinite(gripper_retraction_m) ? std::clamp(gripper_retraction_m, 0.0, 0.5) : 0.0;
     }
@@ -1036,25 +1152,31 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   // Per-row noise offsets from the frame seed.
   const int row_len = 3 * w;
   const uint64_t seed_hash = SplitMix64(frame_seed ^ 0x6E6F697365ull);
-  for (int v = 0; v < h; ++v) {
+  for (int v = v_begin; v < v_end; ++v) {
     im.row_noise_offset[v] =
         static_cast<int>(SplitMix64(seed_hash + static_cast<uint64_t>(v)) %
                          static_cast<uint64_t>(Impl::kNoisePoolSize - row_len));
   }
 
   // ---- Ground: exact ground points at the node grid, then per cell a mip level. ----
+  // Only the cell rows j_begin..j_end - 1 that hold rows of the band (cell row j: pixel rows
+  // node_v[j] .. node_v[j + 1] - 1, the last one also node_v[j + 1]).
   const int nu = static_cast<int>(im.node_u.size());
   const int nv = static_cast<int>(im.node_v.size());
-  for (size_t i = 0; i < im.node_ray.size(); ++i) {
+  const int j_begin = std::min(v_begin / kBlockPx, nv - 2);
+  const int j_end = std::min((v_end - 1) / kBlockPx, nv - 2) + 1;
+  for (size_t i = static_cast<size_t>(j_begin) * nu; i < static_cast<size_t>(j_end + 1) * nu; ++i) {
     im.node_ok[i] =
         IntersectGround(R_WC, p_WC, im.node_ray[i].x(), im.node_ray[i].y(), &im.node_world[i]);
   }
   const double texel0 = options_.ground_texel_m;
   // Ground nodes in level-0 texel units for the walk below.
-  for (size_t i = 0; i < im.node_ray.size(); ++i) im.node_tex[i] = im.node_world[i] / texel0;
+  for (size_t i = static_cast<size_t>(j_begin) * nu; i < static_cast<size_t>(j_end + 1) * nu; ++i) {
+    im.node_tex[i] = im.node_world[i] / texel0;
+  }
   double level_scale[Impl::kLevels];
   for (int l = 0; l < Impl::kLevels; ++l) level_scale[l] = 1.0 / (1 << l);
-  for (int j = 0; j + 1 < nv; ++j) {
+  for (int j = j_begin; j < j_end; ++j) {
     for (int k = 0; k + 1 < nu; ++k) {
       const int i = j * nu + k;
       if (!(im.node_ok[i] && im.node_ok[i + 1] && im.node_ok[i + nu] && im.node_ok[i + nu + 1])) {
@@ -1072,9 +1194,11 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   const uint8_t* tex_all = im.tex_all.data();
   const uint32_t* palette = im.tex.palette.data();
   std::vector<Impl::BlockWalk>& walk = im.walk;
-  for (int j = 0; j + 1 < nv; ++j) {
-    const int v_begin = im.node_v[j];
-    const int v_end = (j + 2 == nv) ? im.node_v[j + 1] + 1 : im.node_v[j + 1];
+  for (int j = j_begin; j < j_end; ++j) {
+    const int cell_v_begin = im.node_v[j];
+    const int cell_v_end = (j + 2 == nv) ? im.node_v[j + 1] + 1 : im.node_v[j + 1];
+    const int row_begin = std::max(cell_v_begin, v_begin);
+    const int row_end = std::min(cell_v_end, v_end);
     const double inv_span_v = 1.0 / (im.node_v[j + 1] - im.node_v[j]);
     const Eigen::Vector2d* top = im.node_tex.data() + j * nu;
     const Eigen::Vector2d* bot = top + nu;
@@ -1134,14 +1258,23 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
       }
       c.log2n = RenderOptions::kTextureLog2 - level;
       c.base = static_cast<uint32_t>(im.level_offset[level]);
+      // A band starting inside the cell row: skip its first rows (exact integer steps, so the
+      // same coordinates as walking them).
+      const int64_t skip = row_begin - cell_v_begin;
+      c.x += skip * c.r_x;
+      c.y += skip * c.r_y;
+      c.dx += skip * c.r_dx;
+      c.dy += skip * c.r_dy;
+      c.ex += skip * c.r_ex;
+      c.ey += skip * c.r_ey;
       walk.push_back(c);
     }
-    for (int v = v_begin; v < v_end; ++v) {
+    for (int v = row_begin; v < row_end; ++v) {
       for (Impl::BlockWalk& c : walk) {
         const int u_begin = im.node_u[c.k0];
         const int u_end = (c.k1 + 1 == nu) ? im.node_u[c.k1] + 1 : im.node_u[c.k1];
         if (c.mode == 0) {
-          BlockFetch(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
+          (im.avx2 ? BlockFetchAvx2 : BlockFetch)(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
                      static_cast<uint32_t>(c.dx >> 16), static_cast<uint32_t>(c.dy >> 16),
                      static_cast<uint32_t>(c.ex >> 16), static_cast<uint32_t>(c.ey >> 16), c.log2n,
                      c.base, u_end - u_begin, tex_all, palette, row_rgb + 3 * u_begin);
@@ -1181,7 +1314,7 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
                       3ull * (span.u1 - span.u0));
         }
       }
-      ShadeRow(row_rgb, im.col_gain3.data(), im.row_gain[v],
+      (im.avx2 ? ShadeRowAvx2 : ShadeRow)(row_rgb, im.col_gain3.data(), im.row_gain[v],
                im.noise.data() + im.row_noise_offset[v], row_len, rgb->ptr<uint8_t>(v));
     }
   }
@@ -1197,14 +1330,14 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   items.reserve(scene.discs.size() + scene.distractors.size());
   for (size_t i = 0; i < scene.discs.size(); ++i) {
     if (!ValidateDisc(scene.discs[i], i).empty()) {
-      ++counters_.objects_rejected;
+      if (first_band) ++counters_.objects_rejected;
       continue;
     }
     items.push_back({(R_CW * scene.discs[i].center_W + p_CW).norm(), static_cast<int>(i)});
   }
   for (size_t i = 0; i < scene.distractors.size(); ++i) {
     if (!ValidateDistractor(scene.distractors[i], i).empty()) {
-      ++counters_.objects_rejected;
+      if (first_band) ++counters_.objects_rejected;
       continue;
     }
     items.push_back(
@@ -1290,6 +1423,13 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
     for (const auto& o : outline) pts.push_back(c_C + o.x() * e1_C + o.y() * e2_C);
     const PixelBox box = BoxOfPoints(camera_, pts, 2);
     if (box.Empty()) continue;
+    // Rows of the box in the band, and the signed distance one row beyond on each side (the
+    // gradient's neighbours), so a band gives the same coverage as the whole frame.
+    const int y_begin = std::max(box.v0, v_begin) - box.v0;
+    const int y_end = std::min(box.v1 + 1, v_end) - box.v0;
+    if (y_begin >= y_end) continue;
+    const int sd_v0 = std::max(box.v0, v_begin - 1);
+    const int sd_v1 = std::min(box.v1, v_end);
     const int bw = box.u1 - box.u0 + 1;
     const int bh = box.v1 - box.v0 + 1;
     im.sd.resize(static_cast<size_t>(bw) * bh);
@@ -1298,7 +1438,7 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
     const double nc = n_C.dot(c_C);
     const double cos60 = 0.5;
     const double sin60 = std::sqrt(3.0) / 2.0;
-    for (int v = box.v0; v <= box.v1; ++v) {
+    for (int v = sd_v0; v <= sd_v1; ++v) {
       float* sd_row = im.sd.data() + static_cast<size_t>(v - box.v0) * bw;
       for (int u = box.u0; u <= box.u1; ++u) {
         const size_t p = 2ull * (static_cast<size_t>(v) * w + u);
@@ -1332,7 +1472,7 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
                           static_cast<float>(255.0 * refl.z())};
     // Coverage = clamp(0.5 + sd / |grad sd|): the signed distance in pixels, the gradient by
     // central differences (one-sided at the box border). Unbiased for area and centroid.
-    for (int y = 0; y < bh; ++y) {
+    for (int y = y_begin; y < y_end; ++y) {
       const float* row = im.sd.data() + static_cast<size_t>(y) * bw;
       const float* up = im.sd.data() + static_cast<size_t>(std::max(y - 1, 0)) * bw;
       const float* dn = im.sd.data() + static_cast<size_t>(std::min(y + 1, bh - 1)) * bw;
@@ -1361,9 +1501,11 @@ bool Renderer::Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_
   }
 
   // ---- Gripper (nearest, fixed in the camera frame). ----
-  for (const auto& px : gripper->edges) blend(px.u, px.v, px.coverage, px.rgb);
+  for (const auto& px : gripper->edges) {
+    if (px.v >= v_begin && px.v < v_end) blend(px.u, px.v, px.coverage, px.rgb);
+  }
 
-  ++counters_.frames_rendered;
+  if (first_band) ++counters_.frames_rendered;
   return true;
 }
 

@@ -107,6 +107,9 @@ struct RenderOptions {
   std::string sky_color = "sky";      // where a pixel's ray misses the ground
   bool gripper_visible = true;
   GripperGeometry gripper;
+  // Use the AVX2 kernels (texel gathers, 32-byte shading) when the CPU has them; false forces
+  // the SSE2 baseline. Both give the same bytes (tested); only the speed differs.
+  bool use_avx2 = true;
 
   static constexpr int kTextureLog2 = 10;                 // log2 of kTextureSize (<= 10)
   static constexpr int kTextureSize = 1 << kTextureLog2;  // texels per side of the finest tile
@@ -143,6 +146,16 @@ public:
   // along -axis_C); the gripper's image is precomputed per retraction (1 mm steps, cached).
   bool Render(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_t frame_seed, cv::Mat* rgb,
               double gripper_retraction_m = 0.0);
+
+  // Renders only rows [v_begin, v_end) of that frame, the same bytes there as Render(); the
+  // other rows of *rgb are left as they are (it is still (re)allocated to the frame's size like
+  // in Render(), so pass the whole frame). Several threads, each with its own Renderer of the
+  // same camera and options, can so share one frame in disjoint bands. A frame rendered in
+  // bands is counted (frames_rendered, frames_rejected, objects_rejected) once, by the band
+  // holding row 0. A bad range (v_begin < 0, v_end > height, v_begin >= v_end) renders
+  // nothing, counts a rejected frame and returns false.
+  bool RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uint64_t frame_seed,
+                  cv::Mat* rgb, double gripper_retraction_m, int v_begin, int v_end);
 
   // World point on the ground plane seen at pixel (u, v): exact (ray map + intersection) or as
   // the ground pass approximates it (block-wise interpolation of the exact ground points at a
