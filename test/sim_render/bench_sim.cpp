@@ -96,6 +96,27 @@ void BM_RenderFastSse2(benchmark::State& state) {
   RenderFrames(state, options);
 }
 
+// The same frames rendered as four bands of rows one after another on one thread (how the sim
+// bridge shares a frame between threads): the overhead of splitting.
+void BM_RenderFourBands(benchmark::State& state) {
+  const CameraModel cam =
+      CameraModel::Default(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  Renderer renderer(cam, RenderOptions{});
+  const Scene scene = MakeScene();
+  cv::Mat rgb(cam.height, cam.width, CV_8UC3);
+  uint64_t seed = 0;
+  const int band = (cam.height / 4 + 15) / 16 * 16;
+  for (auto _ : state) {
+    for (int v = 0; v < cam.height; v += band) {
+      renderer.RenderRows(Pose(static_cast<double>(seed % 100)), scene, seed, &rgb, 0.0, v,
+                          std::min(v + band, cam.height));
+    }
+    ++seed;
+    benchmark::DoNotOptimize(rgb.data);
+    benchmark::ClobberMemory();
+  }
+}
+
 // The machine is shared: besides mean and median, report the minimum over repetitions (the
 // cost on an otherwise idle core).
 double MinOf(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
@@ -103,6 +124,11 @@ double MinOf(const std::vector<double>& v) { return *std::min_element(v.begin(),
 BENCHMARK(BM_RenderFast)
     ->Args({1024, 768})
     ->Args({2048, 1536})
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(7)
+    ->ComputeStatistics("min", MinOf);
+BENCHMARK(BM_RenderFourBands)
+    ->Args({1024, 768})
     ->Unit(benchmark::kMillisecond)
     ->Repetitions(7)
     ->ComputeStatistics("min", MinOf);

@@ -274,6 +274,43 @@ TEST(Renderer, BandsGiveTheSameBytesAsTheWholeFrame) {
   EXPECT_GT(cv::countNonZero(part.rowRange(200, 300).reshape(1) != 128), 0);
 }
 
+TEST(Renderer, ObjectsAtTheImageBorderAreNotCulled) {
+  // A disc slid out across each image border (barrel distortion, tilted view): whenever some
+  // point of its rim projects into the image, the frame differs from the empty frame.
+  const CameraModel cam = CameraModel::Default(320, 240);
+  RenderOptions opt = GeometryOptions();
+  Renderer renderer(cam, opt);
+  const Eigen::Isometry3d T_WC = DownPose({0.0, 0.0, 2.0}, 0.2, 0.3);
+  cv::Mat empty;
+  ASSERT_TRUE(renderer.Render(T_WC, Scene{}, 1, &empty));
+  int checked = 0;
+  for (const Eigen::Vector2d& dir : {Eigen::Vector2d(1, 0), Eigen::Vector2d(-1, 0),
+                                    Eigen::Vector2d(0, 1), Eigen::Vector2d(0, -1)}) {
+    for (double s = 1.0; s < 4.0; s += 0.01) {
+      Disc disc;
+      disc.diameter_m = 0.1;
+      disc.center_W = {s * dir.x(), s * dir.y(), 0.0};
+      disc.color = "white";
+      bool rim_in_view = false;
+      for (int k = 0; k < 64 && !rim_in_view; ++k) {
+        const double a = 2.0 * M_PI * k / 64.0;
+        const Eigen::Vector3d p_W = disc.center_W + 0.05 * Eigen::Vector3d(std::cos(a), std::sin(a), 0);
+        const auto uv = cam.Project(T_WC.inverse() * p_W);
+        rim_in_view = uv && uv->x() >= 0.0 && uv->x() <= cam.width - 1.0 && uv->y() >= 0.0 &&
+                      uv->y() <= cam.height - 1.0;
+      }
+      if (!rim_in_view) continue;
+      Scene scene;
+      scene.discs.push_back(disc);
+      cv::Mat rgb;
+      ASSERT_TRUE(renderer.Render(T_WC, scene, 1, &rgb));
+      EXPECT_FALSE(SameBytes(rgb, empty)) << "disc at " << disc.center_W.transpose();
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
 TEST(Renderer, BadBandIsRejectedAndCounted) {
   const CameraModel cam = CameraModel::Default(320, 240);
   Renderer r(cam, RenderOptions{});

@@ -718,6 +718,9 @@ struct Renderer::Impl {
   std::vector<uint8_t> node_ok;
   std::vector<uint8_t> cell_level;
   bool avx2 = false;  // AVX2 kernels (RenderOptions::use_avx2 and the CPU has them)
+  // The view cone: every pixel's ray (x, y, 1) lies in {x <= x_max z, ...} widened by a margin;
+  // as inward unit normals of its four side planes through the camera centre.
+  Eigen::Vector3d cone_normal[4];
 
   int Gain(int u, int v) const { return std::max(0, row_gain[v] - col_gain3[3 * u]); }
 };
@@ -731,6 +734,24 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
   const int w = camera.width;
   const int h = camera.height;
   im.rays = GetRayMap(camera);
+  {
+    float x_min = 0.0f, x_max = 0.0f, y_min = 0.0f, y_max = 0.0f;
+    const std::vector<float>& xy = im.rays->xy;
+    for (size_t i = 0; i + 1 < xy.size(); i += 2) {
+      x_min = std::min(x_min, xy[i]);
+      x_max = std::max(x_max, xy[i]);
+      y_min = std::min(y_min, xy[i + 1]);
+      y_max = std::max(y_max, xy[i + 1]);
+    }
+    // 16 px of margin (a pixel's ray step grows towards the corners with barrel distortion; an
+    // object's anti-aliased edge reaches half a pixel beyond it).
+    const double mx = 16.0 / camera.fx;
+    const double my = 16.0 / camera.fy;
+    im.cone_normal[0] = Eigen::Vector3d(-1.0, 0.0, x_max + mx).normalized();  // x <= x_max z
+    im.cone_normal[1] = Eigen::Vector3d(1.0, 0.0, -(x_min - mx)).normalized();  // x >= x_min z
+    im.cone_normal[2] = Eigen::Vector3d(0.0, -1.0, y_max + my).normalized();
+    im.cone_normal[3] = Eigen::Vector3d(0.0, 1.0, -(y_min - my)).normalized();
+  }
   im.avx2 = options.use_avx2 && CpuHasAvx2();
 
   // Node grid every kBlockPx pixels, the last node on the last pixel.
@@ -1418,6 +1439,16 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
         }
       }
     }
+    // Outside the view cone (its bounding sphere beyond one side plane): it covers no pixel.
+    double bounding_radius = radius / std::cos(M_PI / 48.0);
+    if (kind == Distractor::kTriangle) bounding_radius = 2.0 * radius;
+    if (kind == Distractor::kSquare || kind == Distractor::kRectangle ||
+        kind == Distractor::kStripe) {
+      bounding_radius = std::hypot(half_l, half_w);
+    }
+    bool outside = false;
+    for (const Eigen::Vector3d& n : im.cone_normal) outside = outside || n.dot(c_C) < -bounding_radius;
+    if (outside) continue;
     std::vector<Eigen::Vector3d> pts;
     pts.reserve(outline.size());
     for (const auto& o : outline) pts.push_back(c_C + o.x() * e1_C + o.y() * e2_C);
