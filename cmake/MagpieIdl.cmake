@@ -2,10 +2,12 @@
 #
 # Runs fastddsgen (-cs -typeros2 -typeobject) on each IDL file (paths relative to ROOT, laid out
 # as ROS 2 packages: <pkg>/msg/<Type>.idl) at build time into <build>/generated/<target>/<pkg>/msg/
+# (each type's once-per-message type registration made once per process: MagpieIdlPatch.cmake)
 # and builds the result as the shared library <target> (shared so that the container and every
 # plugin see one copy of each type support). Generated code never lands in the source tree.
 #
 find_program(MAGPIE_FASTDDSGEN fastddsgen REQUIRED)
+set(MAGPIE_IDL_PATCH ${CMAKE_CURRENT_LIST_DIR}/MagpieIdlPatch.cmake)
 
 function(magpie_generate_idl target)
   cmake_parse_arguments(ARG "" "ROOT" "IDL_FILES" ${ARGN})
@@ -38,8 +40,10 @@ function(magpie_generate_idl target)
       COMMAND ${CMAKE_COMMAND} -E make_directory ${out_dir} ${scratch}/tmp
       COMMAND ${MAGPIE_FASTDDSGEN} -cs -typeros2 -typeobject -replace -I ${ARG_ROOT}
               -t ${scratch}/tmp -d ${scratch} ${ARG_ROOT}/${idl} > ${scratch}/fastddsgen.log
+      COMMAND ${CMAKE_COMMAND} -DFILE=${scratch}/${stem}.cxx -DSTEM=${stem}
+              -P ${MAGPIE_IDL_PATCH}
       ${copy_cmds}
-      DEPENDS ${all_idl}
+      DEPENDS ${all_idl} ${MAGPIE_IDL_PATCH}
       COMMENT "fastddsgen ${idl}"
       VERBATIM)
     # A ROS 2-style umbrella header, e.g. <nav_msgs/msg/odometry.hpp>, that also tells the

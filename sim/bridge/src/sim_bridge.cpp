@@ -3,7 +3,6 @@
 #include "magpie/runtime/msg_convert.hpp"
 
 #include <algorithm>
-#include <future>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -67,14 +66,18 @@ CallbackReturn SimBridge::OnConfigure() {
   const double command_timeout_s = DeclareParameter<double>(
       "command_timeout_s", 0.5,
       {"FCU failsafe: descend when no attitude command came for this long", "s", 0.01, 10.0, {}});
-  render_threads_ = static_cast<int>(DeclareParameter<int64_t>(
-      "render_threads", 2,
-      {"threads rendering the agents' camera frames (with camera_latency_s 0 the executor "
-       "thread is one of them)",
+  const int render_threads = static_cast<int>(DeclareParameter<int64_t>(
+      "render_threads", 1,
+      {"worker threads rendering the camera frames in bands besides the executor thread (which "
+       "renders the bands left when it needs the frames)",
        "",
-       1.0,
+       0.0,
        64.0,
        {}}));
+  const int render_bands = static_cast<int>(DeclareParameter<int64_t>(
+      "render_bands", 4,
+      {"bands of rows each frame is split into, the unit of work of the render threads", "", 1.0,
+       64.0, {}}));
   camera_latency_ns_ = runtime::SToNs(DeclareParameter<double>(
       "camera_latency_s", 0.03,
       {"exposure to publication: frames are stamped at exposure and render on the render "
@@ -132,7 +135,6 @@ CallbackReturn SimBridge::OnConfigure() {
     if (camera_rate_hz_ > 0.0) {
       a.image = CreatePublisher<sensor_msgs::msg::Image>(ns + "camera/image_raw", "sensor");
       a.camera_info = CreatePublisher<sensor_msgs::msg::CameraInfo>(ns + "camera/camera_info", "latched");
-      a.renderer = std::make_unique<Renderer>(camera_, render_options_);
       a.image_msg.width(camera_.width);
       a.image_msg.height(camera_.height);
       a.image_msg.encoding("rgb8");
@@ -149,6 +151,11 @@ CallbackReturn SimBridge::OnConfigure() {
           world_->SetGripper(i, g);
         });
   }
+  render_pool_.reset();
+  if (camera_rate_hz_ > 0.0) {
+    render_pool_ = std::make_unique<RenderPool>(camera_, render_options_, render_threads,
+                                                render_bands);
+  }
   distractors_ = ToRenderDistractors(world_->distractors());
   if (publish_clock) clock_pub_ = CreatePublisher<rosgraph_msgs::msg::Clock>("rt/clock", "sensor");
   camera_period_ns_ = camera_rate_hz_ > 0.0 ? runtime::SToNs(1.0 / camera_rate_hz_) : 0;
@@ -164,8 +171,7 @@ CallbackReturn SimBridge::OnConfigure() {
 }
 
 CallbackReturn SimBridge::OnCleanup() {
-  for (auto& j : render_jobs_) j.wait();  // workers write into agents_' buffers
-  render_jobs_.clear();
+  render_pool_.reset();  // finishes a pending round: the workers write into agents_' buffers
   frame_stamp_ns_ = -1;
   agents_.clear();
   timer_.reset();
@@ -282,42 +288,9 @@ void SimBridge::PublishSensors(int agent) {
 
 void SimBridge::RenderCameras() {
   if (frame_stamp_ns_ >= 0) FinishFrames();  // latency >= period: the previous round first
-  // The world is read here, on the executor thread; render threads only read these copies.
-  discs_ = world_->RenderDiscs();
-  for (int i = 0; i < world_->num_agents(); ++i) {
-    agents_[i].T_WC = world_->T_WC(i);
-    agents_[i].gripper_retraction_m = world_->gripper_retraction_m(i);
-  }
-  frame_stamp_ns_ = world_->now_ns();
-  // Frames are independent pure renders into each agent's own buffer. With a latency they all
-  // go to render_threads workers (agent i to worker i mod render_threads) and the executor
-  // thread steps the world meanwhile; without, the executor thread renders its share now.
-  // Either way they are published on the executor thread in agent order at a fixed simulated
-  // time, so the run stays deterministic.
-  const int n = world_->num_agents();
-  const int workers = std::min(render_threads_, n);
-  for (int w = camera_latency_ns_ > 0 ? 0 : 1; w < workers; ++w) {
-    render_jobs_.push_back(std::async(std::launch::async, [this, w, n, workers] {
-      for (int i = w; i < n; i += workers) RenderFrame(i);
-    }));
-  }
-  if (camera_latency_ns_ == 0) {
-    for (int i = 0; i < n; i += std::max(workers, 1)) RenderFrame(i);
-    FinishFrames();
-  }
-}
-
-void SimBridge::FinishFrames() {
-  for (auto& j : render_jobs_) j.get();
-  render_jobs_.clear();
-  for (int i = 0; i < world_->num_agents(); ++i) PublishFrame(i, frame_stamp_ns_);
-  frame_stamp_ns_ = -1;
-}
-
-void SimBridge::RenderFrame(int agent) {
-  AgentIo& a = agents_[agent];
+  // The world is read here, on the executor thread; the pool's threads only read these copies.
   Scene scene;
-  for (const auto& d : discs_) {
+  for (const auto& d : world_->RenderDiscs()) {
     Disc disc;
     disc.center_W = d.p_W;
     disc.normal_W = d.normal_W;
@@ -326,12 +299,31 @@ void SimBridge::RenderFrame(int agent) {
     scene.discs.push_back(disc);
   }
   scene.distractors = distractors_;
-  // Render straight into the message's buffer (no copy).
-  cv::Mat view(camera_.height, camera_.width, CV_8UC3, a.image_msg.data().data());
-  const uint64_t frame_seed = (static_cast<uint64_t>(agent) << 40) ^ a.counters.images;
-  // Retraction rounded to 5 mm: the renderer caches the gripper's image per value.
-  const double retraction = std::round(a.gripper_retraction_m / 0.005) * 0.005;
-  a.renderer->Render(a.T_WC, scene, frame_seed, &view, std::clamp(retraction, 0.0, 0.5));
+  std::vector<RenderPool::Frame> frames(world_->num_agents());
+  for (int i = 0; i < world_->num_agents(); ++i) {
+    AgentIo& a = agents_[i];
+    RenderPool::Frame& f = frames[i];
+    f.T_WC = world_->T_WC(i);
+    f.seed = (static_cast<uint64_t>(i) << 40) ^ a.counters.images;
+    // Retraction rounded to 5 mm: the renderer caches the gripper's image per value.
+    f.gripper_retraction_m =
+        std::clamp(std::round(world_->gripper_retraction_m(i) / 0.005) * 0.005, 0.0, 0.5);
+    // Rendered straight into the message's buffer (no copy).
+    f.image = cv::Mat(camera_.height, camera_.width, CV_8UC3, a.image_msg.data().data());
+  }
+  frame_stamp_ns_ = world_->now_ns();
+  // Bands go to the pool's workers at once; the executor thread steps the world meanwhile and
+  // renders the bands left when the frames are due (at once with latency 0). Each band gives
+  // the same bytes on any thread and the frames are published on the executor thread in agent
+  // order at a fixed simulated time, so the run stays deterministic.
+  render_pool_->Start(scene, std::move(frames));
+  if (camera_latency_ns_ == 0) FinishFrames();
+}
+
+void SimBridge::FinishFrames() {
+  render_pool_->Finish();
+  for (int i = 0; i < world_->num_agents(); ++i) PublishFrame(i, frame_stamp_ns_);
+  frame_stamp_ns_ = -1;
 }
 
 void SimBridge::PublishFrame(int agent, int64_t stamp_ns) {

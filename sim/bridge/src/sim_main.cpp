@@ -3,7 +3,7 @@
 //
 //   magpie_sim --scenario FILE [--seed N] [--duration S] [--speed max|FACTOR] [--report FILE.json]
 //              [--domain N] [--camera WxH] [--camera-rate HZ] [--camera-latency S]
-//              [--idle idle|hover] [--octomap FILE]
+//              [--render-threads N] [--render-bands N] [--idle idle|hover] [--octomap FILE]
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -44,6 +44,8 @@ void Usage(FILE* out) {
       "  --camera-rate HZ    camera frame rate (default 15, 0 = off)\n"
       "  --camera-latency S  exposure to publication, frames render meanwhile (default 0.03;\n"
       "                      0 = render and publish in the exposure tick)\n"
+      "  --render-threads N  render workers besides the stepping thread (default 1)\n"
+      "  --render-bands N    bands of rows per frame, the render threads' unit of work (default 4)\n"
       "  --idle idle|hover   what vehicles without commands do (default idle)\n"
       "  --octomap FILE      export the static obstacles as OctoMap .bt\n",
       MAGPIE_DEFAULT_QOS);
@@ -106,6 +108,10 @@ int main(int argc, char** argv) {
       params["camera_rate_hz"] = Given(next(), a);
     } else if (a == "--camera-latency") {
       params["camera_latency_s"] = Given(next(), a);
+    } else if (a == "--render-threads") {
+      params["render_threads"] = Given(next(), a);
+    } else if (a == "--render-bands") {
+      params["render_bands"] = Given(next(), a);
     } else if (a == "--idle") {
       params["idle_command"] = Given(next(), a);
     } else if (a == "--octomap") {

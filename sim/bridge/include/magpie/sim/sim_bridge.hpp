@@ -13,7 +13,6 @@
 // simulation is deterministic for a scenario and seed.
 #pragma once
 
-#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -21,6 +20,7 @@
 
 #include "magpie/runtime/component.hpp"
 #include "magpie/sim/camera_model.hpp"
+#include "magpie/sim/render_pool.hpp"
 #include "magpie/sim/renderer.hpp"
 #include "magpie/sim/world.hpp"
 #include "magpie_msgs/msg/attitude_thrust_command.hpp"
@@ -76,21 +76,17 @@ class SimBridge : public runtime::Component {
     std::shared_ptr<runtime::Publisher<nav_msgs::msg::Odometry>> truth;
     std::shared_ptr<runtime::Subscription<magpie_msgs::msg::AttitudeThrustCommand>> command_sub;
     std::shared_ptr<runtime::Subscription<magpie_msgs::msg::GripperCommand>> pulse_sub;
-    std::unique_ptr<Renderer> renderer;
     int64_t last_command_ns = -1;
     bool failsafe = false;
     BridgeCounters counters;
     // Reused messages (an image keeps its buffer).
     sensor_msgs::msg::Image image_msg;
-    Eigen::Isometry3d T_WC = Eigen::Isometry3d::Identity();  // camera pose of the frame
-    double gripper_retraction_m = 0.0;
   };
 
   void Tick();
   void PublishSensors(int agent);
   void RenderCameras();
-  void FinishFrames();           // waits for the pending frames and publishes them
-  void RenderFrame(int agent);   // pure: may run on a render thread
+  void FinishFrames();  // renders what is left of the round, waits for it, publishes it
   void PublishFrame(int agent, int64_t stamp_ns);
   void PublishTruth(int agent);
   void OnCommand(int agent, const magpie_msgs::msg::AttitudeThrustCommand& c);
@@ -103,13 +99,12 @@ class SimBridge : public runtime::Component {
   CameraModel camera_;
   RenderOptions render_options_;
   std::vector<Distractor> distractors_;
-  std::vector<RenderDisc> discs_;  // the world's discs at the current frame
-  int render_threads_ = 2;
-  // Frames exposed at frame_stamp_ns_ (-1: none pending) render on worker threads while the
-  // world steps on, and are published at the first tick at or after it + camera_latency_ns_.
+  // Frames exposed at frame_stamp_ns_ (-1: none pending) render in bands on the pool's
+  // workers while the world steps on, and are published at the first tick at or after it +
+  // camera_latency_ns_ (the executor thread renders the bands left then).
+  std::unique_ptr<RenderPool> render_pool_;
   int64_t camera_latency_ns_ = 0;
   int64_t frame_stamp_ns_ = -1;
-  std::vector<std::future<void>> render_jobs_;
   std::shared_ptr<runtime::Timer> timer_;
   std::shared_ptr<runtime::Publisher<rosgraph_msgs::msg::Clock>> clock_pub_;
   SensorSamples samples_;
