@@ -88,11 +88,16 @@ void RenderFrames(benchmark::State& state, const RenderOptions& options) {
 }
 void BM_RenderFast(benchmark::State& state) { RenderFrames(state, RenderOptions{}); }
 
-// The same frames with the SSE2 kernels only (RenderOptions::use_avx2 = false): same bytes, the
-// AVX2 kernels' gain side by side.
+// The same frames with the kernels capped at SSE2 and at AVX2 (RenderOptions::max_simd): same
+// bytes, the wider kernels' gain side by side.
 void BM_RenderFastSse2(benchmark::State& state) {
   RenderOptions options;
-  options.use_avx2 = false;
+  options.max_simd = RenderOptions::Simd::kSse2;
+  RenderFrames(state, options);
+}
+void BM_RenderFastAvx2(benchmark::State& state) {
+  RenderOptions options;
+  options.max_simd = RenderOptions::Simd::kAvx2;
   RenderFrames(state, options);
 }
 
@@ -117,6 +122,23 @@ void BM_RenderFourBands(benchmark::State& state) {
   }
 }
 
+// Ground only (no objects, no gripper): what the objects and the gripper cost, by difference.
+void BM_RenderGroundOnly(benchmark::State& state) {
+  const CameraModel cam =
+      CameraModel::Default(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
+  RenderOptions options;
+  options.gripper_visible = false;
+  Renderer renderer(cam, options);
+  cv::Mat rgb;
+  uint64_t seed = 0;
+  for (auto _ : state) {
+    renderer.Render(Pose(static_cast<double>(seed % 100)), Scene{}, seed, &rgb);
+    ++seed;
+    benchmark::DoNotOptimize(rgb.data);
+    benchmark::ClobberMemory();
+  }
+}
+
 // The machine is shared: besides mean and median, report the minimum over repetitions (the
 // cost on an otherwise idle core).
 double MinOf(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
@@ -132,7 +154,18 @@ BENCHMARK(BM_RenderFourBands)
     ->Unit(benchmark::kMillisecond)
     ->Repetitions(7)
     ->ComputeStatistics("min", MinOf);
+BENCHMARK(BM_RenderGroundOnly)
+    ->Args({1024, 768})
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(7)
+    ->ComputeStatistics("min", MinOf);
 BENCHMARK(BM_RenderFastSse2)
+    ->Args({1024, 768})
+    ->Args({2048, 1536})
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(7)
+    ->ComputeStatistics("min", MinOf);
+BENCHMARK(BM_RenderFastAvx2)
     ->Args({1024, 768})
     ->Args({2048, 1536})
     ->Unit(benchmark::kMillisecond)

@@ -213,7 +213,7 @@ bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
          std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
 }
 
-TEST(Renderer, Avx2KernelsGiveTheSameBytesAsSse2) {
+TEST(Renderer, EverySimdLevelGivesTheSameBytes) {
   // Nadir, yawed and tilted, near and far (coarse mip levels), the horizon in view, and the
   // 2048 px camera; the gripper at two retractions.
   struct Case {
@@ -228,17 +228,25 @@ TEST(Renderer, Avx2KernelsGiveTheSameBytesAsSse2) {
       {DownPose({0.0, 0.0, 3.0}, 80.0 * M_PI / 180.0, 0.3), 1024, 0.0},
       {DownPose({1.0, 2.0, 6.0}, 0.05, -1.2), 2048, 0.0},
   };
+  // (On a CPU without AVX2 / AVX-512 the wider levels fall back and the test is trivially true;
+  // the machines this project runs on have both.)
   RenderOptions sse2_options;
-  sse2_options.use_avx2 = false;
+  sse2_options.max_simd = RenderOptions::Simd::kSse2;
+  RenderOptions avx2_options;
+  avx2_options.max_simd = RenderOptions::Simd::kAvx2;
   for (size_t i = 0; i < cases.size(); ++i) {
     const CameraModel cam = CameraModel::Default(cases[i].width, cases[i].width * 3 / 4);
-    Renderer fast(cam, RenderOptions{});
+    Renderer widest(cam, RenderOptions{});
+    Renderer avx2(cam, avx2_options);
     Renderer sse2(cam, sse2_options);
     cv::Mat a;
     cv::Mat b;
-    ASSERT_TRUE(fast.Render(cases[i].T_WC, BusyScene(), 7 + i, &a, cases[i].retraction));
-    ASSERT_TRUE(sse2.Render(cases[i].T_WC, BusyScene(), 7 + i, &b, cases[i].retraction));
-    EXPECT_TRUE(SameBytes(a, b)) << "case " << i;
+    cv::Mat c;
+    ASSERT_TRUE(widest.Render(cases[i].T_WC, BusyScene(), 7 + i, &a, cases[i].retraction));
+    ASSERT_TRUE(avx2.Render(cases[i].T_WC, BusyScene(), 7 + i, &b, cases[i].retraction));
+    ASSERT_TRUE(sse2.Render(cases[i].T_WC, BusyScene(), 7 + i, &c, cases[i].retraction));
+    EXPECT_TRUE(SameBytes(a, c)) << "case " << i;
+    EXPECT_TRUE(SameBytes(b, c)) << "case " << i;
   }
 }
 
@@ -670,6 +678,7 @@ TEST(RenderOptions, ValidateNamesTheBadField) {
       {"ground_contrast", [](RenderOptions* o) { o->ground_contrast = 2.0; }},
       {"ground_color", [](RenderOptions* o) { o->ground_color = "lava"; }},
       {"sky_color", [](RenderOptions* o) { o->sky_color = ""; }},
+      {"max_simd", [](RenderOptions* o) { o->max_simd = static_cast<RenderOptions::Simd>(7); }},
       {"gripper.shaft_radius_m", [](RenderOptions* o) { o->gripper.shaft_radius_m = 0.0; }},
       {"gripper.magnet_radius_m", [](RenderOptions* o) { o->gripper.magnet_radius_m = 9.0; }},
       {"gripper.magnet_face_C", [](RenderOptions* o) { o->gripper.magnet_face_C.x() = INFINITY; }},

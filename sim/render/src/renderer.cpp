@@ -32,6 +32,16 @@ bool CpuHasAvx2() {
 #endif
 }
 
+bool CpuHasVbmi() {
+#if defined(MAGPIE_RENDER_AVX2)
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+         __builtin_cpu_supports("avx512vbmi");
+#else
+  return false;
+#endif
+}
+
 // ---- Colour table -----------------------------------------------------------------------------
 const std::vector<NamedColor> kColorTable = {
     // Challenge objects (MBZIRC 2017 Challenge 3 colours).
@@ -295,6 +305,16 @@ GroundTexture MakeGroundTexture(int n, int num_levels, const Eigen::Vector3d& al
     tex.levels.push_back(std::move(dst));
   }
   return tex;
+}
+
+// Texture levels are stored in 8x8-texel tiles (64 bytes, one cache line): a pixel row crossing
+// the texture at any angle touches ~n/8 lines instead of up to n, so a row's texels stay in L1.
+// Offset of texel (x, y), 0 <= x, y < n = 2^log2n, within its level (levels below 8 texels use
+// one 8-wide tile).
+inline uint32_t TiledOffset(uint32_t x, uint32_t y, int log2n) {
+  const uint32_t m = (1u << log2n) - 1u;
+  return (x & (m & 7u)) | ((x & (m & ~7u)) << 3) | ((y & (m & 7u)) << 3) |
+         ((y & (m & ~7u)) << log2n);
 }
 
 // ---- Geometry helpers -------------------------------------------------------------------------
@@ -649,6 +669,8 @@ std::string RenderOptions::Validate() const {
     msg << "RenderOptions.ground_color = \"" << ground_color << "\" is not in the colour table";
   } else if (!LookupColor(sky_color, &rgb)) {
     msg << "RenderOptions.sky_color = \"" << sky_color << "\" is not in the colour table";
+  } else if (max_simd < Simd::kSse2 || max_simd > Simd::kAvx512) {
+    bad("max_simd", static_cast<double>(max_simd), "kSse2 (0), kAvx2 (1) or kAvx512 (2)");
   } else if (gripper_visible) {
     const GripperGeometry& g = gripper;
     if (!Finite(g.magnet_face_C) || !Finite(g.axis_C) || g.axis_C.norm() < 1e-9) {
@@ -717,7 +739,12 @@ struct Renderer::Impl {
   std::vector<BlockWalk> walk;
   std::vector<uint8_t> node_ok;
   std::vector<uint8_t> cell_level;
-  bool avx2 = false;  // AVX2 kernels (RenderOptions::use_avx2 and the CPU has them)
+  bool avx2 = false;  // AVX2 kernels (allowed by RenderOptions::max_simd and the CPU has them)
+  // And AVX-512 VBMI: the ground pass fetches palette indices (row_idx) and expands a row at
+  // a time (ExpandRowVbmi) instead of looking colours up per pixel.
+  bool vbmi = false;
+  std::vector<uint8_t> row_idx;
+  std::vector<uint8_t> planes;  // palette R, G, B bytes, 256 each
   // The view cone: every pixel's ray (x, y, 1) lies in {x <= x_max z, ...} widened by a margin;
   // as inward unit normals of its four side planes through the camera centre.
   Eigen::Vector3d cone_normal[4];
@@ -752,7 +779,8 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
     im.cone_normal[2] = Eigen::Vector3d(0.0, -1.0, y_max + my).normalized();
     im.cone_normal[3] = Eigen::Vector3d(0.0, 1.0, -(y_min - my)).normalized();
   }
-  im.avx2 = options.use_avx2 && CpuHasAvx2();
+  im.avx2 = options.max_simd >= RenderOptions::Simd::kAvx2 && CpuHasAvx2();
+  im.vbmi = im.avx2 && options.max_simd >= RenderOptions::Simd::kAvx512 && CpuHasVbmi();
 
   // Node grid every kBlockPx pixels, the last node on the last pixel.
   for (int u = 0;; u += kBlockPx) {
@@ -796,7 +824,15 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
     im.tex.palette[kSkyEntry] = PackRgb(sky.x(), sky.y(), sky.z());
     for (int l = 0; l < Impl::kLevels; ++l) {
       im.level_offset[l] = im.tex_all.size();
-      im.tex_all.insert(im.tex_all.end(), im.tex.levels[l].begin(), im.tex.levels[l].end());
+      const int log2n = RenderOptions::kTextureLog2 - l;
+      const int n = 1 << log2n;
+      std::vector<uint8_t> tiled(static_cast<size_t>(std::max(n, 8)) * std::max(n, 8), 0);
+      for (int y = 0; y < n; ++y) {
+        for (int x = 0; x < n; ++x) {
+          tiled[TiledOffset(x, y, log2n)] = im.tex.levels[l][static_cast<size_t>(y) * n + x];
+        }
+      }
+      im.tex_all.insert(im.tex_all.end(), tiled.begin(), tiled.end());
     }
     im.sky_pos = im.tex_all.size();
     im.tex_all.push_back(static_cast<uint8_t>(kSkyEntry));
@@ -836,7 +872,12 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
         std::clamp(std::lround(options.noise_sigma * rng.Gaussian()), -255l, 255l));
   }
   im.row_noise_offset.resize(h);
-  im.row_rgb.resize(3ull * w + 32);  // block writes run up to 12 bytes past the row
+  im.row_rgb.resize(3ull * w + 32);  // block writes run up to 28 bytes past the row
+  im.row_idx.resize(w + 16);          // index block writes run up to 7 bytes past the row
+  im.planes.resize(768);
+  for (int i = 0; i < 256; ++i) {
+    for (int c = 0; c < 3; ++c) im.planes[256 * c + i] = (im.tex.palette[i] >> (8 * c)) & 255u;
+  }
 
   if (options.gripper_visible) {
     im.gripper_cache[0] = BuildGripperImage(camera, *im.rays, options.gripper, 0.0);
@@ -909,13 +950,18 @@ inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint3
                      static_cast<int>(4 * dy + 14 * ey), static_cast<int>(4 * dy + 18 * ey));
   const __m128i gx = _mm_set1_epi32(static_cast<int>(16 * ex));
   const __m128i gy = _mm_set1_epi32(static_cast<int>(16 * ey));
-  const __m128i mx = _mm_set1_epi32(static_cast<int>(m));
-  const __m128i my = _mm_set1_epi32(static_cast<int>(m << log2n));
+  // TiledOffset straight from the fixed-point coordinates (see there).
+  const __m128i mx_lo = _mm_set1_epi32(static_cast<int>(m & 7u));
+  const __m128i mx_hi = _mm_set1_epi32(static_cast<int>((m & ~7u) << 3));
+  const __m128i my_lo = _mm_set1_epi32(static_cast<int>((m & 7u) << 3));
+  const __m128i my_hi = _mm_set1_epi32(static_cast<int>((m & ~7u) << log2n));
   const __m128i vb = _mm_set1_epi32(static_cast<int>(base));
   const __m128i shift_y = _mm_cvtsi32_si128(22 - log2n);
   for (int q = 0; q < count; q += 4) {
-    const __m128i ix = _mm_and_si128(_mm_srli_epi32(vx, 22), mx);
-    const __m128i iy = _mm_and_si128(_mm_srl_epi32(vy, shift_y), my);
+    const __m128i ix = _mm_or_si128(_mm_and_si128(_mm_srli_epi32(vx, 22), mx_lo),
+                                    _mm_and_si128(_mm_srli_epi32(vx, 19), mx_hi));
+    const __m128i iy = _mm_or_si128(_mm_and_si128(_mm_srli_epi32(vy, 19), my_lo),
+                                    _mm_and_si128(_mm_srl_epi32(vy, shift_y), my_hi));
     // Fetch right here (the loads are the bottleneck: no round trip through memory for the
     // offsets): four palette texels packed into 12 bytes with two stores.
     const __m128i off = _mm_add_epi32(vb, _mm_or_si128(ix, iy));
@@ -936,7 +982,7 @@ inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint3
   }
 #else
   for (int q = 0; q < count; ++q) {
-    const uint32_t texel = palette[tex[base + ((((y0 >> 22) & m) << log2n) | ((x0 >> 22) & m))]];
+    const uint32_t texel = palette[tex[base + TiledOffset((x0 >> 22) & m, (y0 >> 22) & m, log2n)]];
     std::memcpy(out + 3 * q, &texel, 4);
     x0 += dx;
     y0 += dy;
@@ -973,15 +1019,16 @@ __attribute__((target("avx2"))) void ShadeRowAvx2(const uint8_t* src, const uint
   if (i < n) ShadeRow(src + i, b + i, a, noise + i, n - i, dst + i);
 }
 
-// BlockFetch with eight lanes and two gathers (palette indices, then palette colours): the same
-// texel offsets modulo 2^32, so the same bytes. Reads up to 3 bytes past the last texel offset
-// (the texture buffer is padded) and writes up to 28 bytes past the block (overwritten by the
-// next block; the row buffer has slack).
-__attribute__((target("avx2"))) void BlockFetchAvx2(uint32_t x0, uint32_t y0, uint32_t dx,
-                                                     uint32_t dy, uint32_t ex, uint32_t ey,
-                                                     int log2n, uint32_t base, int count,
-                                                     const uint8_t* tex, const uint32_t* palette,
-                                                     uint8_t* out) {
+// BlockFetch with eight lanes: the same texel offsets modulo 2^32, so the same texels. kIndices:
+// writes the palette indices (1 byte per pixel, up to 7 bytes past the block) for ExpandRowVbmi;
+// otherwise the colours (3 bytes per pixel, up to 28 bytes past the block). Either way the next
+// block overwrites the excess and the row buffers have slack.
+template <bool kIndices>
+__attribute__((target("avx2"))) void BlockFetchAvx2T(uint32_t x0, uint32_t y0, uint32_t dx,
+                                                      uint32_t dy, uint32_t ex, uint32_t ey,
+                                                      int log2n, uint32_t base, int count,
+                                                      const uint8_t* tex, const uint32_t* palette,
+                                                      uint8_t* out) {
   const uint32_t m = (1u << log2n) - 1u;
   // Lane i starts at pixel i: x(i) = x0 + i d + i (i - 1) e / 2, and advances by 8 pixels with
   // s(i) = x(i + 8) - x(i) = 8 d + (8 i + 28) e, which itself grows by 64 e.
@@ -1003,16 +1050,34 @@ __attribute__((target("avx2"))) void BlockFetchAvx2(uint32_t x0, uint32_t y0, ui
   __m256i sy = _mm256_add_epi32(_mm256_slli_epi32(vdy, 3), _mm256_mullo_epi32(s_lane, vey));
   const __m256i gx = _mm256_set1_epi32(static_cast<int>(64 * ex));
   const __m256i gy = _mm256_set1_epi32(static_cast<int>(64 * ey));
-  const __m256i mx = _mm256_set1_epi32(static_cast<int>(m));
-  const __m256i my = _mm256_set1_epi32(static_cast<int>(m << log2n));
+  // TiledOffset straight from the fixed-point coordinates (see there).
+  const __m256i mx_lo = _mm256_set1_epi32(static_cast<int>(m & 7u));
+  const __m256i mx_hi = _mm256_set1_epi32(static_cast<int>((m & ~7u) << 3));
+  const __m256i my_lo = _mm256_set1_epi32(static_cast<int>((m & 7u) << 3));
+  const __m256i my_hi = _mm256_set1_epi32(static_cast<int>((m & ~7u) << log2n));
   const __m256i vb = _mm256_set1_epi32(static_cast<int>(base));
   const __m128i shift_y = _mm_cvtsi32_si128(22 - log2n);
   for (int q = 0; q < count; q += 8) {
-    const __m256i ix = _mm256_and_si256(_mm256_srli_epi32(vx, 22), mx);
-    const __m256i iy = _mm256_and_si256(_mm256_srl_epi32(vy, shift_y), my);
+    const __m256i ix = _mm256_or_si256(_mm256_and_si256(_mm256_srli_epi32(vx, 22), mx_lo),
+                                       _mm256_and_si256(_mm256_srli_epi32(vx, 19), mx_hi));
+    const __m256i iy = _mm256_or_si256(_mm256_and_si256(_mm256_srli_epi32(vy, 19), my_lo),
+                                       _mm256_and_si256(_mm256_srl_epi32(vy, shift_y), my_hi));
     const __m256i off = _mm256_add_epi32(vb, _mm256_or_si256(ix, iy));
     const __m128i halves[2] = {_mm256_castsi256_si128(off), _mm256_extracti128_si256(off, 1)};
-    for (int hf = 0; hf < 2; ++hf) {
+    if (kIndices) {
+      uint64_t packed = 0;
+      for (int hf = 0; hf < 2; ++hf) {
+        const auto lo = static_cast<uint64_t>(_mm_cvtsi128_si64(halves[hf]));
+        const auto hi = static_cast<uint64_t>(_mm_extract_epi64(halves[hf], 1));
+        const uint64_t four = static_cast<uint64_t>(tex[static_cast<uint32_t>(lo)]) |
+                              static_cast<uint64_t>(tex[lo >> 32]) << 8 |
+                              static_cast<uint64_t>(tex[static_cast<uint32_t>(hi)]) << 16 |
+                              static_cast<uint64_t>(tex[hi >> 32]) << 24;
+        packed |= four << (32 * hf);
+      }
+      std::memcpy(out + q, &packed, 8);
+    }
+    for (int hf = 0; hf < 2 && !kIndices; ++hf) {
       const auto lo = static_cast<uint64_t>(_mm_cvtsi128_si64(halves[hf]));
       const auto hi = static_cast<uint64_t>(_mm_extract_epi64(halves[hf], 1));
       const uint64_t t0 = palette[tex[static_cast<uint32_t>(lo)]];
@@ -1031,9 +1096,100 @@ __attribute__((target("avx2"))) void BlockFetchAvx2(uint32_t x0, uint32_t y0, ui
   }
 }
 
+// ShadeRow with 64 bytes per step (AVX-512BW), the same integer operations.
+__attribute__((target("avx512f,avx512bw"))) void ShadeRowAvx512(const uint8_t* src,
+                                                                const uint16_t* b, int a,
+                                                                const int16_t* noise, int n,
+                                                                uint8_t* dst) {
+  int i = 0;
+  const __m512i va = _mm512_set1_epi16(static_cast<int16_t>(std::clamp(a, 0, 32767)));
+  const __m512i order = _mm512_setr_epi64(0, 2, 4, 6, 1, 3, 5, 7);
+  for (; i + 64 <= n; i += 64) {
+    const __m512i s_lo = _mm512_slli_epi16(
+        _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(src + i))), 8);
+    const __m512i s_hi = _mm512_slli_epi16(
+        _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(src + i + 32))),
+        8);
+    const __m512i p_lo = _mm512_adds_epi16(
+        _mm512_mulhi_epu16(s_lo, _mm512_subs_epu16(va, _mm512_loadu_si512(b + i))),
+        _mm512_loadu_si512(noise + i));
+    const __m512i p_hi = _mm512_adds_epi16(
+        _mm512_mulhi_epu16(s_hi, _mm512_subs_epu16(va, _mm512_loadu_si512(b + i + 32))),
+        _mm512_loadu_si512(noise + i + 32));
+    // packus works per 128-bit lane: 64-bit halves [lo 0-7, hi 0-7, lo 8-15, hi 8-15, ...].
+    _mm512_storeu_si512(dst + i,
+                        _mm512_maskz_permutexvar_epi64(0xFF, order, _mm512_packus_epi16(p_lo, p_hi)));
+  }
+  if (i < n) ShadeRowAvx2(src + i, b + i, a, noise + i, n - i, dst + i);
+}
+
+constexpr auto& BlockFetchAvx2 = BlockFetchAvx2T<false>;
+constexpr auto& BlockFetchIndicesAvx2 = BlockFetchAvx2T<true>;
+
+// Palette indices -> RGB (3 bytes per pixel) for n pixels, 64 at a time with AVX-512 VBMI byte
+// permutes: per channel two 128-entry table lookups (vpermi2b) and a blend on the index's top
+// bit, then the three planes interleaved by byte permutes. The same bytes as palette lookups.
+// `planes`: the palette's R, G, B bytes, 256 each. Writes up to 3 bytes past the row (slack).
+__attribute__((target("avx512f,avx512bw,avx512vbmi"))) void ExpandRowVbmi(
+    const uint8_t* idx, int n, const uint8_t* planes, const uint32_t* palette, uint8_t* rgb) {
+  __m512i table[3][4];
+  for (int c = 0; c < 3; ++c) {
+    for (int k = 0; k < 4; ++k) table[c][k] = _mm512_loadu_si512(planes + 256 * c + 64 * k);
+  }
+  // Output vector j (bytes 64 j .. 64 j + 63 of 192) takes byte b from pixel p = (64 j + b) / 3,
+  // channel (64 j + b) % 3: R and G through one two-table permute (G at +64), B masked in.
+  struct Interleave {
+    uint8_t rg_index[3][64];
+    uint8_t b_index[3][64];
+    uint64_t b_mask[3] = {0, 0, 0};
+  };
+  static const Interleave kInterleave = [] {
+    Interleave t{};
+    for (int j = 0; j < 3; ++j) {
+      for (int b = 0; b < 64; ++b) {
+        const int k = 64 * j + b;
+        const int p = k / 3;
+        const int c = k % 3;
+        t.rg_index[j][b] = static_cast<uint8_t>(c == 1 ? 64 + p : p);
+        t.b_index[j][b] = static_cast<uint8_t>(p);
+        if (c == 2) t.b_mask[j] |= 1ull << b;
+      }
+    }
+    return t;
+  }();
+  __m512i rg_perm[3];
+  __m512i b_perm[3];
+  __mmask64 b_mask[3];
+  for (int j = 0; j < 3; ++j) {
+    rg_perm[j] = _mm512_loadu_si512(kInterleave.rg_index[j]);
+    b_perm[j] = _mm512_loadu_si512(kInterleave.b_index[j]);
+    b_mask[j] = kInterleave.b_mask[j];
+  }
+  int i = 0;
+  for (; i + 64 <= n; i += 64) {
+    const __m512i x = _mm512_loadu_si512(idx + i);
+    const __mmask64 high = _mm512_movepi8_mask(x);  // index >= 128
+    __m512i ch[3];
+    for (int c = 0; c < 3; ++c) {
+      const __m512i lo = _mm512_permutex2var_epi8(table[c][0], x, table[c][1]);
+      const __m512i hi = _mm512_permutex2var_epi8(table[c][2], x, table[c][3]);
+      ch[c] = _mm512_mask_blend_epi8(high, lo, hi);
+    }
+    for (int j = 0; j < 3; ++j) {
+      const __m512i rg = _mm512_permutex2var_epi8(ch[0], rg_perm[j], ch[1]);
+      const __m512i out = _mm512_mask_permutexvar_epi8(rg, b_mask[j], b_perm[j], ch[2]);
+      _mm512_storeu_si512(rgb + 3 * i + 64 * j, out);
+    }
+  }
+  for (; i < n; ++i) std::memcpy(rgb + 3 * i, &palette[idx[i]], 4);
+}
+
 #else
 constexpr auto& BlockFetchAvx2 = BlockFetch;  // never selected: Impl::avx2 stays false
+constexpr auto& BlockFetchIndicesAvx2 = BlockFetch;
 constexpr auto& ShadeRowAvx2 = ShadeRow;
+constexpr auto& ShadeRowAvx512 = ShadeRow;
+void ExpandRowVbmi(const uint8_t*, int, const uint8_t*, const uint32_t*, uint8_t*) {}
 #endif
 
 // Mip level of a node cell: the texel closest to the pixel footprint (metres per pixel along the
@@ -1295,10 +1451,12 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
         const int u_begin = im.node_u[c.k0];
         const int u_end = (c.k1 + 1 == nu) ? im.node_u[c.k1] + 1 : im.node_u[c.k1];
         if (c.mode == 0) {
-          (im.avx2 ? BlockFetchAvx2 : BlockFetch)(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
-                     static_cast<uint32_t>(c.dx >> 16), static_cast<uint32_t>(c.dy >> 16),
-                     static_cast<uint32_t>(c.ex >> 16), static_cast<uint32_t>(c.ey >> 16), c.log2n,
-                     c.base, u_end - u_begin, tex_all, palette, row_rgb + 3 * u_begin);
+          auto* fetch = im.vbmi ? BlockFetchIndicesAvx2 : im.avx2 ? BlockFetchAvx2 : BlockFetch;
+          fetch(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
+                static_cast<uint32_t>(c.dx >> 16), static_cast<uint32_t>(c.dy >> 16),
+                static_cast<uint32_t>(c.ex >> 16), static_cast<uint32_t>(c.ey >> 16), c.log2n,
+                c.base, u_end - u_begin, tex_all, palette,
+                im.vbmi ? im.row_idx.data() + u_begin : row_rgb + 3 * u_begin);
           c.x += c.r_x;
           c.y += c.r_y;
           c.dx += c.r_dx;
@@ -1307,7 +1465,13 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
           c.ey += c.r_ey;
         } else if (c.mode == 2) {
           const uint32_t texel = palette[kMeanEntry];
-          for (int u = u_begin; u < u_end; ++u) std::memcpy(row_rgb + 3 * u, &texel, 4);
+          for (int u = u_begin; u < u_end; ++u) {
+            if (im.vbmi) {
+              im.row_idx[u] = static_cast<uint8_t>(kMeanEntry);
+            } else {
+              std::memcpy(row_rgb + 3 * u, &texel, 4);
+            }
+          }
         } else {
           // Exact per pixel: some ray of this cell misses the ground (horizon in view).
           const int n_l = RenderOptions::kTextureSize >> (Impl::kLevels - 1);
@@ -1319,14 +1483,20 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
             if (IntersectGround(R_WC, p_WC, rays[px], rays[px + 1], &g)) {
               const auto tx = static_cast<int64_t>(std::floor(g.x() * inv_s));
               const auto ty = static_cast<int64_t>(std::floor(g.y() * inv_s));
-              off = static_cast<uint32_t>(im.level_offset[Impl::kLevels - 1] +
-                                          (ty & (n_l - 1)) * n_l + (tx & (n_l - 1)));
+              off = static_cast<uint32_t>(
+                  im.level_offset[Impl::kLevels - 1] +
+                  TiledOffset(static_cast<uint32_t>(tx & (n_l - 1)),
+                              static_cast<uint32_t>(ty & (n_l - 1)), RenderOptions::kTextureLog2 - (Impl::kLevels - 1)));
             }
-            const uint32_t texel = palette[tex_all[off]];
-            std::memcpy(row_rgb + 3 * u, &texel, 4);
+            if (im.vbmi) {
+              im.row_idx[u] = tex_all[off];
+            } else {
+              std::memcpy(row_rgb + 3 * u, &palette[tex_all[off]], 4);
+            }
           }
         }
       }
+      if (im.vbmi) ExpandRowVbmi(im.row_idx.data(), w, im.planes.data(), palette, row_rgb);
       // The gripper's fully covered pixels replace the ground before shading.
       if (!gripper->row_begin.empty()) {
         for (int sp = gripper->row_begin[v]; sp < gripper->row_begin[v + 1]; ++sp) {
@@ -1335,7 +1505,7 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
                       3ull * (span.u1 - span.u0));
         }
       }
-      (im.avx2 ? ShadeRowAvx2 : ShadeRow)(row_rgb, im.col_gain3.data(), im.row_gain[v],
+      (im.vbmi ? ShadeRowAvx512 : im.avx2 ? ShadeRowAvx2 : ShadeRow)(row_rgb, im.col_gain3.data(), im.row_gain[v],
                im.noise.data() + im.row_noise_offset[v], row_len, rgb->ptr<uint8_t>(v));
     }
   }

@@ -107,9 +107,11 @@ struct RenderOptions {
   std::string sky_color = "sky";      // where a pixel's ray misses the ground
   bool gripper_visible = true;
   GripperGeometry gripper;
-  // Use the AVX2 kernels (texel gathers, 32-byte shading) when the CPU has them; false forces
-  // the SSE2 baseline. Both give the same bytes (tested); only the speed differs.
-  bool use_avx2 = true;
+  // The widest kernels the renderer may use; it picks the widest the CPU has up to this (x86-64:
+  // SSE2 always; AVX2; AVX-512 BW + VBMI). Every level gives the same bytes (tested), only the
+  // speed differs: lower it to compare, or on a CPU whose wide units slow it down.
+  enum class Simd { kSse2, kAvx2, kAvx512 };
+  Simd max_simd = Simd::kAvx512;
 
   static constexpr int kTextureLog2 = 10;                 // log2 of kTextureSize (<= 10)
   static constexpr int kTextureSize = 1 << kTextureLog2;  // texels per side of the finest tile
