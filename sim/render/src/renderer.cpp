@@ -745,9 +745,12 @@ struct Renderer::Impl {
   bool vbmi = false;
   std::vector<uint8_t> row_idx;
   std::vector<uint8_t> planes;  // palette R, G, B bytes, 256 each
-  // The view cone: every pixel's ray (x, y, 1) lies in {x <= x_max z, ...} widened by a margin;
-  // as inward unit normals of its four side planes through the camera centre.
-  Eigen::Vector3d cone_normal[4];
+  // The view cone: every pixel's ray (x, y, 1) lies in {x_min z <= x <= x_max z} (widened by a
+  // margin; as inward unit normals of the side planes through the camera centre) and, row by
+  // row, in y_min[v] z <= y <= y_max[v] z (a band's cone is built from its rows).
+  Eigen::Vector3d cone_normal_x[2];
+  std::vector<float> row_y_min, row_y_max;
+  double cone_margin_y = 0.0;
 
   int Gain(int u, int v) const { return std::max(0, row_gain[v] - col_gain3[3 * u]); }
 };
@@ -762,22 +765,26 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
   const int h = camera.height;
   im.rays = GetRayMap(camera);
   {
-    float x_min = 0.0f, x_max = 0.0f, y_min = 0.0f, y_max = 0.0f;
+    float x_min = 0.0f, x_max = 0.0f;
+    im.row_y_min.assign(h, 0.0f);
+    im.row_y_max.assign(h, 0.0f);
     const std::vector<float>& xy = im.rays->xy;
-    for (size_t i = 0; i + 1 < xy.size(); i += 2) {
-      x_min = std::min(x_min, xy[i]);
-      x_max = std::max(x_max, xy[i]);
-      y_min = std::min(y_min, xy[i + 1]);
-      y_max = std::max(y_max, xy[i + 1]);
+    for (int v = 0; v < h; ++v) {
+      const float* row = xy.data() + 2ull * v * w;
+      im.row_y_min[v] = im.row_y_max[v] = row[1];
+      for (int u = 0; u < w; ++u) {
+        x_min = std::min(x_min, row[2 * u]);
+        x_max = std::max(x_max, row[2 * u]);
+        im.row_y_min[v] = std::min(im.row_y_min[v], row[2 * u + 1]);
+        im.row_y_max[v] = std::max(im.row_y_max[v], row[2 * u + 1]);
+      }
     }
     // 16 px of margin (a pixel's ray step grows towards the corners with barrel distortion; an
     // object's anti-aliased edge reaches half a pixel beyond it).
     const double mx = 16.0 / camera.fx;
-    const double my = 16.0 / camera.fy;
-    im.cone_normal[0] = Eigen::Vector3d(-1.0, 0.0, x_max + mx).normalized();  // x <= x_max z
-    im.cone_normal[1] = Eigen::Vector3d(1.0, 0.0, -(x_min - mx)).normalized();  // x >= x_min z
-    im.cone_normal[2] = Eigen::Vector3d(0.0, -1.0, y_max + my).normalized();
-    im.cone_normal[3] = Eigen::Vector3d(0.0, 1.0, -(y_min - my)).normalized();
+    im.cone_margin_y = 16.0 / camera.fy;
+    im.cone_normal_x[0] = Eigen::Vector3d(-1.0, 0.0, x_max + mx).normalized();  // x <= x_max z
+    im.cone_normal_x[1] = Eigen::Vector3d(1.0, 0.0, -(x_min - mx)).normalized();  // x >= x_min z
   }
   im.avx2 = options.max_simd >= RenderOptions::Simd::kAvx2 && CpuHasAvx2();
   im.vbmi = im.avx2 && options.max_simd >= RenderOptions::Simd::kAvx512 && CpuHasVbmi();
@@ -1554,6 +1561,28 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
     }
   };
 
+  // The band's view cone (the whole frame's for Render).
+  Eigen::Vector3d cone[4] = {im.cone_normal_x[0], im.cone_normal_x[1]};
+  {
+    float y_min = im.row_y_min[v_begin];
+    float y_max = im.row_y_max[v_begin];
+    for (int v = v_begin; v < v_end; ++v) {
+      y_min = std::min(y_min, im.row_y_min[v]);
+      y_max = std::max(y_max, im.row_y_max[v]);
+    }
+    cone[2] = Eigen::Vector3d(0.0, -1.0, y_max + im.cone_margin_y).normalized();  // y <= y_max z
+    cone[3] = Eigen::Vector3d(0.0, 1.0, -(y_min - im.cone_margin_y)).normalized();
+  }
+  // The disc outline's directions (a circumscribed 48-gon, so the box contains the whole rim).
+  static const std::vector<Eigen::Vector2d> kCircle = [] {
+    std::vector<Eigen::Vector2d> c;
+    for (int k = 0; k < 48; ++k) {
+      const double a = 2.0 * M_PI * k / 48.0;
+      c.emplace_back(std::cos(a), std::sin(a));
+    }
+    return c;
+  }();
+
   for (const Item& item : items) {
     Eigen::Vector3d c_C;
     Eigen::Vector3d n_C;
@@ -1573,12 +1602,6 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
       e1_C = n_C.unitOrthogonal();
       e2_C = n_C.cross(e1_C);
       radius = 0.5 * disc.diameter_m;
-      for (int k = 0; k < 48; ++k) {
-        const double a = 2.0 * M_PI * k / 48.0;
-        // Circumscribed polygon so the box contains the whole rim.
-        const double r = radius / std::cos(M_PI / 48.0);
-        outline.emplace_back(r * std::cos(a), r * std::sin(a), 0.0);
-      }
     } else {
       const Distractor& d = scene.distractors[-item.index - 1];
       LookupColor(d.color, &refl);
@@ -1587,16 +1610,35 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
       n_C = R_CW.col(2);
       e1_C = R_CW * Eigen::Vector3d(std::cos(d.yaw_rad), std::sin(d.yaw_rad), 0.0);
       e2_C = R_CW * Eigen::Vector3d(-std::sin(d.yaw_rad), std::cos(d.yaw_rad), 0.0);
-      std::vector<Eigen::Vector2d> corners;
       if (d.kind == Distractor::kTriangle) {
         radius = d.size_m / (2.0 * std::sqrt(3.0));  // inradius
+      } else {
+        half_l = 0.5 * d.size_m;
+        half_w = d.kind == Distractor::kSquare ? half_l : 0.5 * d.size_m * d.aspect;
+      }
+    }
+    // Outside the (band's) view cone, its bounding sphere beyond one side plane: it covers no
+    // pixel of the band, so it is skipped before its outline is projected.
+    double bounding_radius = radius / std::cos(M_PI / 48.0);
+    if (kind == Distractor::kTriangle) bounding_radius = 2.0 * radius;
+    if (kind == Distractor::kSquare || kind == Distractor::kRectangle ||
+        kind == Distractor::kStripe) {
+      bounding_radius = std::hypot(half_l, half_w);
+    }
+    bool outside = false;
+    for (const Eigen::Vector3d& n : cone) outside = outside || n.dot(c_C) < -bounding_radius;
+    if (outside) continue;
+    if (kind < 0) {
+      const double r = radius / std::cos(M_PI / 48.0);
+      for (const Eigen::Vector2d& c : kCircle) outline.emplace_back(r * c.x(), r * c.y(), 0.0);
+    } else {
+      std::vector<Eigen::Vector2d> corners;
+      if (kind == Distractor::kTriangle) {
         for (int k = 0; k < 3; ++k) {
           const double a = 2.0 * M_PI * k / 3.0;
           corners.emplace_back(2.0 * radius * std::cos(a), 2.0 * radius * std::sin(a));
         }
       } else {
-        half_l = 0.5 * d.size_m;
-        half_w = d.kind == Distractor::kSquare ? half_l : 0.5 * d.size_m * d.aspect;
         corners = {{half_l, half_w}, {-half_l, half_w}, {-half_l, -half_w}, {half_l, -half_w}};
       }
       // Edges sampled densely: distortion bends straight edges slightly.
@@ -1609,16 +1651,6 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
         }
       }
     }
-    // Outside the view cone (its bounding sphere beyond one side plane): it covers no pixel.
-    double bounding_radius = radius / std::cos(M_PI / 48.0);
-    if (kind == Distractor::kTriangle) bounding_radius = 2.0 * radius;
-    if (kind == Distractor::kSquare || kind == Distractor::kRectangle ||
-        kind == Distractor::kStripe) {
-      bounding_radius = std::hypot(half_l, half_w);
-    }
-    bool outside = false;
-    for (const Eigen::Vector3d& n : im.cone_normal) outside = outside || n.dot(c_C) < -bounding_radius;
-    if (outside) continue;
     std::vector<Eigen::Vector3d> pts;
     pts.reserve(outline.size());
     for (const auto& o : outline) pts.push_back(c_C + o.x() * e1_C + o.y() * e2_C);
