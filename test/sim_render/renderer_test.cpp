@@ -260,8 +260,8 @@ TEST(Renderer, BandsGiveTheSameBytesAsTheWholeFrame) {
     ASSERT_TRUE(whole.Render(T_WC, scene, 3, &expected, 0.01));
     // Band borders inside node cells and at them, a one-row band, rendered out of order by two
     // renderers into a frame that starts out grey.
-    const std::vector<std::pair<int, int>> bands = {
-        {377, 600}, {0, 1}, {1, 100}, {100, 112}, {600, 768}, {112, 377}};
+    const std::vector<std::pair<int, int>> bands = {{377, 600}, {0, 1},     {1, 100},
+                                                    {100, 112}, {600, 768}, {112, 377}};
     Renderer r0(cam, RenderOptions{});
     Renderer r1(cam, RenderOptions{});
     cv::Mat banded(cam.height, cam.width, CV_8UC3, cv::Scalar::all(128));
@@ -293,7 +293,7 @@ TEST(Renderer, ObjectsAtTheImageBorderAreNotCulled) {
   ASSERT_TRUE(renderer.Render(T_WC, Scene{}, 1, &empty));
   int checked = 0;
   for (const Eigen::Vector2d& dir : {Eigen::Vector2d(1, 0), Eigen::Vector2d(-1, 0),
-                                    Eigen::Vector2d(0, 1), Eigen::Vector2d(0, -1)}) {
+                                     Eigen::Vector2d(0, 1), Eigen::Vector2d(0, -1)}) {
     for (double s = 1.0; s < 4.0; s += 0.01) {
       Disc disc;
       disc.diameter_m = 0.1;
@@ -302,7 +302,8 @@ TEST(Renderer, ObjectsAtTheImageBorderAreNotCulled) {
       bool rim_in_view = false;
       for (int k = 0; k < 64 && !rim_in_view; ++k) {
         const double a = 2.0 * M_PI * k / 64.0;
-        const Eigen::Vector3d p_W = disc.center_W + 0.05 * Eigen::Vector3d(std::cos(a), std::sin(a), 0);
+        const Eigen::Vector3d p_W =
+            disc.center_W + 0.05 * Eigen::Vector3d(std::cos(a), std::sin(a), 0);
         const auto uv = cam.Project(T_WC.inverse() * p_W);
         rim_in_view = uv && uv->x() >= 0.0 && uv->x() <= cam.width - 1.0 && uv->y() >= 0.0 &&
                       uv->y() <= cam.height - 1.0;

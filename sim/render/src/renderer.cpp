@@ -783,7 +783,7 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
     // object's anti-aliased edge reaches half a pixel beyond it).
     const double mx = 16.0 / camera.fx;
     im.cone_margin_y = 16.0 / camera.fy;
-    im.cone_normal_x[0] = Eigen::Vector3d(-1.0, 0.0, x_max + mx).normalized();  // x <= x_max z
+    im.cone_normal_x[0] = Eigen::Vector3d(-1.0, 0.0, x_max + mx).normalized();    // x <= x_max z
     im.cone_normal_x[1] = Eigen::Vector3d(1.0, 0.0, -(x_min - mx)).normalized();  // x >= x_min z
   }
   im.avx2 = options.max_simd >= RenderOptions::Simd::kAvx2 && CpuHasAvx2();
@@ -880,7 +880,7 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
   }
   im.row_noise_offset.resize(h);
   im.row_rgb.resize(3ull * w + 32);  // block writes run up to 28 bytes past the row
-  im.row_idx.resize(w + 16);          // index block writes run up to 7 bytes past the row
+  im.row_idx.resize(w + 16);         // index block writes run up to 7 bytes past the row
   im.planes.resize(768);
   for (int i = 0; i < 256; ++i) {
     for (int c = 0; c < 3; ++c) im.planes[256 * c + i] = (im.tex.palette[i] >> (8 * c)) & 255u;
@@ -1003,7 +1003,7 @@ inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint3
 // ShadeRow with 32 bytes per step: the same integer operations in the same order, so the same
 // bytes as the SSE2 / scalar path.
 __attribute__((target("avx2"))) void ShadeRowAvx2(const uint8_t* src, const uint16_t* b, int a,
-                                                   const int16_t* noise, int n, uint8_t* dst) {
+                                                  const int16_t* noise, int n, uint8_t* dst) {
   int i = 0;
   const __m256i va = _mm256_set1_epi16(static_cast<int16_t>(std::clamp(a, 0, 32767)));
   for (; i + 32 <= n; i += 32) {
@@ -1032,15 +1032,15 @@ __attribute__((target("avx2"))) void ShadeRowAvx2(const uint8_t* src, const uint
 // block overwrites the excess and the row buffers have slack.
 template <bool kIndices>
 __attribute__((target("avx2"))) void BlockFetchAvx2T(uint32_t x0, uint32_t y0, uint32_t dx,
-                                                      uint32_t dy, uint32_t ex, uint32_t ey,
-                                                      int log2n, uint32_t base, int count,
-                                                      const uint8_t* tex, const uint32_t* palette,
-                                                      uint8_t* out) {
+                                                     uint32_t dy, uint32_t ex, uint32_t ey,
+                                                     int log2n, uint32_t base, int count,
+                                                     const uint8_t* tex, const uint32_t* palette,
+                                                     uint8_t* out) {
   const uint32_t m = (1u << log2n) - 1u;
   // Lane i starts at pixel i: x(i) = x0 + i d + i (i - 1) e / 2, and advances by 8 pixels with
   // s(i) = x(i + 8) - x(i) = 8 d + (8 i + 28) e, which itself grows by 64 e.
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i tri = _mm256_setr_epi32(0, 0, 1, 3, 6, 10, 15, 21);  // i (i - 1) / 2
+  const __m256i tri = _mm256_setr_epi32(0, 0, 1, 3, 6, 10, 15, 21);          // i (i - 1) / 2
   const __m256i s_lane = _mm256_setr_epi32(28, 36, 44, 52, 60, 68, 76, 84);  // 8 i + 28
   // (No lambdas here: they would not inherit the target attribute.)
   const __m256i vdx = _mm256_set1_epi32(static_cast<int>(dx));
@@ -1124,8 +1124,8 @@ __attribute__((target("avx512f,avx512bw"))) void ShadeRowAvx512(const uint8_t* s
         _mm512_mulhi_epu16(s_hi, _mm512_subs_epu16(va, _mm512_loadu_si512(b + i + 32))),
         _mm512_loadu_si512(noise + i + 32));
     // packus works per 128-bit lane: 64-bit halves [lo 0-7, hi 0-7, lo 8-15, hi 8-15, ...].
-    _mm512_storeu_si512(dst + i,
-                        _mm512_maskz_permutexvar_epi64(0xFF, order, _mm512_packus_epi16(p_lo, p_hi)));
+    _mm512_storeu_si512(
+        dst + i, _mm512_maskz_permutexvar_epi64(0xFF, order, _mm512_packus_epi16(p_lo, p_hi)));
   }
   if (i < n) ShadeRowAvx2(src + i, b + i, a, noise + i, n - i, dst + i);
 }
@@ -1137,8 +1137,10 @@ constexpr auto& BlockFetchIndicesAvx2 = BlockFetchAvx2T<true>;
 // permutes: per channel two 128-entry table lookups (vpermi2b) and a blend on the index's top
 // bit, then the three planes interleaved by byte permutes. The same bytes as palette lookups.
 // `planes`: the palette's R, G, B bytes, 256 each. Writes up to 3 bytes past the row (slack).
-__attribute__((target("avx512f,avx512bw,avx512vbmi"))) void ExpandRowVbmi(
-    const uint8_t* idx, int n, const uint8_t* planes, const uint32_t* palette, uint8_t* rgb) {
+__attribute__((target("avx512f,avx512bw,avx512vbmi"))) void ExpandRowVbmi(const uint8_t* idx, int n,
+                                                                          const uint8_t* planes,
+                                                                          const uint32_t* palette,
+                                                                          uint8_t* rgb) {
   __m512i table[3][4];
   for (int c = 0; c < 3; ++c) {
     for (int k = 0; k < 4; ++k) table[c][k] = _mm512_loadu_si512(planes + 256 * c + 64 * k);
@@ -1378,6 +1380,9 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
   const uint8_t* tex_all = im.tex_all.data();
   const uint32_t* palette = im.tex.palette.data();
   std::vector<Impl::BlockWalk>& walk = im.walk;
+  auto* const fetch = im.vbmi ? BlockFetchIndicesAvx2 : im.avx2 ? BlockFetchAvx2 : BlockFetch;
+  auto* const shade = im.vbmi ? ShadeRowAvx512 : im.avx2 ? ShadeRowAvx2 : ShadeRow;
+  uint8_t* const row_idx = im.row_idx.data();
   for (int j = j_begin; j < j_end; ++j) {
     const int cell_v_begin = im.node_v[j];
     const int cell_v_end = (j + 2 == nv) ? im.node_v[j + 1] + 1 : im.node_v[j + 1];
@@ -1458,12 +1463,11 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
         const int u_begin = im.node_u[c.k0];
         const int u_end = (c.k1 + 1 == nu) ? im.node_u[c.k1] + 1 : im.node_u[c.k1];
         if (c.mode == 0) {
-          auto* fetch = im.vbmi ? BlockFetchIndicesAvx2 : im.avx2 ? BlockFetchAvx2 : BlockFetch;
           fetch(static_cast<uint32_t>(c.x >> 16), static_cast<uint32_t>(c.y >> 16),
                 static_cast<uint32_t>(c.dx >> 16), static_cast<uint32_t>(c.dy >> 16),
                 static_cast<uint32_t>(c.ex >> 16), static_cast<uint32_t>(c.ey >> 16), c.log2n,
                 c.base, u_end - u_begin, tex_all, palette,
-                im.vbmi ? im.row_idx.data() + u_begin : row_rgb + 3 * u_begin);
+                im.vbmi ? row_idx + u_begin : row_rgb + 3 * u_begin);
           c.x += c.r_x;
           c.y += c.r_y;
           c.dx += c.r_dx;
@@ -1493,7 +1497,8 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
               off = static_cast<uint32_t>(
                   im.level_offset[Impl::kLevels - 1] +
                   TiledOffset(static_cast<uint32_t>(tx & (n_l - 1)),
-                              static_cast<uint32_t>(ty & (n_l - 1)), RenderOptions::kTextureLog2 - (Impl::kLevels - 1)));
+                              static_cast<uint32_t>(ty & (n_l - 1)),
+                              RenderOptions::kTextureLog2 - (Impl::kLevels - 1)));
             }
             if (im.vbmi) {
               im.row_idx[u] = tex_all[off];
@@ -1503,7 +1508,7 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
           }
         }
       }
-      if (im.vbmi) ExpandRowVbmi(im.row_idx.data(), w, im.planes.data(), palette, row_rgb);
+      if (im.vbmi) ExpandRowVbmi(row_idx, w, im.planes.data(), palette, row_rgb);
       // The gripper's fully covered pixels replace the ground before shading.
       if (!gripper->row_begin.empty()) {
         for (int sp = gripper->row_begin[v]; sp < gripper->row_begin[v + 1]; ++sp) {
@@ -1512,8 +1517,8 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
                       3ull * (span.u1 - span.u0));
         }
       }
-      (im.vbmi ? ShadeRowAvx512 : im.avx2 ? ShadeRowAvx2 : ShadeRow)(row_rgb, im.col_gain3.data(), im.row_gain[v],
-               im.noise.data() + im.row_noise_offset[v], row_len, rgb->ptr<uint8_t>(v));
+      shade(row_rgb, im.col_gain3.data(), im.row_gain[v], im.noise.data() + im.row_noise_offset[v],
+            row_len, rgb->ptr<uint8_t>(v));
     }
   }
 
