@@ -932,6 +932,20 @@ void ShadeRow(const uint8_t* src, const uint16_t* b, int a, const int16_t* noise
   }
 }
 
+// The colours of the four texels at offsets (lo, lo >> 32, hi, hi >> 32) as 12 bytes RGB, with
+// two stores (the texel walks of every width end here).
+inline void StoreFourTexels(uint64_t lo, uint64_t hi, const uint8_t* tex, const uint32_t* palette,
+                            uint8_t* out) {
+  const uint64_t t0 = palette[tex[static_cast<uint32_t>(lo)]];
+  const uint64_t t1 = palette[tex[lo >> 32]];
+  const uint64_t t2 = palette[tex[static_cast<uint32_t>(hi)]];
+  const uint32_t t3 = palette[tex[hi >> 32]];
+  const uint64_t first = t0 | (t1 << 24) | (t2 << 48);
+  const uint32_t second = static_cast<uint32_t>(t2 >> 16) | (t3 << 8);
+  std::memcpy(out, &first, 8);
+  std::memcpy(out + 8, &second, 4);
+}
+
 // Texels of one block of `count` pixels, at offsets base + ((y >> 22) & m) * n + ((x >> 22) & m)
 // for the 10.22 fixed-point quadratic walk x(q) = x0 + q d + q (q - 1) e / 2 (modulo 2^32: only
 // the bits that survive the mask matter, so coordinates wrap for free; n <= 1024 divides 2^10).
@@ -972,16 +986,9 @@ inline void BlockFetch(uint32_t x0, uint32_t y0, uint32_t dx, uint32_t dy, uint3
     // Fetch right here (the loads are the bottleneck: no round trip through memory for the
     // offsets): four palette texels packed into 12 bytes with two stores.
     const __m128i off = _mm_add_epi32(vb, _mm_or_si128(ix, iy));
-    const auto lo = static_cast<uint64_t>(_mm_cvtsi128_si64(off));
-    const auto hi = static_cast<uint64_t>(_mm_cvtsi128_si64(_mm_unpackhi_epi64(off, off)));
-    const uint64_t t0 = palette[tex[static_cast<uint32_t>(lo)]];
-    const uint64_t t1 = palette[tex[lo >> 32]];
-    const uint64_t t2 = palette[tex[static_cast<uint32_t>(hi)]];
-    const uint32_t t3 = palette[tex[hi >> 32]];
-    const uint64_t first = t0 | (t1 << 24) | (t2 << 48);
-    const uint32_t second = static_cast<uint32_t>(t2 >> 16) | (t3 << 8);
-    std::memcpy(out + 3 * q, &first, 8);
-    std::memcpy(out + 3 * q + 8, &second, 4);
+    StoreFourTexels(static_cast<uint64_t>(_mm_cvtsi128_si64(off)),
+                    static_cast<uint64_t>(_mm_cvtsi128_si64(_mm_unpackhi_epi64(off, off))), tex,
+                    palette, out + 3 * q);
     vx = _mm_add_epi32(vx, sx);
     vy = _mm_add_epi32(vy, sy);
     sx = _mm_add_epi32(sx, gx);
@@ -1071,7 +1078,7 @@ __attribute__((target("avx2"))) void BlockFetchAvx2T(uint32_t x0, uint32_t y0, u
                                        _mm256_and_si256(_mm256_srl_epi32(vy, shift_y), my_hi));
     const __m256i off = _mm256_add_epi32(vb, _mm256_or_si256(ix, iy));
     const __m128i halves[2] = {_mm256_castsi256_si128(off), _mm256_extracti128_si256(off, 1)};
-    if (kIndices) {
+    if constexpr (kIndices) {
       uint64_t packed = 0;
       for (int hf = 0; hf < 2; ++hf) {
         const auto lo = static_cast<uint64_t>(_mm_cvtsi128_si64(halves[hf]));
@@ -1083,18 +1090,12 @@ __attribute__((target("avx2"))) void BlockFetchAvx2T(uint32_t x0, uint32_t y0, u
         packed |= four << (32 * hf);
       }
       std::memcpy(out + q, &packed, 8);
-    }
-    for (int hf = 0; hf < 2 && !kIndices; ++hf) {
-      const auto lo = static_cast<uint64_t>(_mm_cvtsi128_si64(halves[hf]));
-      const auto hi = static_cast<uint64_t>(_mm_extract_epi64(halves[hf], 1));
-      const uint64_t t0 = palette[tex[static_cast<uint32_t>(lo)]];
-      const uint64_t t1 = palette[tex[lo >> 32]];
-      const uint64_t t2 = palette[tex[static_cast<uint32_t>(hi)]];
-      const uint32_t t3 = palette[tex[hi >> 32]];
-      const uint64_t first = t0 | (t1 << 24) | (t2 << 48);
-      const uint32_t second = static_cast<uint32_t>(t2 >> 16) | (t3 << 8);
-      std::memcpy(out + 3 * q + 12 * hf, &first, 8);
-      std::memcpy(out + 3 * q + 12 * hf + 8, &second, 4);
+    } else {
+      for (int hf = 0; hf < 2; ++hf) {
+        StoreFourTexels(static_cast<uint64_t>(_mm_cvtsi128_si64(halves[hf])),
+                        static_cast<uint64_t>(_mm_extract_epi64(halves[hf], 1)), tex, palette,
+                        out + 3 * q + 12 * hf);
+      }
     }
     vx = _mm256_add_epi32(vx, sx);
     vy = _mm256_add_epi32(vy, sy);
