@@ -1,5 +1,6 @@
 // The gripper component in one process on the lockstep executor: a probe plays the mission
 // (gripper_command) and the MCU (gripper/raw) and records gripper/pulse and gripper/state.
+#include "magpie/runtime/domain.hpp"
 #include "magpie/gripper/gripper_component.hpp"
 
 #include <unistd.h>
@@ -24,8 +25,8 @@ using runtime::SToNs;
 namespace cmd = magpie_msgs::msg::GripperCommand_Constants;
 namespace state = magpie_msgs::msg::GripperState_Constants;
 
-// A DDS domain no other concurrently running test process uses (as test/runtime/test_util.hpp).
-int UniqueDomain(int offset = 0) { return 100 + (static_cast<int>(getpid()) * 7 + offset) % 120; }
+// A DDS domain no other concurrently running test process holds (magpie/runtime/domain.hpp).
+int UniqueDomain(int offset = 0) { return runtime::ReserveLocalDomain(offset); }
 std::string QosFile() { return std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml"; }
 
 int64_t StampNs(const builtin_interfaces::msg::Time& t) {

@@ -1,5 +1,6 @@
 // Scenario tests of the whole system: the simulator and every agent's flight stack (the plugins
 // of bringup/common.yaml, loaded through the real container code) in one process.
+#include "magpie/runtime/domain.hpp"
 #include "magpie/sim/mission_runner.hpp"
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -102,7 +103,7 @@ TEST(MissionRunner, NoAgentComponentReadsGroundTruth) {
   runtime::ContainerConfig config;
   std::string error;
   ASSERT_TRUE(runtime::LoadContainerConfig(cfg, &config, &error)) << error;
-  config.domain_id = 100 + static_cast<int>(getpid() % 100);
+  config.domain_id = runtime::ReserveLocalDomain(1);
   config.clock = "wall";
   runtime::SimClock clock;
   runtime::Executor executor(clock);

@@ -1,5 +1,6 @@
 // object_detection end to end in one process: a probe component publishes CameraInfo, Odometry
 // and rendered Images (sim/render) on a Context; the component runs on the lockstep executor.
+#include "magpie/runtime/domain.hpp"
 #include "magpie/object_detection/object_detection_component.hpp"
 
 #include <unistd.h>
@@ -25,8 +26,8 @@ namespace {
 using runtime::CallbackReturn;
 using runtime::SToNs;
 
-// A DDS domain no other concurrently running test process uses (as test/runtime/test_util.hpp).
-int UniqueDomain(int offset = 0) { return 100 + (static_cast<int>(getpid()) * 7 + offset) % 120; }
+// A DDS domain no other concurrently running test process holds (magpie/runtime/domain.hpp).
+int UniqueDomain(int offset = 0) { return runtime::ReserveLocalDomain(offset); }
 std::string QosFile() { return std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml"; }
 std::string ColorsFile() { return std::string(MAGPIE_SOURCE_DIR) + "/bringup/config/colors.yaml"; }
 

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "magpie/runtime/domain.hpp"
 #include "magpie/gripper/gripper_component.hpp"
 #include "magpie/object_detection/object_detection_component.hpp"
 #include "magpie/object_tracking/object_tracking_component.hpp"
@@ -23,7 +24,7 @@ namespace {
 using runtime::CallbackReturn;
 using runtime::SToNs;
 
-int UniqueDomain(int offset = 0) { return 100 + (static_cast<int>(getpid()) * 7 + offset) % 120; }
+int UniqueDomain(int offset = 0) { return runtime::ReserveLocalDomain(offset); }
 std::string QosFile() { return std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml"; }
 
 int64_t StampNs(const builtin_interfaces::msg::Time& t) {

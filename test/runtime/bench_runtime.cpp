@@ -34,6 +34,7 @@
 #include <string>
 #include <thread>
 
+#include "magpie/runtime/domain.hpp"
 #include "magpie/runtime/context.hpp"
 #include "magpie/runtime/entities.hpp"
 #include "magpie/runtime/executor.hpp"
@@ -50,7 +51,8 @@ using sensor_msgs::msg::Image;
 const char* kProfile = "command";
 
 std::string QosFile() { return std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml"; }
-int Domain() { return 150 + static_cast<int>(getpid()) % 60; }
+// Domains reserved for this process (magpie/runtime/domain.hpp), one per key.
+int Domain(int key = 0) { return magpie::runtime::ReserveLocalDomain(key); }
 
 AgentState MakeAgentState() {
   AgentState s;
@@ -212,7 +214,7 @@ class RawWaiter : public dds::DataReaderListener {
 
 template <class T>
 void BM_Inter_Raw(benchmark::State& state) {
-  const int domain = Domain() + 1;
+  const int domain = Domain(1);
   pid_t echo = SpawnEcho("raw", state.range(0), domain);
   {
     RawParticipant p(domain);
@@ -244,7 +246,7 @@ void BM_Inter_Raw(benchmark::State& state) {
 
 template <class T>
 void BM_Inter_Magpie(benchmark::State& state) {
-  const int domain = Domain() + 2;
+  const int domain = Domain(2);
   pid_t echo = SpawnEcho("magpie", state.range(0), domain);
   {
     rt::WallClock clock;

@@ -6,10 +6,13 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
+
+#include "magpie/runtime/domain.hpp"
 
 namespace magpie::runtime::testing {
 
@@ -20,10 +23,16 @@ inline std::string PluginPath(const std::string& name) {
   return BinaryDir() + "/lib/lib" + name + ".so";
 }
 
-// A DDS domain no other concurrently running test uses (ctest -j runs binaries in parallel):
-// derived from the process id, away from the team's domain 42.
+// A DDS domain no other concurrently running test uses (ctest -j runs binaries in parallel),
+// one per offset: reserved for the life of this process (magpie/runtime/domain.hpp).
 inline int UniqueDomain(int offset = 0) {
-  return 100 + (static_cast<int>(getpid()) * 7 + offset) % 120;
+  std::string error;
+  const int domain = runtime::ReserveLocalDomain(offset, &error);
+  if (domain < 0) {
+    std::fprintf(stderr, "%s\n", error.c_str());
+    std::abort();
+  }
+  return domain;
 }
 
 // A fresh directory under the build tree, removed at destruction.

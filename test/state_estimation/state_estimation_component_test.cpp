@@ -1,6 +1,7 @@
 // The state_estimation component in one process on the lockstep executor: a probe plays the
 // drivers (IMU 200 Hz, magnetometer 50 Hz, RTK fix 10 Hz, no VIO) of a MAV standing still at the
 // world origin and records rt/<a>/odometry and rt/<a>/estimator/status.
+#include "magpie/runtime/domain.hpp"
 #include "magpie/state_estimation/state_estimation_component.hpp"
 
 #include <unistd.h>
@@ -24,8 +25,8 @@ using runtime::CallbackReturn;
 using runtime::SToNs;
 namespace health = magpie_msgs::msg::AgentState_Constants;
 
-// A DDS domain no other concurrently running test process uses (as test/runtime/test_util.hpp).
-int UniqueDomain() { return 100 + (static_cast<int>(getpid()) * 7 + 3) % 120; }
+// A DDS domain no other concurrently running test process holds (magpie/runtime/domain.hpp).
+int UniqueDomain() { return runtime::ReserveLocalDomain(3); }
 std::string QosFile() { return std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml"; }
 
 class Drivers : public runtime::Component {

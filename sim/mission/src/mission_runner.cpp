@@ -32,6 +32,7 @@
 #include "magpie/planning/region_split.hpp"
 #include "magpie/runtime/container.hpp"
 #include "magpie/runtime/context.hpp"
+#include "magpie/runtime/domain.hpp"
 #include "magpie/runtime/executor.hpp"
 #include "magpie/sim/sim_bridge.hpp"
 #include "magpie_msgs/msg/mission_status.hpp"
@@ -388,7 +389,12 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   const std::string agent_config = options.agent_config.empty()
                                        ? std::string(MAGPIE_SOURCE_DIR) + "/bringup/common.yaml"
                                        : fs::absolute(options.agent_config).string();
-  const int domain = options.domain_id >= 0 ? options.domain_id : 100 + static_cast<int>(getpid() % 100);
+  // A domain no other process that reserves holds: another simulation on the machine would
+  // otherwise exchange samples with this one on the same topic names (docs/running.md).
+  std::string domain_error;
+  const int domain =
+      options.domain_id >= 0 ? options.domain_id : rt::ReserveLocalDomain(0, &domain_error);
+  if (domain < 0) return fail(domain_error);
 
   rt::SimClock clock;
   rt::Executor executor(clock);

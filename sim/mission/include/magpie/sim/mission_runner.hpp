@@ -19,7 +19,7 @@ struct MissionRunOptions {
   double speed = 0.0;                     // 0: as fast as possible; F: F x real time
   std::string agent_config;               // container YAML of every agent (default bringup/common.yaml)
   std::string work_dir;                   // where the OctoMap and temp configs go (default: /tmp)
-  int domain_id = -1;                     // -1: derived from the process id
+  int domain_id = -1;                     // -1: one reserved for this process (ReserveLocalDomain)
   double progress_period_s = 10.0;        // simulated seconds between progress lines (0: none)
   std::optional<double> time_limit_s;     // overrides the scenario's
   int camera_width = 1024, camera_height = 768;
