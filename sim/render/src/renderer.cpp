@@ -1194,7 +1194,84 @@ __attribute__((target("avx512f,avx512bw,avx512vbmi"))) void ExpandRowVbmi(const 
   for (; i < n; ++i) std::memcpy(rgb + 3 * i, &palette[idx[i]], 4);
 }
 
+// The signed distance pass of an object (Render, "Discs and distractors") for `count` pixels
+// of one row, four at a time: the operations of the scalar code in the same order (Eigen's
+// 3-vector dot product is (x0 y0 + x1 y1) + x2 y2; division and square root are correctly
+// rounded in both, and no FMA is enabled), so the same floats.
+struct SdObject {
+  double n[3], nc, c[3], e1[3], e2[3];
+  double radius, half_l, half_w, cos60, sin60;
+  int kind;  // -1 disc, else Distractor::Kind
+};
+__attribute__((target("avx2"))) void SignedDistanceAvx2(const float* rays, int count,
+                                                        const SdObject& o, float miss, float* out) {
+  const __m256d n0 = _mm256_set1_pd(o.n[0]), n1 = _mm256_set1_pd(o.n[1]),
+                n2 = _mm256_set1_pd(o.n[2]), nc = _mm256_set1_pd(o.nc);
+  const __m256d c0 = _mm256_set1_pd(o.c[0]), c1 = _mm256_set1_pd(o.c[1]),
+                c2 = _mm256_set1_pd(o.c[2]);
+  const __m256d e10 = _mm256_set1_pd(o.e1[0]), e11 = _mm256_set1_pd(o.e1[1]),
+                e12 = _mm256_set1_pd(o.e1[2]);
+  const __m256d e20 = _mm256_set1_pd(o.e2[0]), e21 = _mm256_set1_pd(o.e2[1]),
+                e22 = _mm256_set1_pd(o.e2[2]);
+  const __m256d radius = _mm256_set1_pd(o.radius), half_l = _mm256_set1_pd(o.half_l),
+                half_w = _mm256_set1_pd(o.half_w), cos60 = _mm256_set1_pd(o.cos60),
+                sin60 = _mm256_set1_pd(o.sin60);
+  const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd(), tiny = _mm256_set1_pd(1e-12);
+  const __m256d abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
+  const __m128 vmiss = _mm_set1_ps(miss);
+  int i = 0;
+  for (; i + 4 <= count; i += 4) {
+    // (x, y) of four pixels, deinterleaved, to double.
+    const __m128 xy01 = _mm_loadu_ps(rays + 2 * i);
+    const __m128 xy23 = _mm_loadu_ps(rays + 2 * i + 4);
+    const __m256d x = _mm256_cvtps_pd(_mm_shuffle_ps(xy01, xy23, _MM_SHUFFLE(2, 0, 2, 0)));
+    const __m256d y = _mm256_cvtps_pd(_mm_shuffle_ps(xy01, xy23, _MM_SHUFFLE(3, 1, 3, 1)));
+    const __m256d denom = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(n0, x), _mm256_mul_pd(n1, y)),
+                                        _mm256_mul_pd(n2, one));
+    const __m256d t = _mm256_div_pd(nc, denom);
+    const __m256d q0 = _mm256_sub_pd(_mm256_mul_pd(t, x), c0);
+    const __m256d q1 = _mm256_sub_pd(_mm256_mul_pd(t, y), c1);
+    const __m256d q2 = _mm256_sub_pd(_mm256_mul_pd(t, one), c2);
+    const __m256d a = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(e10, q0), _mm256_mul_pd(e11, q1)),
+                                    _mm256_mul_pd(e12, q2));
+    const __m256d b = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(e20, q0), _mm256_mul_pd(e21, q1)),
+                                    _mm256_mul_pd(e22, q2));
+    __m256d dist;
+    if (o.kind < 0) {
+      dist = _mm256_sub_pd(radius,
+                           _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(a, a), _mm256_mul_pd(b, b))));
+    } else if (o.kind == Distractor::kTriangle) {
+      // std::min({p, q, r}): q if q < p, then r if r < that (min_pd(u, v) = u < v ? u : v).
+      const __m256d p0 = _mm256_add_pd(radius, a);
+      const __m256d p1 =
+          _mm256_sub_pd(radius, _mm256_add_pd(_mm256_mul_pd(cos60, a), _mm256_mul_pd(sin60, b)));
+      const __m256d p2 =
+          _mm256_sub_pd(radius, _mm256_sub_pd(_mm256_mul_pd(cos60, a), _mm256_mul_pd(sin60, b)));
+      dist = _mm256_min_pd(p2, _mm256_min_pd(p1, p0));
+    } else {
+      // std::min(p, q) = q < p ? q : p.
+      const __m256d p0 = _mm256_sub_pd(half_l, _mm256_and_pd(a, abs_mask));
+      const __m256d p1 = _mm256_sub_pd(half_w, _mm256_and_pd(b, abs_mask));
+      dist = _mm256_min_pd(p1, p0);
+    }
+    const __m256d ok =
+        _mm256_and_pd(_mm256_cmp_pd(_mm256_and_pd(denom, abs_mask), tiny, _CMP_GT_OQ),
+                      _mm256_cmp_pd(t, zero, _CMP_GT_OQ));
+    const __m128 sd = _mm256_cvtpd_ps(dist);
+    // The 64-bit lane masks to 32-bit ones (the low half of each lane).
+    const __m128 okf = _mm256_castps256_ps128(
+        _mm256_permutevar8x32_ps(_mm256_castpd_ps(ok), _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6)));
+    _mm_storeu_ps(out + i, _mm_blendv_ps(vmiss, sd, okf));
+  }
+}
+
 #else
+struct SdObject {
+  double n[3], nc, c[3], e1[3], e2[3];
+  double radius, half_l, half_w, cos60, sin60;
+  int kind;
+};
+void SignedDistanceAvx2(const float*, int, const SdObject&, float, float*) {}
 constexpr auto& BlockFetchAvx2 = BlockFetch;  // never selected: Impl::avx2 stays false
 constexpr auto& BlockFetchIndicesAvx2 = BlockFetch;
 constexpr auto& ShadeRowAvx2 = ShadeRow;
@@ -1677,9 +1754,29 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
     const double nc = n_C.dot(c_C);
     const double cos60 = 0.5;
     const double sin60 = std::sqrt(3.0) / 2.0;
+    SdObject sdo{};
+    for (int k = 0; k < 3; ++k) {
+      sdo.n[k] = n_C[k];
+      sdo.c[k] = c_C[k];
+      sdo.e1[k] = e1_C[k];
+      sdo.e2[k] = e2_C[k];
+    }
+    sdo.nc = nc;
+    sdo.radius = radius;
+    sdo.half_l = half_l;
+    sdo.half_w = half_w;
+    sdo.cos60 = cos60;
+    sdo.sin60 = sin60;
+    sdo.kind = kind;
+    // AVX2: four pixels at a time, the same floats; the rest of the row below.
+    const int vector_px = im.avx2 ? bw / 4 * 4 : 0;
     for (int v = sd_v0; v <= sd_v1; ++v) {
       float* sd_row = im.sd.data() + static_cast<size_t>(v - box.v0) * bw;
-      for (int u = box.u0; u <= box.u1; ++u) {
+      if (vector_px > 0) {
+        SignedDistanceAvx2(rays + 2ull * (static_cast<size_t>(v) * w + box.u0), vector_px, sdo,
+                           kMiss, sd_row);
+      }
+      for (int u = box.u0 + vector_px; u <= box.u1; ++u) {
         const size_t p = 2ull * (static_cast<size_t>(v) * w + u);
         const Eigen::Vector3d r(rays[p], rays[p + 1], 1.0);
         const double denom = n_C.dot(r);
@@ -1723,12 +1820,19 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
         const int xr = std::min(x + 1, bw - 1);
         const float gx = (row[xr] - row[xl]) / static_cast<float>(std::max(xr - xl, 1));
         const float gy = (dn[x] - up[x]) * dy_scale;
-        const float g = std::sqrt(gx * gx + gy * gy);
+        const float g2 = gx * gx + gy * gy;
         float a;
-        if (g > 0.0f && std::isfinite(g) && g < 1e5f) {
-          a = std::clamp(0.5f + s / g, 0.0f, 1.0f);
-        } else {
+        if (g2 > 0.0f && g2 < 1e10f && s * s > 0.3f * g2) {
+          // |s / g| > 0.54: fully inside (0.5 + s / g > 1) or outside (< 0), decided without
+          // the square root and the division; the same a as the general case below.
           a = s > 0.0f ? 1.0f : 0.0f;
+        } else {
+          const float g = std::sqrt(g2);
+          if (g > 0.0f && std::isfinite(g) && g < 1e5f) {
+            a = std::clamp(0.5f + s / g, 0.0f, 1.0f);
+          } else {
+            a = s > 0.0f ? 1.0f : 0.0f;
+          }
         }
         if (a <= 0.0f) continue;
         if (gripper_mask && gripper_mask[static_cast<size_t>(box.v0 + y) * w + box.u0 + x]) {
