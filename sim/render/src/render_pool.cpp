@@ -27,7 +27,17 @@ RenderPool::RenderPool(const CameraModel& camera, const RenderOptions& options, 
   }
   for (int i = 0; i <= workers; ++i)
     renderers_.push_back(std::make_unique<Renderer>(camera, options));
-  for (int i = 0; i < workers; ++i) threads_.emplace_back([this, i] { WorkerLoop(i); });
+  try {
+    for (int i = 0; i < workers; ++i) threads_.emplace_back([this, i] { WorkerLoop(i); });
+  } catch (...) {  // a thread could not be started: stop the others before giving up
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    work_cv_.notify_all();
+    for (auto& t : threads_) t.join();
+    throw;
+  }
 }
 
 RenderPool::~RenderPool() {

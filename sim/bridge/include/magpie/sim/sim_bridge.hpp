@@ -1,6 +1,7 @@
-// The simulator as a component: owns a World (sim/world) and a camera Renderer per agent
-// (sim/render) and talks to agents only through the topics real drivers and a flight controller
-// use (docs/topics.md), so nothing in an agent's container knows it is simulated.
+// The simulator as a component: owns a World (sim/world) and a RenderPool (sim/render) that
+// renders every agent's camera frames, and talks to agents only through the topics real drivers
+// and a flight controller use (docs/topics.md), so nothing in an agent's container knows it is
+// simulated.
 //
 // Publishes per agent (stamp = measurement time, published when the driver would: stamp +
 // latency): rt/<a>/imu, magnetic_field, gnss/fix, vio/odometry, battery, gripper/raw,
