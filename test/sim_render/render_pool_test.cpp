@@ -46,6 +46,7 @@ TEST(RenderPool, FramesEqualRenderWhateverTheThreadsAndBands) {
     for (int bands : {1, 4, 7}) {
       RenderPool pool(cam, options, workers, bands);
       EXPECT_EQ(pool.workers(), workers);
+      EXPECT_EQ(pool.bands_per_frame(), bands == 7 ? 5 : bands);  // 240 rows: 48-row bands
       std::vector<cv::Mat> buffers;
       for (int a = 0; a < 3; ++a)
         buffers.emplace_back(cam.height, cam.width, CV_8UC3, cv::Scalar::all(1));

@@ -19,12 +19,12 @@ RenderPool::RenderPool(const CameraModel& camera, const RenderOptions& options, 
                                 std::to_string(camera.height) + "], got " +
                                 std::to_string(bands_per_frame));
   }
-  bands_ = bands_per_frame;
   // Bands of whole 16-row node cells where possible (no walk restarted inside a cell).
-  band_rows_ = (camera.height + bands_ - 1) / bands_;
+  band_rows_ = (camera.height + bands_per_frame - 1) / bands_per_frame;
   if (band_rows_ >= Renderer::kBlockPx) {
     band_rows_ = (band_rows_ + Renderer::kBlockPx - 1) / Renderer::kBlockPx * Renderer::kBlockPx;
   }
+  bands_ = (camera.height + band_rows_ - 1) / band_rows_;  // rounding up can leave fewer
   for (int i = 0; i <= workers; ++i)
     renderers_.push_back(std::make_unique<Renderer>(camera, options));
   try {
@@ -67,9 +67,7 @@ void RenderPool::Start(const Scene& scene, std::vector<Frame> frames) {
     std::lock_guard<std::mutex> lock(mutex_);
     next_task_ = 0;
     tasks_done_ = 0;
-    // A band that would start past the last row is not a task.
-    const int bands_used = (camera_.height + band_rows_ - 1) / band_rows_;
-    num_tasks_ = static_cast<int>(frames_.size()) * bands_used;
+    num_tasks_ = static_cast<int>(frames_.size()) * bands_;
     ++round_;
   }
   work_cv_.notify_all();
@@ -85,7 +83,6 @@ void RenderPool::Finish() {
 
 void RenderPool::RenderBands(int index) {
   Renderer& renderer = *renderers_[index];
-  const int bands_used = (camera_.height + band_rows_ - 1) / band_rows_;
   for (;;) {
     int task;
     {
@@ -93,8 +90,8 @@ void RenderPool::RenderBands(int index) {
       if (next_task_ >= num_tasks_) return;
       task = next_task_++;
     }
-    Frame& f = frames_[task / bands_used];
-    const int v0 = (task % bands_used) * band_rows_;
+    Frame& f = frames_[task / bands_];
+    const int v0 = (task % bands_) * band_rows_;
     const int v1 = std::min(v0 + band_rows_, camera_.height);
     renderer.RenderRows(f.T_WC, scene_, f.seed, &f.image, f.gripper_retraction_m, v0, v1);
     bool all_done;

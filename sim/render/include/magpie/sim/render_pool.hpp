@@ -56,6 +56,8 @@ public:
   bool pending() const { return pending_; }
 
   int workers() const { return static_cast<int>(threads_.size()); }
+  // Bands actually used: whole 16-row node cells where a band has that many rows, so rounding
+  // can leave fewer than asked (7 asked of 240 rows: 5 bands of 48 rows).
   int bands_per_frame() const { return bands_; }
   // Sums over the threads' renderers (a frame counts once). Read them when no round is pending
   // (the workers write them while one is).
