@@ -6,18 +6,17 @@
 
 #include <gtest/gtest.h>
 
+#include "render_test_util.hpp"
+
 namespace magpie {
 namespace sim {
 namespace {
 
+// Nadir, turned by yaw.
 Eigen::Isometry3d DownPose(const Eigen::Vector3d& p_W, double yaw_rad) {
-  Eigen::Matrix3d R_WC;
-  R_WC << 1, 0, 0, 0, -1, 0, 0, 0, -1;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R_WC;
-  T.translation() = p_W;
-  return T;
+  return render_test::DownPose(p_W, 0.0, yaw_rad);
 }
+using render_test::SameBytes;
 
 Scene SomeDiscs() {
   Scene scene;
@@ -28,11 +27,6 @@ Scene SomeDiscs() {
     scene.discs.push_back(d);
   }
   return scene;
-}
-
-bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() &&
-         std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
 }
 
 // Three frames per round, several rounds, with 0, 1 and 3 workers and various band counts:

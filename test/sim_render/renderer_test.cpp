@@ -9,21 +9,14 @@
 
 #include <gtest/gtest.h>
 
+#include "render_test_util.hpp"
+
 namespace magpie {
 namespace sim {
 namespace {
 
-// Downward camera at p_W, x_C = east, y_C = south, z_C = down, then tilted about x_C.
-Eigen::Isometry3d DownPose(const Eigen::Vector3d& p_W, double tilt_rad = 0.0,
-                           double yaw_rad = 0.0) {
-  Eigen::Matrix3d R_WC;
-  R_WC << 1, 0, 0, 0, -1, 0, 0, 0, -1;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R_WC *
-               Eigen::AngleAxisd(tilt_rad, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  T.translation() = p_W;
-  return T;
-}
+using render_test::DownPose;
+using render_test::SameBytes;
 
 // Flat black ground, no noise, no vignetting, no gripper: pixel values encode coverage.
 RenderOptions GeometryOptions() {
@@ -206,11 +199,6 @@ Scene BusyScene() {
     scene.distractors.push_back(d);
   }
   return scene;
-}
-
-bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() &&
-         std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
 }
 
 TEST(Renderer, EverySimdLevelGivesTheSameBytes) {
