@@ -1818,7 +1818,9 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
         if (s == kMiss) continue;
         const int xl = std::max(x - 1, 0);
         const int xr = std::min(x + 1, bw - 1);
-        const float gx = (row[xr] - row[xl]) / static_cast<float>(std::max(xr - xl, 1));
+        // Central difference / 2 (one-sided / 1 at the box border): scaling by 0.5 is exact, so
+        // the same float as the division it replaces.
+        const float gx = xr - xl == 2 ? (row[xr] - row[xl]) * 0.5f : row[xr] - row[xl];
         const float gy = (dn[x] - up[x]) * dy_scale;
         const float g2 = gx * gx + gy * gy;
         float a;
