@@ -317,6 +317,19 @@ inline uint32_t TiledOffset(uint32_t x, uint32_t y, int log2n) {
          ((y & (m & ~7u)) << log2n);
 }
 
+// An object as its signed-distance pass sees it (camera frame C): plane normal n, n . c, centre
+// c, in-plane axes e1, e2, and the outline's size.
+struct SdObject {
+  double n[3], nc, c[3], e1[3], e2[3];
+  double radius, half_l, half_w, cos60, sin60;
+  int kind;  // -1 disc, else Distractor::Kind
+};
+
+// Margin of the view cone outside which objects are culled [px]: a pixel's ray step grows
+// towards the corners with barrel distortion, and an object's anti-aliased edge reaches half a
+// pixel beyond it.
+constexpr double kConeMarginPx = 16.0;
+
 // ---- Geometry helpers -------------------------------------------------------------------------
 // Nearest positive hit of the ray t * dir (origin at the camera) with a finite solid cylinder
 // from a to b of radius r, including its end caps; sets *t_hit and the outward *normal.
@@ -750,7 +763,6 @@ struct Renderer::Impl {
   // row, in y_min[v] z <= y <= y_max[v] z (a band's cone is built from its rows).
   Eigen::Vector3d cone_normal_x[2];
   std::vector<float> row_y_min, row_y_max;
-  double cone_margin_y = 0.0;
 
   int Gain(int u, int v) const { return std::max(0, row_gain[v] - col_gain3[3 * u]); }
 };
@@ -779,10 +791,7 @@ Renderer::Renderer(const CameraModel& camera, const RenderOptions& options)
         im.row_y_max[v] = std::max(im.row_y_max[v], row[2 * u + 1]);
       }
     }
-    // 16 px of margin (a pixel's ray step grows towards the corners with barrel distortion; an
-    // object's anti-aliased edge reaches half a pixel beyond it).
-    const double mx = 16.0 / camera.fx;
-    im.cone_margin_y = 16.0 / camera.fy;
+    const double mx = kConeMarginPx / camera.fx;
     im.cone_normal_x[0] = Eigen::Vector3d(-1.0, 0.0, x_max + mx).normalized();    // x <= x_max z
     im.cone_normal_x[1] = Eigen::Vector3d(1.0, 0.0, -(x_min - mx)).normalized();  // x >= x_min z
   }
@@ -1198,11 +1207,6 @@ __attribute__((target("avx512f,avx512bw,avx512vbmi"))) void ExpandRowVbmi(const 
 // of one row, four at a time: the operations of the scalar code in the same order (Eigen's
 // 3-vector dot product is (x0 y0 + x1 y1) + x2 y2; division and square root are correctly
 // rounded in both, and no FMA is enabled), so the same floats.
-struct SdObject {
-  double n[3], nc, c[3], e1[3], e2[3];
-  double radius, half_l, half_w, cos60, sin60;
-  int kind;  // -1 disc, else Distractor::Kind
-};
 __attribute__((target("avx2"))) void SignedDistanceAvx2(const float* rays, int count,
                                                         const SdObject& o, float miss, float* out) {
   const __m256d n0 = _mm256_set1_pd(o.n[0]), n1 = _mm256_set1_pd(o.n[1]),
@@ -1266,11 +1270,6 @@ __attribute__((target("avx2"))) void SignedDistanceAvx2(const float* rays, int c
 }
 
 #else
-struct SdObject {
-  double n[3], nc, c[3], e1[3], e2[3];
-  double radius, half_l, half_w, cos60, sin60;
-  int kind;
-};
 void SignedDistanceAvx2(const float*, int, const SdObject&, float, float*) {}
 constexpr auto& BlockFetchAvx2 = BlockFetch;  // never selected: Impl::avx2 stays false
 constexpr auto& BlockFetchIndicesAvx2 = BlockFetch;
@@ -1553,13 +1552,11 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
           c.ex += c.r_ex;
           c.ey += c.r_ey;
         } else if (c.mode == 2) {
-          const uint32_t texel = palette[kMeanEntry];
-          for (int u = u_begin; u < u_end; ++u) {
-            if (im.vbmi) {
-              im.row_idx[u] = static_cast<uint8_t>(kMeanEntry);
-            } else {
-              std::memcpy(row_rgb + 3 * u, &texel, 4);
-            }
+          if (im.vbmi) {
+            std::fill(row_idx + u_begin, row_idx + u_end, static_cast<uint8_t>(kMeanEntry));
+          } else {
+            const uint32_t texel = palette[kMeanEntry];
+            for (int u = u_begin; u < u_end; ++u) std::memcpy(row_rgb + 3 * u, &texel, 4);
           }
         } else {
           // Exact per pixel: some ray of this cell misses the ground (horizon in view).
@@ -1579,7 +1576,7 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
                               RenderOptions::kTextureLog2 - (Impl::kLevels - 1)));
             }
             if (im.vbmi) {
-              im.row_idx[u] = tex_all[off];
+              row_idx[u] = tex_all[off];
             } else {
               std::memcpy(row_rgb + 3 * u, &palette[tex_all[off]], 4);
             }
@@ -1653,8 +1650,9 @@ bool Renderer::RenderRows(const Eigen::Isometry3d& T_WC, const Scene& scene, uin
       y_min = std::min(y_min, im.row_y_min[v]);
       y_max = std::max(y_max, im.row_y_max[v]);
     }
-    cone[2] = Eigen::Vector3d(0.0, -1.0, y_max + im.cone_margin_y).normalized();  // y <= y_max z
-    cone[3] = Eigen::Vector3d(0.0, 1.0, -(y_min - im.cone_margin_y)).normalized();
+    const double my = kConeMarginPx / camera_.fy;
+    cone[2] = Eigen::Vector3d(0.0, -1.0, y_max + my).normalized();  // y <= y_max z
+    cone[3] = Eigen::Vector3d(0.0, 1.0, -(y_min - my)).normalized();
   }
   // The disc outline's directions (a circumscribed 48-gon, so the box contains the whole rim).
   static const std::vector<Eigen::Vector2d> kCircle = [] {
