@@ -66,17 +66,23 @@ Scene MakeScene() {
   return scene;
 }
 
-void RenderFrames(benchmark::State& state, const RenderOptions& options) {
+// Frames of `scene` from the moving pose, each rendered as `bands` bands of whole 16-row cells
+// one after another (1: the whole frame, as Render does).
+void RenderFrames(benchmark::State& state, const RenderOptions& options, const Scene& scene,
+                  int bands = 1) {
   const CameraModel cam =
       CameraModel::Default(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   Renderer renderer(cam, options);
-  const Scene scene = MakeScene();
-  cv::Mat rgb;
+  cv::Mat rgb(cam.height, cam.width, CV_8UC3);
+  const int band = (cam.height / bands + 15) / 16 * 16;
   uint64_t seed = 0;
   double best_ms = 1e9;
   for (auto _ : state) {
     const double t0 = ThreadCpuMs();
-    renderer.Render(Pose(static_cast<double>(seed % 100)), scene, seed, &rgb);
+    for (int v = 0; v < cam.height; v += band) {
+      renderer.RenderRows(Pose(static_cast<double>(seed % 100)), scene, seed, &rgb, 0.0, v,
+                          std::min(v + band, cam.height));
+    }
     best_ms = std::min(best_ms, ThreadCpuMs() - t0);
     ++seed;
     benchmark::DoNotOptimize(rgb.data);
@@ -86,57 +92,32 @@ void RenderFrames(benchmark::State& state, const RenderOptions& options) {
   // The cheapest single frame (thread CPU time): the cost on a core nobody else disturbs.
   state.counters["best_frame_ms"] = best_ms;
 }
-void BM_RenderFast(benchmark::State& state) { RenderFrames(state, RenderOptions{}); }
+void BM_RenderFast(benchmark::State& state) { RenderFrames(state, RenderOptions{}, MakeScene()); }
 
 // The same frames with the kernels capped at SSE2 and at AVX2 (RenderOptions::max_simd): same
 // bytes, the wider kernels' gain side by side.
 void BM_RenderFastSse2(benchmark::State& state) {
   RenderOptions options;
   options.max_simd = RenderOptions::Simd::kSse2;
-  RenderFrames(state, options);
+  RenderFrames(state, options, MakeScene());
 }
 void BM_RenderFastAvx2(benchmark::State& state) {
   RenderOptions options;
   options.max_simd = RenderOptions::Simd::kAvx2;
-  RenderFrames(state, options);
+  RenderFrames(state, options, MakeScene());
 }
 
 // The same frames rendered as four bands of rows one after another on one thread (how the sim
 // bridge shares a frame between threads): the overhead of splitting.
 void BM_RenderFourBands(benchmark::State& state) {
-  const CameraModel cam =
-      CameraModel::Default(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
-  Renderer renderer(cam, RenderOptions{});
-  const Scene scene = MakeScene();
-  cv::Mat rgb(cam.height, cam.width, CV_8UC3);
-  uint64_t seed = 0;
-  const int band = (cam.height / 4 + 15) / 16 * 16;
-  for (auto _ : state) {
-    for (int v = 0; v < cam.height; v += band) {
-      renderer.RenderRows(Pose(static_cast<double>(seed % 100)), scene, seed, &rgb, 0.0, v,
-                          std::min(v + band, cam.height));
-    }
-    ++seed;
-    benchmark::DoNotOptimize(rgb.data);
-    benchmark::ClobberMemory();
-  }
+  RenderFrames(state, RenderOptions{}, MakeScene(), 4);
 }
 
 // Ground only (no objects, no gripper): what the objects and the gripper cost, by difference.
 void BM_RenderGroundOnly(benchmark::State& state) {
-  const CameraModel cam =
-      CameraModel::Default(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)));
   RenderOptions options;
   options.gripper_visible = false;
-  Renderer renderer(cam, options);
-  cv::Mat rgb;
-  uint64_t seed = 0;
-  for (auto _ : state) {
-    renderer.Render(Pose(static_cast<double>(seed % 100)), Scene{}, seed, &rgb);
-    ++seed;
-    benchmark::DoNotOptimize(rgb.data);
-    benchmark::ClobberMemory();
-  }
+  RenderFrames(state, options, Scene{});
 }
 
 // The machine is shared: besides mean and median, report the minimum over repetitions (the
