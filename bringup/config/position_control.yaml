@@ -27,6 +27,16 @@ position_control:
   odometry_hover_s: 1.0       # then hover level this long before descending, [0, 60]
   descend_speed_mps: 0.5      # open-loop descent speed, (0, 5]
   descend_accel_mps2: 0.5     # acceleration used to reach it, (0, 5]
+  # Static constraints in every mode (docs/control.md "Static obstacles and the ground"): the
+  # surveyed map (the component's octomap_file, merged into boxes) and a floor above the ground.
+  enable_static_constraints: true  # false only for negative-control experiments
+  static_clearance_m: 1.0     # vehicle centre to any mapped obstacle surface, [0, 20]; below the
+                              # planner's 1.5 m so planned paths never lean on it
+  static_range_m: 8.0         # boxes nearer than this are constraints, (0, 1000]
+  max_static_boxes: 8         # nearest boxes used, [0, 64]
+  ground_z_m: 0.0             # ground height in the world frame, [-1e4, 1e4]
+  min_height_m: 1.0           # floor above the ground outside planned descents, [0, 100]
+  floor_slack_m: 0.3          # floor kept this far below the plan's lowest point, [0, 10]
   model:
     mass_kg: 3.6              # nominal mass (sim::MulticopterParams::mass_kg), (0, 100]
     gravity_mps2: 9.80665     # (0, 20]
@@ -56,6 +66,8 @@ position_control:
     pass_right_speed_mps: 1.0    # closing speed giving the full rotation, (0, 20]
     obstacle_vertical_scale: 1.0 # 1 = spheres, 0 = vertical cylinders, [0, 1]
     hard_obstacle_constraints: true  # hard QP constraints when feasible, else soft (AL)
+    static_activation_margin_m: 1.0  # static constraints kept by more than this at every node
+                                     # stay out of the QP, [0, 100]
   observer:
     position_std_m: 0.05      # odometry noise, (0, 10]
     velocity_std_mps: 0.1     # (0, 10]

@@ -8,7 +8,7 @@ magpie_add_library(magpie_position_control
     src/position_controller.cpp
     src/options_yaml.cpp
     src/dense_qp.cpp
-  PUBLIC_LIBS Eigen3::Eigen
+  PUBLIC_LIBS Eigen3::Eigen magpie_common
   PRIVATE_LIBS yaml-cpp)
 
 # Evaluation tool (closed loops on the simulator's vehicle model when available).

@@ -173,5 +173,55 @@ TEST(ObstacleMap, SweepRoutedAroundPole) {
             before);
 }
 
+// The occupied space as boxes: a solid block is one box with its exact extent; a pole's
+// staircase of voxels becomes a few boxes whose union is exactly the occupied voxels (the same
+// volume, every occupied leaf inside one box, no overlap).
+TEST(MergeOccupiedBoxes, SolidBlockIsOneBox) {
+  octomap::OcTree tree(0.2);
+  for (double x = 4.1; x < 6.0; x += 0.2) {
+    for (double y = -1.9; y < 2.0; y += 0.2) {
+      for (double z = 0.1; z < 10.0; z += 0.2) {
+        tree.updateNode(octomap::point3d(static_cast<float>(x), static_cast<float>(y),
+                                         static_cast<float>(z)),
+                        true);
+      }
+    }
+  }
+  tree.updateInnerOccupancy();
+  const std::vector<common::Aabb> boxes = MergeOccupiedBoxes(tree);
+  ASSERT_EQ(boxes.size(), 1u);
+  EXPECT_TRUE(boxes[0].lo_W.isApprox(Eigen::Vector3d(4.0, -2.0, 0.0), 1e-6))
+      << boxes[0].lo_W.transpose();
+  EXPECT_TRUE(boxes[0].hi_W.isApprox(Eigen::Vector3d(6.0, 2.0, 10.0), 1e-6))
+      << boxes[0].hi_W.transpose();
+}
+
+TEST(MergeOccupiedBoxes, UnionIsExactlyTheOccupiedVoxels) {
+  const octomap::OcTree tree = PoleTree();
+  const std::vector<common::Aabb> boxes = MergeOccupiedBoxes(tree);
+  const double res = tree.getResolution();
+  double volume = 0.0, occupied = 0.0;
+  for (const auto& b : boxes) volume += (b.hi_W - b.lo_W).prod();
+  for (auto it = tree.begin_leafs(); it != tree.end_leafs(); ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    occupied += std::pow(it.getSize(), 3);
+    const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
+    int inside = 0;
+    for (const auto& b : boxes) inside += b.SignedDistance(c) < 0.0 ? 1 : 0;
+    EXPECT_EQ(inside, 1) << c.transpose();
+  }
+  EXPECT_NEAR(volume, occupied, 1e-6 * occupied);
+  EXPECT_LT(boxes.size(), 40u);  // a 12 m pole: a handful of columns, not 10^4 voxels
+  std::printf("pole: %zu boxes for %.0f voxels of %.2f m\n", boxes.size(),
+              occupied / std::pow(res, 3), res);
+}
+
+TEST(MergeOccupiedBoxes, LoadNamesTheFileOnError) {
+  std::vector<common::Aabb> boxes;
+  std::string error;
+  EXPECT_FALSE(LoadOccupiedBoxes("/nonexistent/map.bt", &boxes, &error));
+  EXPECT_NE(error.find("/nonexistent/map.bt"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace magpie::planning

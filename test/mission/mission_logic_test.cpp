@@ -835,6 +835,71 @@ void PickMoving(double speed_mps) {
 TEST(MissionLogic, InterceptsObjectMovingAt1kmh) { PickMoving(1.0 / 3.6); }
 TEST(MissionLogic, InterceptsObjectMovingAt5kmh) { PickMoving(5.0 / 3.6); }
 
+// ---- Pick-ups next to mapped obstacles ---------------------------------------------------------
+
+// A 10 m box 0.3 m beside a static disc: the descent would enter the obstacle clearance, so the
+// disc is blacklisted with the reason in the transition log and never descended on.
+TEST(MissionLogic, StaticObjectNextToAnObstacleIsBlacklistedWithItsReason) {
+  Sim sim;
+  sim.logic->SetStaticObstacles({{Eigen::Vector3d(4.3, 7.0, 0.0), Eigen::Vector3d(5.3, 9.0, 10.0)}});
+  sim.objects.push_back(FakeObject{Eigen::Vector3d(4, 8, 0.1)});
+  EXPECT_NEAR(sim.logic->DescentClearance(sim.objects[0].p), 0.3, 1e-9);
+  sim.Step(Command::kStart);
+  bool noted = false;
+  for (int i = 0; i < static_cast<int>(300 / kTickS) && sim.mode() != Mode::kLanded; ++i) {
+    sim.Step();
+    ASSERT_NE(sim.mode(), Mode::kGrasp);
+    for (const auto& t : sim.logic->status().recent_transitions) {
+      noted = noted || t.reason.find("blacklisted: its descent passes 0.3 m from a mapped "
+                                     "obstacle (1.1 m needed)") != std::string::npos;
+    }
+  }
+  EXPECT_TRUE(noted);
+  EXPECT_GE(sim.logic->status().objects_blacklisted, 1);
+  EXPECT_FALSE(sim.objects[0].attached);
+}
+
+// A disc driving along a box's wall is followed at the servo height, not descended on, and picked
+// once it has left the clearance.
+TEST(MissionLogic, MovingObjectNextToAnObstacleIsFollowedThenPickedWhenClear) {
+  Sim sim;
+  const common::Aabb wall{Eigen::Vector3d(3.5, 4.0, 0.0), Eigen::Vector3d(4.5, 9.0, 10.0)};
+  sim.logic->SetStaticObstacles({wall});
+  FakeObject o{Eigen::Vector3d(5.0, 4.5, 0.1)};
+  o.v = Eigen::Vector3d(0.0, 0.3, 0.0);
+  sim.objects.push_back(o);
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kServo, 200));
+  bool followed_while_blocked = false;
+  for (int i = 0; i < static_cast<int>(60 / kTickS) && sim.mode() == Mode::kServo; ++i) {
+    sim.Step();
+    const bool blocked = sim.logic->DescentClearance(sim.objects[0].p) < 1.1;
+    if (blocked && sim.mode() == Mode::kServo) followed_while_blocked = true;
+    if (sim.mode() == Mode::kGrasp) {
+      EXPECT_FALSE(blocked) << sim.objects[0].p.transpose();
+    }
+  }
+  EXPECT_TRUE(followed_while_blocked);
+  ASSERT_EQ(sim.mode(), Mode::kGrasp);
+  ASSERT_TRUE(sim.RunUntil(Mode::kVerifyGrasp, 30));
+  EXPECT_TRUE(sim.objects[0].attached);
+}
+
+// One that stays beside the obstacle is given up after blocked_follow_s (a failed attempt).
+TEST(MissionLogic, MovingObjectThatStaysNextToAnObstacleIsGivenUp) {
+  Sim sim;
+  sim.logic->SetStaticObstacles({{Eigen::Vector3d(3.5, 0.0, 0.0), Eigen::Vector3d(4.5, 40.0, 10.0)}});
+  FakeObject o{Eigen::Vector3d(5.0, 4.0, 0.1)};
+  o.v = Eigen::Vector3d(0.0, 0.15, 0.0);
+  sim.objects.push_back(o);
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kServo, 200));
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, sim.options.blocked_follow_s + 2.0));
+  EXPECT_EQ(sim.Last().reason, "object stayed next to an obstacle for 15.0 s");
+  EXPECT_EQ(sim.logic->status().grasp_failures, 1);
+  EXPECT_FALSE(sim.objects[0].attached);
+}
+
 // ---- A whole (small) mission ---------------------------------------------------------------------
 
 TEST(MissionLogic, DeliversEveryObjectInTheRegionThenLands) {

@@ -301,5 +301,52 @@ TEST(ClosedLoop, VerticalSpeedLimitTamesTheServoDive) {
               sink3d, thrust3d, sink, thrust, h);
 }
 
+// Static obstacles are constraints in every mode: a sweep carrot through a 10 m box, a servo
+// goal moving at 5 km/h 0.3 m from its wall, a grasp descent 0.3 m from it. With the
+// constraints the vehicle keeps the clearance (1 m, less a few cm of transient); the negative
+// control (constraints off) comes within the collision radius (0.5 m) in every case.
+class StaticObstacleCase : public ::testing::TestWithParam<StaticCase> {};
+
+TEST_P(StaticObstacleCase, KeepsTheClearanceAndTheNegativeControlCollides) {
+  const PositionControllerOptions o = DefaultControllerOptions();
+  const double collision_radius = DefaultVehicleParams().collision_radius_m;
+  const StaticResult on = RunStaticObstacle(o, GetParam(), 1, true);
+  const StaticResult off = RunStaticObstacle(o, GetParam(), 1, false);
+  EXPECT_GE(on.min_clearance_m, o.static_clearance_m - 0.05) << ToString(GetParam());
+  EXPECT_FALSE(on.crashed);
+  EXPECT_GT(on.static_hard_fraction, 0.95);  // the rest: soft (AL) ticks, which held it too
+  EXPECT_LT(off.min_clearance_m, collision_radius) << ToString(GetParam());
+  std::printf("%s: clearance %.3f m with constraints (hard in %.1f %% of the ticks), %.3f m "
+              "without\n", ToString(GetParam()), on.min_clearance_m,
+              100.0 * on.static_hard_fraction, off.min_clearance_m);
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, StaticObstacleCase,
+                         ::testing::Values(StaticCase::kSweepThrough, StaticCase::kServoBeside,
+                                           StaticCase::kDescentBeside),
+                         [](const auto& p) { return std::string(ToString(p.param)); });
+
+TEST(ClosedLoop, FiveStaticObstaclesInViewKeepTheClearance) {
+  const PositionControllerOptions o = DefaultControllerOptions();
+  const StaticResult r = RunStaticObstacle(o, StaticCase::kServoBeside, 5, true);
+  EXPECT_GE(r.min_clearance_m, o.static_clearance_m - 0.05);
+  EXPECT_GE(r.max_static_boxes_in_qp, 3);
+  EXPECT_FALSE(r.crashed);
+}
+
+// A peer with right of way that broadcasts itself 0.8 m above us and sinking (spoofed, or a
+// faulty estimator) pushes through the agent constraint: the ground floor holds the vehicle at
+// min_height_m (the static constraint outranks the agent's); without it the vehicle is pushed
+// onto the ground.
+TEST(ClosedLoop, AgentAboveCannotPushTheVehicleIntoTheGround) {
+  const PositionControllerOptions o = DefaultControllerOptions();
+  const SpoofResult on = RunSpoofedAgentAbove(o, true);
+  const SpoofResult off = RunSpoofedAgentAbove(o, false);
+  EXPECT_GE(on.min_z_m, o.ground_z_m + o.min_height_m - 0.1);
+  EXPECT_FALSE(on.crashed);
+  EXPECT_LT(off.min_z_m, 0.5);
+  std::printf("lowest height %.3f m with the floor, %.3f m without\n", on.min_z_m, off.min_z_m);
+}
+
 }  // namespace
 }  // namespace magpie::control

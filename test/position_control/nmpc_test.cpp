@@ -146,5 +146,76 @@ TEST(Nmpc, InjectedAndNonFiniteFailuresReportFalse) {
                           0.01, &r));
 }
 
+// An agent constraint that can only be kept by going below the floor: the QP with everything
+// hard is infeasible, the static constraints stay hard and the agent's becomes soft.
+TEST(Nmpc, StaticConstraintsOutrankAgents) {
+  Fixture f(Eigen::Vector3d(0, 0, 1.5));
+  Nmpc nmpc(f.options, f.params);
+  StateVector x = StateVector::Zero();
+  x.head<3>() = Eigen::Vector3d(0, 0, 1.5);
+  const double hover = f.params.gravity_mps2;
+  InputVector u(0, 0, hover);
+  NmpcObstacle above;  // 0.5 m above, sinking at 1 m/s, wants 1.1 m
+  above.id = 2;
+  above.p_W = Eigen::Vector3d(0, 0, 2.0);
+  above.v_W = Eigen::Vector3d(0, 0, -1.0);
+  above.distance_m = 1.1;
+  NmpcStatic floor;
+  floor.floor_z_m = 1.2;
+  NmpcResult r;
+  ASSERT_TRUE(nmpc.Solve(x, 0.0, Eigen::Vector3d::Zero(), f.p_ref, f.v_ref, {above}, floor, u, 0.0,
+                         &r));
+  EXPECT_FALSE(r.hard_constraints);
+  EXPECT_TRUE(r.static_hard);
+  EXPECT_GE(r.min_static_margin_m, -1e-3);
+  for (const auto& xk : nmpc.predicted_states()) EXPECT_GE(xk.z(), 1.2 - 1e-3);
+}
+
+// A box: the plan keeps the clearance at every node from one solve; a far box stays out of the
+// QP (margin above static_activation_margin_m) and changes nothing.
+TEST(Nmpc, StaticBoxKeepsTheClearanceAndAFarBoxChangesNothing) {
+  Fixture f(Eigen::Vector3d(6, 0, 2));  // behind the box
+  f.options.hard_obstacle_constraints = true;
+  StateVector x = StateVector::Zero();
+  x.head<3>() = Eigen::Vector3d(0, 0, 2);
+  const InputVector u(0, 0, f.params.gravity_mps2);
+  NmpcStatic wall;
+  wall.clearance_m = 1.0;
+  wall.boxes.push_back({7, {Eigen::Vector3d(2, -5, 0), Eigen::Vector3d(3, 5, 10)}});
+  Nmpc nmpc(f.options, f.params);
+  StateVector xs = x;
+  InputVector us = u;
+  for (int i = 0; i < 300; ++i) {
+    NmpcResult r;
+    ASSERT_TRUE(nmpc.Solve(xs, 0.0, Eigen::Vector3d::Zero(), f.p_ref, f.v_ref, {}, wall, us,
+                           i == 0 ? 0.0 : kControlDt, &r));
+    us = r.u0;
+    xs = PlantStep(f.params, xs, us);
+    ASSERT_LE(xs.x(), 1.0 + 0.02) << "tick " << i;
+  }
+  EXPECT_GT(xs.x(), 0.9);  // it went as close as allowed
+  // The same solve with a box 30 m away and without statics: identical inputs.
+  NmpcStatic far;
+  far.boxes.push_back({1, {Eigen::Vector3d(30, -5, 0), Eigen::Vector3d(31, 5, 10)}});
+  Nmpc a(f.options, f.params), b(f.options, f.params);
+  NmpcResult ra, rb;
+  Fixture g(Eigen::Vector3d(1, 0, 2));
+  ASSERT_TRUE(a.Solve(x, 0.0, Eigen::Vector3d::Zero(), g.p_ref, g.v_ref, {}, far, u, 0.0, &ra));
+  ASSERT_TRUE(b.Solve(x, 0.0, Eigen::Vector3d::Zero(), g.p_ref, g.v_ref, {}, u, 0.0, &rb));
+  EXPECT_EQ(ra.u0, rb.u0);
+  EXPECT_GT(ra.min_static_margin_m, 1e6);  // left out: no margin reported
+}
+
+TEST(Nmpc, RejectsANonFiniteStaticInput) {
+  Fixture f(Eigen::Vector3d(0, 0, 2));
+  Nmpc nmpc(f.options, f.params);
+  StateVector x = StateVector::Zero();
+  const InputVector u(0, 0, f.params.gravity_mps2);
+  NmpcStatic bad;
+  bad.floor_z_m = std::nan("");
+  NmpcResult r;
+  EXPECT_FALSE(nmpc.Solve(x, 0.0, Eigen::Vector3d::Zero(), f.p_ref, f.v_ref, {}, bad, u, 0.0, &r));
+}
+
 }  // namespace
 }  // namespace magpie::control

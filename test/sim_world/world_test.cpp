@@ -206,6 +206,45 @@ TEST(World, MovingObjectsStayInsideTheArena) {
   EXPECT_GT(travelled, 0.9 * 3600 * (0.5 + 1.0 + 1.5 + 2.0 + 2.5));  // they keep moving
 }
 
+// Obstacles stop moving discs like the boundary does: an hour of five discs wandering around a
+// 10 m box and a pole never overlaps either, and they keep moving (they turn away).
+TEST(World, MovingDiscsNeverPassThroughObstacles) {
+  const Polygon2d arena{{0, 0}, {30, 0}, {30, 30}, {0, 30}};
+  BoxObstacle box;
+  box.center_m = Eigen::Vector3d(15, 15, 5);
+  box.size_m = Eigen::Vector3d(6, 4, 10);
+  box.yaw_rad = 0.4;
+  CylinderObstacle pole;
+  pole.center_m = Eigen::Vector2d(7, 22);
+  pole.radius_m = 0.5;
+  pole.height_m = 8.0;
+  const Obstacles obstacles({box}, {pole});
+  MovingObjectOptions opt;
+  opt.turn_rate_std_radps = 0.8;
+  common::Rng rng(5);
+  std::vector<ObjectState> objects(5);
+  for (size_t i = 0; i < objects.size(); ++i) {
+    objects[i].spec.kind = ObjectKind::kMoving;
+    objects[i].spec.speed_mps = 0.5 + 0.5 * i;
+    objects[i].p_W = Eigen::Vector3d(4.0 + 5.0 * i, 4.0, 0.01);
+    objects[i].heading_rad = 1.0 + 0.2 * i;
+  }
+  double travelled = 0.0, closest = 1e9;
+  for (int k = 0; k < 3600 * 100; ++k) {
+    for (auto& o : objects) {
+      const Eigen::Vector3d before = o.p_W;
+      StepMovingObject(opt, arena, 0.01, rng, &o, &obstacles);
+      travelled += (o.p_W - before).norm();
+      const double d = obstacles.Distance(o.p_W);
+      closest = std::min(closest, d);
+      ASSERT_GE(d, 0.5 * o.spec.diameter_m) << k;
+      ASSERT_GE(DistanceToBoundary(arena, o.p_W.head<2>()), 0.5 * o.spec.diameter_m);
+    }
+  }
+  EXPECT_GT(travelled, 0.8 * 3600 * (0.5 + 1.0 + 1.5 + 2.0 + 2.5));
+  EXPECT_LT(closest, 1.5);  // they did come near the obstacles
+}
+
 TEST(World, MbzircMovingDiscsMoveAtTheirSpeedInsideTheArena) {
   const auto r = LoadScenarioFile(kDir + "mbzirc2017.yaml");
   ASSERT_TRUE(r.ok()) << r.ErrorText();

@@ -17,6 +17,21 @@ namespace magpie::planning {
 namespace {
 constexpr double kSqrt2 = 1.4142135623730951;
 constexpr double kSqrt3 = 1.7320508075688772;
+
+// Reads a binary octree (.bt); false and *error naming the file when it cannot.
+bool ReadTree(const std::string& path, octomap::OcTree* tree, std::string* error) {
+  std::ifstream probe(path, std::ios::binary);
+  if (!probe) {
+    if (error) *error = path + ": cannot open";
+    return false;
+  }
+  probe.close();
+  if (!tree->readBinary(path)) {
+    if (error) *error = path + ": not a binary octree (.bt)";
+    return false;
+  }
+  return true;
+}
 }  // namespace
 
 std::string ObstacleMapOptions::Validate() const {
@@ -143,17 +158,8 @@ ObstacleMap::ObstacleMap(const octomap::OcTree& tree, const ObstacleMapOptions& 
 std::unique_ptr<ObstacleMap> ObstacleMap::FromFile(const std::string& path,
                                                    const ObstacleMapOptions& options,
                                                    std::string* error) {
-  std::ifstream probe(path, std::ios::binary);
-  if (!probe) {
-    if (error) *error = path + ": cannot open";
-    return nullptr;
-  }
-  probe.close();
   octomap::OcTree tree(0.1);
-  if (!tree.readBinary(path)) {
-    if (error) *error = path + ": not a binary octree (.bt)";
-    return nullptr;
-  }
+  if (!ReadTree(path, &tree, error)) return nullptr;
   auto map = std::make_unique<ObstacleMap>(tree, options);
   if (!map->error().empty()) {
     if (error) *error = path + ": " + map->error();
@@ -426,6 +432,91 @@ bool ObstacleMap::RouteAroundObstacles(const Eigen::Vector3d& start_W, SweepPlan
     if (k > 0) plan->length_m += (q - p).norm();
     p = q;
   }
+  return true;
+}
+
+}  // namespace magpie::planning
+
+namespace magpie::planning {
+
+std::vector<common::Aabb> MergeOccupiedBoxes(const octomap::OcTree& tree) {
+  const double res = tree.getResolution();
+  // Occupied voxels at the tree's resolution, keyed by integer coordinates (voxel i spans
+  // [i res, (i + 1) res)); a pruned leaf of size s covers (s / res)^3 of them.
+  struct Key {
+    long x, y, z;
+    bool operator==(const Key& o) const { return x == o.x && y == o.y && z == o.z; }
+  };
+  struct KeyHash {
+    size_t operator()(const Key& k) const {
+      return static_cast<size_t>(k.x * 73856093L ^ k.y * 19349663L ^ k.z * 83492791L);
+    }
+  };
+  std::unordered_set<Key, KeyHash> occupied;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    const octomap::point3d c = it.getCoordinate();
+    const double half = 0.5 * it.getSize();
+    const long n = std::max<long>(1, std::lround(it.getSize() / res));
+    const long x0 = static_cast<long>(std::floor((c.x() - half) / res + 0.5));
+    const long y0 = static_cast<long>(std::floor((c.y() - half) / res + 0.5));
+    const long z0 = static_cast<long>(std::floor((c.z() - half) / res + 0.5));
+    for (long dz = 0; dz < n; ++dz) {
+      for (long dy = 0; dy < n; ++dy) {
+        for (long dx = 0; dx < n; ++dx) occupied.insert({x0 + dx, y0 + dy, z0 + dz});
+      }
+    }
+  }
+  std::vector<Key> order(occupied.begin(), occupied.end());
+  std::sort(order.begin(), order.end(), [](const Key& a, const Key& b) {
+    return std::tie(a.z, a.y, a.x) < std::tie(b.z, b.y, b.x);
+  });
+  std::unordered_set<Key, KeyHash> used;
+  auto free_voxel = [&](long x, long y, long z) {
+    const Key k{x, y, z};
+    return occupied.count(k) != 0 && used.count(k) == 0;
+  };
+  std::vector<common::Aabb> boxes;
+  for (const Key& s : order) {
+    if (used.count(s) != 0) continue;
+    long x1 = s.x;
+    while (free_voxel(x1 + 1, s.y, s.z)) ++x1;
+    auto row_free = [&](long y, long z) {
+      for (long x = s.x; x <= x1; ++x) {
+        if (!free_voxel(x, y, z)) return false;
+      }
+      return true;
+    };
+    long y1 = s.y;
+    while (row_free(y1 + 1, s.z)) ++y1;
+    auto layer_free = [&](long z) {
+      for (long y = s.y; y <= y1; ++y) {
+        if (!row_free(y, z)) return false;
+      }
+      return true;
+    };
+    long z1 = s.z;
+    while (layer_free(z1 + 1)) ++z1;
+    for (long z = s.z; z <= z1; ++z) {
+      for (long y = s.y; y <= y1; ++y) {
+        for (long x = s.x; x <= x1; ++x) used.insert({x, y, z});
+      }
+    }
+    common::Aabb b;
+    b.lo_W = res * Eigen::Vector3d(static_cast<double>(s.x), static_cast<double>(s.y),
+                                   static_cast<double>(s.z));
+    b.hi_W = res * Eigen::Vector3d(static_cast<double>(x1 + 1), static_cast<double>(y1 + 1),
+                                   static_cast<double>(z1 + 1));
+    boxes.push_back(b);
+  }
+  return boxes;
+}
+
+bool LoadOccupiedBoxes(const std::string& path, std::vector<common::Aabb>* boxes,
+                       std::string* error) {
+  octomap::OcTree tree(0.1);
+  if (!ReadTree(path, &tree, error)) return false;
+  *boxes = MergeOccupiedBoxes(tree);
   return true;
 }
 

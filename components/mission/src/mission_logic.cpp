@@ -142,6 +142,12 @@ std::string MissionOptions::Validate() const {
     bad("sweep_passes", sweep_passes, "[1, 100]");
   } else if (blacklist_retry_rounds < 0 || blacklist_retry_rounds > 10) {
     bad("blacklist_retry_rounds", blacklist_retry_rounds, "[0, 10]");
+  } else if (!in(pick_clearance_m, 0.0, 20.0)) {
+    bad("pick_clearance_m", pick_clearance_m, "[0, 20] m");
+  } else if (!open_lo(blocked_follow_s, 0.0, 1e4)) {
+    bad("blocked_follow_s", blocked_follow_s, "(0, 1e4] s");
+  } else if (!in(static_speed_mps, 0.0, 10.0)) {
+    bad("static_speed_mps", static_speed_mps, "[0, 10] m/s");
   } else {
     const std::pair<const char*, double> entries[] = {
         {"timeouts.takeoff_s", timeouts.takeoff_s}, {"timeouts.explore_s", timeouts.explore_s},
@@ -324,12 +330,36 @@ bool MissionLogic::PeerBeatsObject(const MissionInputs& in, const TrackedObject&
   return WinningPeer(in.peers, now_ns_, would, options_.agent_id, options_.claims) != nullptr;
 }
 
+double MissionLogic::DescentClearance(const Eigen::Vector3d& p_WO) const {
+  // The vehicle centre's column: from its height at the grasp (the gripper on the object) up
+  // to the transit altitude.
+  const double z_lo = p_WO.z() - options_.servo.p_BG.z();
+  const double z_hi = std::max(z_lo, options_.ground_z_m + options_.transit_altitude_m);
+  double d = std::numeric_limits<double>::infinity();
+  for (const auto& b : static_boxes_) {
+    const Eigen::Vector2d q = p_WO.head<2>().cwiseMax(b.lo_W.head<2>()).cwiseMin(b.hi_W.head<2>());
+    const double dxy = (p_WO.head<2>() - q).norm();
+    const double dz = std::max({0.0, b.lo_W.z() - z_hi, z_lo - b.hi_W.z()});
+    d = std::min(d, std::hypot(dxy, dz));
+  }
+  return d;
+}
+
 int MissionLogic::SelectCandidate(const MissionInputs& in) {
   int best = -1;
   double best_d = std::numeric_limits<double>::infinity();
   for (const auto& o : memory_.objects()) {
     if (o.blacklisted || o.yielded_until_ns > now_ns_) continue;
     if (!memory_.Fresh(o.id, now_ns_, options_.track_timeout_s)) continue;
+    if (o.last.v_WO_W.head<2>().norm() < options_.static_speed_mps &&
+        DescentBlocked(o.last.p_WO)) {
+      // A static object whose descent would enter the obstacle clearance: never attempted.
+      memory_.Find(o.id)->blacklisted = true;
+      Enter(mode_, "object " + std::to_string(o.id) + " blacklisted: its descent passes " +
+                       Fmt(DescentClearance(o.last.p_WO), 1) + " m from a mapped obstacle (" +
+                       Fmt(options_.pick_clearance_m, 1) + " m needed)");
+      continue;
+    }
     if (PeerBeatsObject(in, o.last)) {
       // Someone better placed already goes for it: leave it alone for a while.
       memory_.Find(o.id)->yielded_until_ns = now_ns_ + ToNs(options_.claims.yield_hold_s);
@@ -474,6 +504,7 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
     case Mode::kServo:
       yaw_hold_ = vehicle_.yaw_rad;
       centred_since_ns_ = -1;
+      blocked_since_ns_ = -1;
       break;
     case Mode::kGrasp:
       Pulse(MagnetCommand::kOn);
@@ -696,7 +727,20 @@ void MissionLogic::StepServo(const MissionInputs& in) {
   // Centred on a prediction is not enough: the descent starts only on a fresh detection (the
   // grasp's own freshness test), else a 5 km/h disc that slipped out of view is "lost" at once.
   const bool seen = memory_.Fresh(target_id_, now_ns_, options_.track_timeout_s);
-  if (InBall(options_.servo, GripperNow(), now_O)) {
+  // Next to an obstacle: follow at the servo height (the controller keeps the clearance), do
+  // not descend; give up if it stays there.
+  const bool blocked = DescentBlocked(now_O);
+  if (!blocked) {
+    blocked_since_ns_ = -1;
+  } else if (blocked_since_ns_ < 0) {
+    blocked_since_ns_ = now_ns_;
+  } else if (now_ns_ - blocked_since_ns_ > ToNs(options_.blocked_follow_s)) {
+    FailTarget();
+    Enter(Mode::kExplore, "object stayed next to an obstacle for " +
+                              Fmt(options_.blocked_follow_s, 1) + " s");
+    return;
+  }
+  if (!blocked && InBall(options_.servo, GripperNow(), now_O)) {
     if (centred_since_ns_ < 0) centred_since_ns_ = now_ns_;
     if (seen && now_ns_ - centred_since_ns_ >= ToNs(options_.servo.centered_dwell_s)) {
       Enter(Mode::kGrasp, "centred above the object");
@@ -728,6 +772,10 @@ void MissionLogic::StepGrasp(const MissionInputs& in) {
   }
   claim_.p_WO = track.p_WO;
   if (YieldIfOutclaimed(in, Mode::kRecover, " during descent")) return;
+  if (DescentBlocked(track.p_WO)) {
+    Enter(Mode::kRecover, "object moved next to an obstacle during the descent");
+    return;
+  }
   if (Elapsed() > Timeout(mode_)) {
     FailTarget();
     Enter(Mode::kRecover, "grasp timeout");

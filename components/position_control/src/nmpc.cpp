@@ -60,6 +60,10 @@ std::string NmpcOptions::Validate() const {
         obstacle_vertical_scale <= 1.0)) {
     err << "obstacle_vertical_scale must be in [0, 1]; ";
   }
+  if (!(std::isfinite(static_activation_margin_m) && static_activation_margin_m >= 0.0 &&
+        static_activation_margin_m <= 100.0)) {
+    err << "static_activation_margin_m must be in [0, 100] m; ";
+  }
   if (!(std::isfinite(pass_right_speed_mps) && pass_right_speed_mps > 0.0 &&
         pass_right_speed_mps <= 20.0)) {
     err << "pass_right_speed_mps must be in (0, 20] m/s; ";
@@ -122,11 +126,11 @@ void Nmpc::Rollout(const StateVector& x0, double yaw, const Eigen::Vector3d& f, 
   }
 }
 
-Nmpc::Multipliers& Nmpc::MultipliersFor(uint32_t id) {
+Nmpc::Multipliers& Nmpc::MultipliersFor(uint64_t key) {
   for (auto& m : multipliers_) {
-    if (m.id == id) return m;
+    if (m.key == key) return m;
   }
-  multipliers_.push_back({id, std::vector<double>(n_, 0.0), false});
+  multipliers_.push_back({key, std::vector<double>(n_, 0.0), false});
   return multipliers_.back();
 }
 
@@ -150,25 +154,87 @@ Eigen::Vector3d Nmpc::NormalAt(const NmpcObstacle& ob, int k) const {
   return nn;
 }
 
-void Nmpc::ComputeNormals(const std::vector<NmpcObstacle>& obstacles) {
-  // One separating plane per obstacle from the geometry now (node 0), used at every node: with
-  // per-node normals a head-on obstacle predicted to pass through us flips the normal at the
-  // later nodes, which then pull us through it.
-  obstacle_normals_.resize(obstacles.size());
-  for (size_t j = 0; j < obstacles.size(); ++j) obstacle_normals_[j] = NormalAt(obstacles[j], 0);
-}
-
-void Nmpc::ConstraintAt(const NmpcObstacle& ob, size_t j, int k, Eigen::Vector3d* grad,
-                        double* h) const {
-  const double t = k * options_.node_dt_s + ob.age_s;
-  const Eigen::Vector3d o = ob.p_W + t * ob.v_W;
+void Nmpc::BuildConstraints(const std::vector<NmpcObstacle>& obstacles,
+                            const NmpcStatic& statics) {
+  const int N = n_;
+  num_constraints_ = 0;
+  auto next = [&](uint64_t key, bool is_static, double distance_m) -> Constraint& {
+    if (num_constraints_ == constraints_.size()) constraints_.emplace_back();
+    Constraint& c = constraints_[num_constraints_++];
+    c.key = key;
+    c.is_static = is_static;
+    c.distance_m = distance_m;
+    c.grad.resize(N + 1);
+    c.h.resize(N + 1);
+    return c;
+  };
+  // A static constraint kept by more than static_activation_margin_m at every node stays out of
+  // the QP (one RTI step does not move the plan that far; it is back in the next tick if the
+  // plan comes closer), so open-space flight solves the same QP as without static constraints.
+  auto keep_if_near = [&]() {
+    const Constraint& c = constraints_[num_constraints_ - 1];
+    const double h_max = *std::max_element(c.h.begin() + 1, c.h.end());
+    if (-h_max > options_.static_activation_margin_m) {
+      std::fill(MultipliersFor(c.key).lambda.begin(), MultipliersFor(c.key).lambda.end(), 0.0);
+      --num_constraints_;
+    }
+  };
+  // Agents: one separating plane per obstacle from the geometry now (node 0), used at every
+  // node: with per-node normals a head-on obstacle predicted to pass through us flips the normal
+  // at the later nodes, which then pull us through it. h = distance - n'S(p - o), grad = -S n.
   const double sz = options_.obstacle_vertical_scale;
-  Eigen::Vector3d d = x_[k].segment<3>(0) - o;
-  d.z() *= sz;
-  const Eigen::Vector3d& nn = obstacle_normals_[j];
-  // Constraint h = distance - n'S(p - o) <= 0 (d is already S(p - o)).
-  *h = ob.distance_m - nn.dot(d);
-  *grad = -Eigen::Vector3d(nn.x(), nn.y(), sz * nn.z());
+  for (const NmpcObstacle& ob : obstacles) {
+    Constraint& c = next(kAgentKey | ob.id, false, ob.distance_m);
+    const Eigen::Vector3d nn = NormalAt(ob, 0);
+    for (int k = 1; k <= N; ++k) {
+      const double t = k * options_.node_dt_s + ob.age_s;
+      Eigen::Vector3d d = x_[k].segment<3>(0) - (ob.p_W + t * ob.v_W);
+      d.z() *= sz;
+      c.h[k] = ob.distance_m - nn.dot(d);
+      c.grad[k] = -Eigen::Vector3d(nn.x(), nn.y(), sz * nn.z());
+    }
+  }
+  // Boxes: per node, the plane through the nearest box point q_k with the normal towards the
+  // node's position; inside the box, the nearest face's outward normal (h then includes the
+  // depth). h = clearance - n'(p - q), grad = -n.
+  for (const NmpcStaticBox& b : statics.boxes) {
+    Constraint& c = next(kBoxKey | b.id, true, statics.clearance_m);
+    for (int k = 1; k <= N; ++k) {
+      const Eigen::Vector3d p = x_[k].segment<3>(0);
+      const Eigen::Vector3d q = b.box.ClosestPoint(p);
+      const Eigen::Vector3d d = p - q;
+      const double dist = d.norm();
+      Eigen::Vector3d n;
+      double along = 0.0;  // n'(p - q)
+      if (dist > 1e-9) {
+        n = d / dist;
+        along = dist;
+      } else {
+        int axis = 0;
+        double depth = std::numeric_limits<double>::infinity();
+        double sign = 1.0;
+        for (int i = 0; i < 3; ++i) {
+          const double to_lo = p[i] - b.box.lo_W[i], to_hi = b.box.hi_W[i] - p[i];
+          if (to_lo < depth) depth = to_lo, axis = i, sign = -1.0;
+          if (to_hi < depth) depth = to_hi, axis = i, sign = 1.0;
+        }
+        n = sign * Eigen::Vector3d::Unit(axis);
+        along = -depth;
+      }
+      c.h[k] = statics.clearance_m - along;
+      c.grad[k] = -n;
+    }
+    keep_if_near();
+  }
+  // The floor: h = floor - z.
+  if (std::isfinite(statics.floor_z_m)) {
+    Constraint& c = next(kFloorKey, true, 0.0);
+    for (int k = 1; k <= N; ++k) {
+      c.h[k] = statics.floor_z_m - x_[k][2];
+      c.grad[k] = -Eigen::Vector3d::UnitZ();
+    }
+    keep_if_near();
+  }
 }
 
 bool Nmpc::SolveBoxQp(int* iterations) {
@@ -268,9 +334,13 @@ bool Nmpc::SolveBoxQp(int* iterations) {
   return d_.allFinite();
 }
 
-bool Nmpc::SolveHardQp(const std::vector<NmpcObstacle>& obstacles, int* iterations) {
+bool Nmpc::SolveHardQp(bool with_agents, int* iterations) {
   const int N = n_;
-  const int m = 2 * nv_ + N * static_cast<int>(obstacles.size());
+  int rows = 0;
+  for (size_t j = 0; j < num_constraints_; ++j) {
+    if (with_agents || constraints_[j].is_static) rows += N;
+  }
+  const int m = 2 * nv_ + rows;
   C_.setZero(m, nv_);
   cd_.resize(m);
   for (int i = 0; i < nv_; ++i) {
@@ -281,16 +351,15 @@ bool Nmpc::SolveHardQp(const std::vector<NmpcObstacle>& obstacles, int* iteratio
   }
   // h_k + grad' dp_k <= 0 with dp_k = sum_i G_{k,i}[0:3] du_i  ->  -grad' G du >= h_k.
   int row = 2 * nv_;
-  for (size_t j = 0; j < obstacles.size(); ++j) {
+  for (size_t j = 0; j < num_constraints_; ++j) {
+    const Constraint& c = constraints_[j];
+    if (!with_agents && !c.is_static) continue;
     for (int k = 1; k <= N; ++k, ++row) {
-      Eigen::Vector3d grad;
-      double h = 0.0;
-      ConstraintAt(obstacles[j], j, k, &grad, &h);
       for (int i = 0; i < k; ++i) {
         C_.block<1, 3>(row, kNu * i).noalias() =
-            -grad.transpose() * G_[static_cast<size_t>(k - 1) * N + i].topRows<3>();
+            -c.grad[k].transpose() * G_[static_cast<size_t>(k - 1) * N + i].topRows<3>();
       }
-      cd_[row] = h;
+      cd_[row] = c.h[k];
     }
   }
   const DenseQp::Status st =
@@ -300,8 +369,8 @@ bool Nmpc::SolveHardQp(const std::vector<NmpcObstacle>& obstacles, int* iteratio
 
 bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps2,
                  const Eigen::Matrix3Xd& p_ref, const Eigen::Matrix3Xd& v_ref,
-                 const std::vector<NmpcObstacle>& obstacles, const InputVector& u_prev,
-                 double elapsed_s, NmpcResult* result) {
+                 const std::vector<NmpcObstacle>& obstacles, const NmpcStatic& statics,
+                 const InputVector& u_prev, double elapsed_s, NmpcResult* result) {
   *result = NmpcResult();
   const int N = n_;
   const double dt = options_.node_dt_s;
@@ -311,7 +380,9 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
     return false;
   }
   if (!x0.allFinite() || !f_mps2.allFinite() || !std::isfinite(yaw) || p_ref.cols() != N + 1 ||
-      v_ref.cols() != N + 1 || !p_ref.allFinite() || !v_ref.allFinite() || !u_prev.allFinite()) {
+      v_ref.cols() != N + 1 || !p_ref.allFinite() || !v_ref.allFinite() || !u_prev.allFinite() ||
+      !std::isfinite(statics.clearance_m) || std::isnan(statics.floor_z_m) ||
+      statics.floor_z_m == std::numeric_limits<double>::infinity()) {
     Reset();
     return false;
   }
@@ -350,7 +421,9 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
     }
   }
   ClampInputs();
-  for (const auto& ob : obstacles) MultipliersFor(ob.id).seen = true;
+  for (const auto& ob : obstacles) MultipliersFor(kAgentKey | ob.id).seen = true;
+  for (const auto& b : statics.boxes) MultipliersFor(kBoxKey | b.id).seen = true;
+  if (std::isfinite(statics.floor_z_m)) MultipliersFor(kFloorKey).seen = true;
   multipliers_.erase(std::remove_if(multipliers_.begin(), multipliers_.end(),
                                     [](const Multipliers& m) { return !m.seen; }),
                      multipliers_.end());
@@ -363,10 +436,11 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
 
   for (int sqp = 0; sqp < options_.sqp_iterations; ++sqp) {
     Rollout(x0, yaw, f_mps2, true);
-    ComputeNormals(obstacles);
+    BuildConstraints(obstacles, statics);
 
-    // Builds the condensed QP (H_, g_, lo_, hi_); penalties: the obstacle terms in the cost.
-    auto build = [&](bool penalties) {
+    // Builds the condensed QP (H_, g_, lo_, hi_); the agents' (penalise_agents) and the static
+    // (penalise_static) constraints as augmented-Lagrangian terms in the cost.
+    auto build = [&](bool penalise_agents, bool penalise_static) {
       // Per-node Gauss-Newton quadratic of the state residuals.
       for (int k = 1; k <= N; ++k) {
         const double w = k == N ? options_.terminal_weight_factor : 1.0;
@@ -384,16 +458,14 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
           Qk(6 + i, 6 + i) = w * wa[i];
           qk[6 + i] = w * wa[i] * (x_[k][6 + i] - att_eq_[k][i]);
         }
-        for (size_t j = 0; penalties && j < obstacles.size(); ++j) {
-          const NmpcObstacle& ob = obstacles[j];
-          const Multipliers& m = MultipliersFor(ob.id);
-          Eigen::Vector3d nrm;
-          double h = 0.0;
-          ConstraintAt(ob, j, k, &nrm, &h);
-          const double psi = h + m.lambda[k - 1] / rho;
+        for (size_t j = 0; j < num_constraints_; ++j) {
+          const Constraint& c = constraints_[j];
+          if (!(c.is_static ? penalise_static : penalise_agents)) continue;
+          const Multipliers& m = MultipliersFor(c.key);
+          const double psi = c.h[k] + m.lambda[k - 1] / rho;
           if (psi > 0.0) {
-            Qk.topLeftCorner<3, 3>().noalias() += rho * nrm * nrm.transpose();
-            qk.head<3>() += rho * psi * nrm;
+            Qk.topLeftCorner<3, 3>().noalias() += rho * c.grad[k] * c.grad[k].transpose();
+            qk.head<3>() += rho * psi * c.grad[k];
           }
         }
       }
@@ -449,15 +521,34 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
     };
     bool solved = false;
     int qp_it = 0;
-    if (options_.hard_obstacle_constraints && !obstacles.empty()) {
-      // Hard: linearised obstacle constraints (and the bounds) in a general QP; if infeasible
-      // (e.g. an agent already too close to escape by the next node), fall back to soft.
-      build(false);
-      if (H_.allFinite() && g_.allFinite()) solved = SolveHardQp(obstacles, &qp_it);
+    int in_qp = 0;
+    for (size_t j = 0; j < num_constraints_; ++j) in_qp += constraints_[j].is_static ? 1 : 0;
+    result->static_constraints = in_qp;
+    const bool have_static = in_qp > 0;
+    if (options_.hard_obstacle_constraints && num_constraints_ > 0) {
+      // Hard: linearised constraints (and the bounds) in a general QP. If infeasible (e.g. an
+      // agent already too close to escape by the next node), the static ones stay hard and the
+      // agents become soft: an agent never pushes us into the ground or a mapped obstacle.
+      build(false, false);
+      if (H_.allFinite() && g_.allFinite()) solved = SolveHardQp(true, &qp_it);
       result->hard_constraints = solved;
+      result->static_hard = solved && have_static;
+      if (!solved && have_static && !obstacles.empty()) {
+        build(true, false);
+        if (H_.allFinite() && g_.allFinite()) solved = SolveHardQp(false, &qp_it);
+        if (!solved) {
+          // The agents' penalty and the static constraints cannot be reconciled in this QP (a
+          // stiff multiplier against a hard floor can make it cycle): keep the static ones and
+          // leave the agents out of this step rather than trade one collision for another.
+          build(false, false);
+          if (H_.allFinite() && g_.allFinite()) solved = SolveHardQp(false, &qp_it);
+        }
+        result->static_hard = solved;
+      }
     }
     if (!solved) {
-      build(true);
+      // Everything soft (augmented Lagrangian) with the box QP.
+      build(true, true);
       if (!H_.allFinite() || !g_.allFinite() || !SolveBoxQp(&qp_it)) {
         Reset();
         return false;
@@ -470,9 +561,10 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
 
   // Final rollout: predicted trajectory, cost, multiplier update (method of multipliers).
   Rollout(x0, yaw, f_mps2, false);
-  ComputeNormals(obstacles);
+  BuildConstraints(obstacles, statics);
   double cost = 0.0;
   double min_dist = std::numeric_limits<double>::infinity();
+  double min_static = std::numeric_limits<double>::infinity();
   for (int k = 1; k <= N; ++k) {
     const double w = k == N ? options_.terminal_weight_factor : 1.0;
     for (int i = 0; i < 3; ++i) {
@@ -480,16 +572,18 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
       cost += 0.5 * w * wv[i] * std::pow(x_[k][3 + i] - v_ref(i, k), 2);
     }
     for (int i = 0; i < 2; ++i) cost += 0.5 * w * wa[i] * std::pow(x_[k][6 + i] - att_eq_[k][i], 2);
-    for (size_t j = 0; j < obstacles.size(); ++j) {
-      const NmpcObstacle& ob = obstacles[j];
-      Multipliers& m = MultipliersFor(ob.id);
-      Eigen::Vector3d nrm;
-      double h = 0.0;
-      ConstraintAt(ob, j, k, &nrm, &h);
+    for (size_t j = 0; j < num_constraints_; ++j) {
+      const Constraint& c = constraints_[j];
+      Multipliers& m = MultipliersFor(c.key);
+      const double h = c.h[k];
       const double psi = std::max(0.0, h + m.lambda[k - 1] / rho);
       cost += 0.5 * rho * psi * psi;
       m.lambda[k - 1] = std::clamp(m.lambda[k - 1] + rho * h, 0.0, options_.max_multiplier);
-      min_dist = std::min(min_dist, ob.distance_m - h);
+      if (c.is_static) {
+        min_static = std::min(min_static, -h);
+      } else {
+        min_dist = std::min(min_dist, c.distance_m - h);
+      }
     }
   }
   for (int i = 0; i < N; ++i) {
@@ -509,6 +603,7 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
   result->qp_iterations = qp_total;
   result->cost = cost;
   result->min_distance_m = min_dist;
+  result->min_static_margin_m = min_static;
   return true;
 }
 

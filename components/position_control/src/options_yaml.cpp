@@ -49,6 +49,13 @@ std::map<std::string, Setter> Setters(PositionControllerOptions* o) {
   s["odometry_hover_s"] = Scalar(&o->odometry_hover_s);
   s["descend_speed_mps"] = Scalar(&o->descend_speed_mps);
   s["descend_accel_mps2"] = Scalar(&o->descend_accel_mps2);
+  s["enable_static_constraints"] = Scalar(&o->enable_static_constraints);
+  s["static_clearance_m"] = Scalar(&o->static_clearance_m);
+  s["static_range_m"] = Scalar(&o->static_range_m);
+  s["max_static_boxes"] = Scalar(&o->max_static_boxes);
+  s["ground_z_m"] = Scalar(&o->ground_z_m);
+  s["min_height_m"] = Scalar(&o->min_height_m);
+  s["floor_slack_m"] = Scalar(&o->floor_slack_m);
   ModelParams* m = &o->model;
   s["model.mass_kg"] = Scalar(&m->mass_kg);
   s["model.gravity_mps2"] = Scalar(&m->gravity_mps2);
@@ -77,6 +84,7 @@ std::map<std::string, Setter> Setters(PositionControllerOptions* o) {
   s["nmpc.pass_right_speed_mps"] = Scalar(&n->pass_right_speed_mps);
   s["nmpc.obstacle_vertical_scale"] = Scalar(&n->obstacle_vertical_scale);
   s["nmpc.hard_obstacle_constraints"] = Scalar(&n->hard_obstacle_constraints);
+  s["nmpc.static_activation_margin_m"] = Scalar(&n->static_activation_margin_m);
   DisturbanceObserverOptions* d = &o->observer;
   s["observer.position_std_m"] = Scalar(&d->position_std_m);
   s["observer.velocity_std_mps"] = Scalar(&d->velocity_std_mps);

@@ -82,6 +82,14 @@ std::string PositionControllerOptions::Validate() const {
   if (!(std::isfinite(descend_accel_mps2) && descend_accel_mps2 > 0 && descend_accel_mps2 <= 5)) {
     err << "descend_accel_mps2 must be in (0, 5] m/s^2; ";
   }
+  if (!InRange(static_clearance_m, 0, 20)) err << "static_clearance_m must be in [0, 20] m; ";
+  if (!(std::isfinite(static_range_m) && static_range_m > 0 && static_range_m <= 1000)) {
+    err << "static_range_m must be in (0, 1000] m; ";
+  }
+  if (max_static_boxes < 0 || max_static_boxes > 64) err << "max_static_boxes must be in [0, 64]; ";
+  if (!InRange(ground_z_m, -1e4, 1e4)) err << "ground_z_m must be in [-1e4, 1e4] m; ";
+  if (!InRange(min_height_m, 0, 100)) err << "min_height_m must be in [0, 100] m; ";
+  if (!InRange(floor_slack_m, 0, 10)) err << "floor_slack_m must be in [0, 10] m; ";
   return err.str();
 }
 
@@ -135,6 +143,43 @@ bool PositionController::SetReference(const PositionReference& ref) {
 void PositionController::SetAgentStates(const std::vector<AgentObstacle>& agents) {
   for (const auto& a : agents) {
     if (a.id != options_.own_id) pending_agents_.push_back(a);
+  }
+}
+
+size_t PositionController::SetStaticObstacles(const std::vector<common::Aabb>& boxes) {
+  static_boxes_.clear();
+  for (const auto& b : boxes) {
+    if (b.Valid()) {
+      static_boxes_.push_back(b);
+    } else {
+      ++status_.static_boxes_rejected;
+    }
+  }
+  return static_boxes_.size();
+}
+
+void PositionController::BuildStatics(const Eigen::Vector3d& p0_W) {
+  statics_.boxes.clear();
+  statics_.clearance_m = options_.static_clearance_m;
+  statics_.floor_z_m = -std::numeric_limits<double>::infinity();
+  if (!options_.enable_static_constraints) return;
+  // Floor (the ratchet in the header): down only with the plan, up with the vehicle.
+  const double allowed = std::min(options_.ground_z_m + options_.min_height_m,
+                                  p_ref_.row(2).minCoeff() - options_.floor_slack_m);
+  floor_z_m_ = std::min(allowed, std::max(floor_z_m_, p0_W.z() - options_.floor_slack_m));
+  statics_.floor_z_m = floor_z_m_;
+  for (size_t i = 0; i < static_boxes_.size(); ++i) {
+    if (static_boxes_[i].Distance(p0_W) <= options_.static_range_m) {
+      statics_.boxes.push_back({static_cast<uint32_t>(i), static_boxes_[i]});
+    }
+  }
+  std::sort(statics_.boxes.begin(), statics_.boxes.end(),
+            [&](const NmpcStaticBox& a, const NmpcStaticBox& b) {
+              const double da = a.box.Distance(p0_W), db = b.box.Distance(p0_W);
+              return da < db || (da == db && a.id < b.id);
+            });
+  if (static_cast<int>(statics_.boxes.size()) > options_.max_static_boxes) {
+    statics_.boxes.resize(options_.max_static_boxes);
   }
 }
 
@@ -248,6 +293,11 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
   st.cost = 0.0;
   st.min_predicted_distance_m = std::numeric_limits<double>::infinity();
   st.separation_violation_predicted = false;
+  st.active_static_boxes = 0;
+  st.static_hard = false;
+  st.static_constraints = 0;
+  st.min_static_margin_m = std::numeric_limits<double>::infinity();
+  st.static_violation_predicted = false;
   const auto& model = options_.model;
 
   // Agents: validate everything that arrived since the last tick against this tick's time.
@@ -263,6 +313,7 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
   if (!odometry_ || !reference_) {
     st.mode = ControlMode::kIdle;
     observer_.Reset();  // restarts when flight starts
+    floor_z_m_ = -std::numeric_limits<double>::infinity();
     cmd.thrust_n = 0.0;  // not flying yet: nothing to hold
     last_command_ = cmd;
     out.command = cmd;
@@ -357,10 +408,13 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
   st.active_obstacles = static_cast<int>(obstacles_.size());
 
   BuildReferences(stamp_ns, x0.head<3>());
+  BuildStatics(x0.head<3>());
+  st.active_static_boxes = static_cast<int>(statics_.boxes.size());
   const double elapsed_s =
       solved_before_ ? kNsToS * static_cast<double>(stamp_ns - last_solve_stamp_ns_) : 0.0;
   NmpcResult res;
-  const bool ok = nmpc_.Solve(x0, rpy[2], f, p_ref_, v_ref_, obstacles_, u_last, elapsed_s, &res);
+  const bool ok = nmpc_.Solve(x0, rpy[2], f, p_ref_, v_ref_, obstacles_, statics_, u_last,
+                              elapsed_s, &res);
   last_solve_stamp_ns_ = stamp_ns;
   solved_before_ = ok;
   const double yaw_rate = options_.yaw_gain_ps * WrapAngle(reference_->yaw_rad - rpy[2]);
@@ -377,6 +431,10 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
     st.cost = res.cost;
     st.min_predicted_distance_m = res.min_distance_m;
     st.separation_violation_predicted = res.min_distance_m < options_.min_distance_m;
+    st.static_hard = res.static_hard;
+    st.static_constraints = res.static_constraints;
+    st.min_static_margin_m = res.min_static_margin_m;
+    st.static_violation_predicted = res.min_static_margin_m < -1e-3;
     last_good_ = cmd;
     last_good_stamp_ns_ = stamp_ns;
     have_good_ = true;

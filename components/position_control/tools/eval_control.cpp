@@ -37,6 +37,16 @@ struct Timing {
 
 // The ego MAV (agent index 0, priority 0) shuttles between (-3,0,2) and (3,0,2) for 12 s past
 // n hovering MAVs that outrank it, placed so that their constraints become active.
+Timing Summarise(const std::vector<double>& wall_us, const std::vector<double>& cpu_us) {
+  Timing t;
+  t.median_us = Percentile(wall_us, 0.5);
+  t.p99_us = Percentile(wall_us, 0.99);
+  t.cpu_median_us = Percentile(cpu_us, 0.5);
+  t.cpu_p99_us = Percentile(cpu_us, 0.99);
+  t.samples = wall_us.size();
+  return t;
+}
+
 Timing MeasureSolve(const PositionControllerOptions& o, int n_obstacles) {
   const Eigen::Vector3d spots[5] = {
       {0.0, 1.6, 2.0}, {0.0, -1.6, 2.0}, {2.0, 1.5, 2.0}, {-2.0, -1.5, 2.0}, {0.5, 0.0, 3.4}};
@@ -48,13 +58,14 @@ Timing MeasureSolve(const PositionControllerOptions& o, int n_obstacles) {
     ego.reference.p_W.x() = leg % 2 == 0 ? 3.0 : -3.0;
     loop.Run(4.0);
   }
-  Timing t;
-  t.median_us = Percentile(loop.compute_wall_us(), 0.5);
-  t.p99_us = Percentile(loop.compute_wall_us(), 0.99);
-  t.cpu_median_us = Percentile(loop.compute_cpu_us(), 0.5);
-  t.cpu_p99_us = Percentile(loop.compute_cpu_us(), 0.99);
-  t.samples = loop.compute_wall_us().size();
-  return t;
+  return Summarise(loop.compute_wall_us(), loop.compute_cpu_us());
+}
+
+// The servo-beside-a-box case (scenarios.hpp) with 1 or 5 static boxes in view.
+Timing MeasureStaticSolve(const PositionControllerOptions& o, int n_boxes, StaticResult* r) {
+  std::vector<double> cpu, wall;
+  *r = RunStaticObstacle(o, StaticCase::kServoBeside, n_boxes, true, &cpu, &wall);
+  return Summarise(wall, cpu);
 }
 
 void Plot(const SameGoalResult& with, const SameGoalResult& without, double min_distance_m,
@@ -156,6 +167,15 @@ int Main(int argc, char** argv) {
   const SameGoalResult same_no = RunSameGoal(o, false);
   const CrossingResult cross = RunCrossing(o, true);
   const CrossingResult cross_no = RunCrossing(o, false);
+  StaticResult static1, static5;
+  const Timing ts1 = MeasureStaticSolve(o, 1, &static1), ts5 = MeasureStaticSolve(o, 5, &static5);
+  std::vector<std::pair<StaticCase, std::pair<StaticResult, StaticResult>>> modes;
+  for (StaticCase c : {StaticCase::kSweepThrough, StaticCase::kServoBeside,
+                       StaticCase::kDescentBeside}) {
+    modes.push_back({c, {RunStaticObstacle(o, c, 1, true), RunStaticObstacle(o, c, 1, false)}});
+  }
+  const SpoofResult spoof = RunSpoofedAgentAbove(o, true);
+  const SpoofResult spoof_no = RunSpoofedAgentAbove(o, false);
 
   std::ostringstream j;
   j << std::fixed << std::setprecision(4) << "{\n";
@@ -167,8 +187,20 @@ int Main(int argc, char** argv) {
   j << "  \"solve_us\": {\n";
   timing("obstacles_0", t0, false);
   timing("obstacles_2", t2, false);
-  timing("obstacles_5", t5, true);
+  timing("obstacles_5", t5, false);
+  timing("static_1", ts1, false);
+  timing("static_5", ts5, true);
   j << "  },\n";
+  j << "  \"static_clearance_m\": " << o.static_clearance_m << ",\n";
+  j << "  \"static_5_boxes_in_qp_max\": " << static5.max_static_boxes_in_qp << ",\n";
+  for (const auto& [c, r] : modes) {
+    j << "  \"static_" << ToString(c) << "_min_clearance_m\": " << r.first.min_clearance_m
+      << ",\n";
+    j << "  \"static_" << ToString(c) << "_min_clearance_no_constraints_m\": "
+      << r.second.min_clearance_m << ",\n";
+  }
+  j << "  \"spoofed_agent_min_height_m\": " << spoof.min_z_m << ",\n";
+  j << "  \"spoofed_agent_min_height_no_floor_m\": " << spoof_no.min_z_m << ",\n";
   j << "  \"step_overshoot_pct\": " << step.overshoot_pct << ",\n";
   j << "  \"step_settle_s\": " << step.settle_s << ",\n";
   j << "  \"offset_error_m\": " << offset.offset_error_m << ",\n";

@@ -117,4 +117,115 @@ CrossingResult RunCrossing(PositionControllerOptions options, bool avoidance,
   return r;
 }
 
+const char* ToString(StaticCase c) {
+  switch (c) {
+    case StaticCase::kSweepThrough: return "sweep_through";
+    case StaticCase::kServoBeside: return "servo_beside";
+    case StaticCase::kDescentBeside: return "descent_beside";
+  }
+  return "unknown";
+}
+
+StaticResult RunStaticObstacle(PositionControllerOptions options, StaticCase c, int num_boxes,
+                               bool constraints, std::vector<double>* cpu_us,
+                               std::vector<double>* wall_us) {
+  options.enable_static_constraints = constraints;
+  options.reference_extrapolation_s = 30.0;  // the servo goal moves for the whole run
+  std::vector<common::Aabb> boxes;
+  boxes.push_back({Eigen::Vector3d(4.0, -2.0, 0.0), Eigen::Vector3d(6.0, 2.0, 10.0)});
+  for (int i = 1; i < num_boxes; ++i) {
+    const double y = 3.5 + 2.5 * (i - 1);
+    boxes.push_back({Eigen::Vector3d(4.0, y, 0.0), Eigen::Vector3d(5.0, y + 1.0, 10.0)});
+  }
+  ClosedLoop loop(ClosedLoopOptions{});
+  Eigen::Vector3d p0;
+  double duration_s = 0.0;
+  switch (c) {
+    case StaticCase::kSweepThrough: p0 = Eigen::Vector3d(0.0, 0.0, 8.0); duration_s = 10.0; break;
+    case StaticCase::kServoBeside: p0 = Eigen::Vector3d(3.7, -8.0, 2.0); duration_s = 16.0; break;
+    case StaticCase::kDescentBeside: p0 = Eigen::Vector3d(2.0, 0.0, 8.0); duration_s = 12.0; break;
+  }
+  LoopAgent& a = loop.AddAgent(1, 0, p0, options);
+  a.controller->SetStaticObstacles(boxes);
+  PositionReference& ref = a.reference;
+  ref.stamp_ns = loop.stamp_ns();
+  switch (c) {
+    case StaticCase::kSweepThrough:
+      ref.p_W = Eigen::Vector3d(12.0, 0.0, 8.0);
+      ref.max_speed_mps = 3.0;
+      break;
+    case StaticCase::kServoBeside:
+      ref.p_W = p0;
+      ref.v_W = Eigen::Vector3d(0.0, 5.0 / 3.6, 0.0);
+      break;
+    case StaticCase::kDescentBeside: {
+      const Eigen::Vector3d goal(3.7, 0.0, 0.3);
+      const double t_end = 8.0;
+      for (int i = 0; i <= 80; ++i) {
+        const double t = t_end * i / 80.0;
+        TrajectoryPoint pt;
+        pt.stamp_ns = ref.stamp_ns + static_cast<int64_t>(std::llround(t * 1e9));
+        pt.p_W = p0 + (goal - p0) * (t / t_end);
+        pt.v_W = i < 80 ? Eigen::Vector3d((goal - p0) / t_end) : Eigen::Vector3d::Zero();
+        ref.trajectory.push_back(pt);
+      }
+      ref.p_W = goal;
+      break;
+    }
+  }
+  loop.set_record_compute_times(cpu_us != nullptr || wall_us != nullptr ? 0 : -1);
+  StaticResult r;
+  r.min_clearance_m = std::numeric_limits<double>::infinity();
+  r.min_z_m = std::numeric_limits<double>::infinity();
+  int ticks = 0, hard = 0;
+  loop.Run(duration_s, [&](double) {
+    const Eigen::Vector3d p = a.vehicle->state().p_WB;
+    for (const auto& b : boxes) r.min_clearance_m = std::min(r.min_clearance_m, b.Distance(p));
+    r.min_z_m = std::min(r.min_z_m, p.z());
+    if (a.last.status.static_constraints > 0) {
+      ++ticks;
+      hard += a.last.status.static_hard ? 1 : 0;
+    }
+    r.max_static_boxes_in_qp = std::max(r.max_static_boxes_in_qp, a.last.status.active_static_boxes);
+  });
+  r.crashed = a.vehicle->state().crashed;
+  r.static_hard_fraction = ticks > 0 ? static_cast<double>(hard) / ticks : 0.0;
+  if (cpu_us != nullptr) *cpu_us = loop.compute_cpu_us();
+  if (wall_us != nullptr) *wall_us = loop.compute_wall_us();
+  return r;
+}
+
+SpoofResult RunSpoofedAgentAbove(PositionControllerOptions options, bool constraints,
+                                 double duration_s) {
+  options.enable_static_constraints = constraints;
+  ClosedLoop loop(ClosedLoopOptions{});
+  const Eigen::Vector3d p0(0.0, 0.0, 2.0);
+  LoopAgent& a = loop.AddAgent(1, 0, p0, options);
+  SpoofResult r;
+  r.min_z_m = p0.z();
+  // The spoofed peer: id 9 with right of way, starting 0.8 m above and sinking at 1 m/s, kept
+  // 0.8 m above the vehicle once it has caught up (it "follows it down").
+  Eigen::Vector3d peer = p0 + Eigen::Vector3d(0.0, 0.0, 0.8);
+  auto offer = [&]() {
+    AgentObstacle spoof;
+    spoof.id = 9;
+    spoof.priority = 10;
+    spoof.stamp_ns = loop.stamp_ns();
+    spoof.p_W = peer;
+    spoof.v_W = Eigen::Vector3d(0.0, 0.0, -1.0);
+    a.controller->SetAgentStates({spoof});
+  };
+  offer();
+  loop.Run(duration_s, [&](double) {
+    const Eigen::Vector3d p = a.vehicle->state().p_WB;
+    peer.z() = std::min(peer.z() - 0.01, p.z() + 0.8);
+    peer.head<2>() = p.head<2>();
+    offer();
+    r.min_z_m = std::min(r.min_z_m, p.z());
+  });
+  r.crashed = a.vehicle->state().crashed;
+  r.final_z_m = a.vehicle->state().p_WB.z();
+  return r;
+}
+
 }  // namespace magpie::control

@@ -55,4 +55,41 @@ struct CrossingResult {
 CrossingResult RunCrossing(PositionControllerOptions options, bool avoidance,
                            double duration_s = 20.0);
 
+// Static obstacles: a 10 m tall box (the wall x = 4 m, y in [-2, 2]) and the reference of one
+// mission mode next to or through it. The obstacle is only a constraint of the controller (the
+// harness has no world contact): min_clearance_m below the vehicle's collision radius
+// (sim::MulticopterParams::collision_radius_m, 0.5 m) is a collision.
+enum class StaticCase {
+  kSweepThrough,   // sweep / transit: a max-speed carrot at 8 m straight through the box
+  kServoBeside,    // servo: a goal moving at 5 km/h (1.39 m/s) 0.3 m from the wall, at 2 m
+  kDescentBeside,  // grasp descent / landing: a trajectory from 8 m to 0.3 m, 0.3 m from the wall
+};
+const char* ToString(StaticCase c);
+struct StaticResult {
+  double min_clearance_m = 0.0;  // smallest distance of the vehicle centre to any box
+  double min_z_m = 0.0;
+  bool crashed = false;          // the vehicle model crashed (ground impact, tilt)
+  double static_hard_fraction = 0.0;  // of the ticks with static constraints in the QP, those
+                                      // where they were hard
+  int max_static_boxes_in_qp = 0;
+};
+// `num_boxes` 1: the box; 5: the box and four 1 m posts along the path (x in [4, 5], 2.5 m
+// apart, y = 3.5 .. 11), all within static_range_m of the vehicle at some time. `constraints`
+// false is the negative control (enable_static_constraints off). Compute() times of the vehicle
+// are recorded in *loop_times_us if given (wall, cpu).
+StaticResult RunStaticObstacle(PositionControllerOptions options, StaticCase c, int num_boxes,
+                               bool constraints, std::vector<double>* cpu_us = nullptr,
+                               std::vector<double>* wall_us = nullptr);
+
+struct SpoofResult {
+  double min_z_m = 0.0;  // lowest height of the vehicle
+  bool crashed = false;
+  double final_z_m = 0.0;
+};
+// A MAV holding 2 m receives AgentState samples of a "peer" 0.8 m above it, sinking at 1 m/s
+// and following it down (a spoofed or faulty broadcast with right of way). `constraints` false is
+// the negative control (no ground floor).
+SpoofResult RunSpoofedAgentAbove(PositionControllerOptions options, bool constraints,
+                                 double duration_s = 10.0);
+
 }  // namespace magpie::control

@@ -238,6 +238,7 @@ std::vector<Override> AgentOverrides(const Scenario& scenario, int i, int n,
                List({scenario.drop_zone.center.x(), scenario.drop_zone.center.y(),
                      scenario.drop_zone.height_m}, origin)});
   o.push_back({"mission", "octomap_file", Scalar(octomap, origin)});
+  o.push_back({"position_control", "octomap_file", Scalar(octomap, origin)});
   const auto& g = scenario.geodetic_origin;
   o.push_back({"state_estimation", "geodetic_origin",
                List({g.latitude_deg, g.longitude_deg, g.altitude_m}, origin)});

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "check.hpp"
 
@@ -78,7 +79,7 @@ std::string MovingObjectOptions::Validate() const {
 }
 
 void StepMovingObject(const MovingObjectOptions& options, const Polygon2d& arena, double dt_s,
-                      common::Rng& rng, ObjectState* object) {
+                      common::Rng& rng, ObjectState* object, const Obstacles* obstacles) {
   if (!object->moving() || !(dt_s > 0.0)) return;
   const double speed = object->spec.speed_mps;
   const double clearance = 0.5 * object->spec.diameter_m + options.boundary_margin_m;
@@ -89,7 +90,27 @@ void StepMovingObject(const MovingObjectOptions& options, const Polygon2d& arena
   const Eigen::Vector2d p = object->p_W.head<2>();
   const Eigen::Vector2d dir(std::cos(object->heading_rad), std::sin(object->heading_rad));
   const Eigen::Vector2d ahead = p + dir * speed * options.lookahead_s;
-  if (!InsideWithClearance(arena, ahead, clearance) || !InsideWithClearance(arena, p, clearance)) {
+  const double z = object->p_W.z();
+  // Distance of a ground point to the nearest obstacle (+inf without obstacles).
+  auto obstacle_distance = [&](const Eigen::Vector2d& q) {
+    return obstacles == nullptr || obstacles->empty()
+               ? std::numeric_limits<double>::infinity()
+               : obstacles->Distance(Eigen::Vector3d(q.x(), q.y(), z));
+  };
+  const double radius = 0.5 * object->spec.diameter_m;
+  if (obstacle_distance(ahead) < clearance || obstacle_distance(p) < clearance) {
+    // Steer away from the obstacle: along the gradient of its distance (central differences).
+    constexpr double kStep = 0.05;
+    const Eigen::Vector2d away(
+        obstacle_distance(p + Eigen::Vector2d(kStep, 0)) - obstacle_distance(p - Eigen::Vector2d(kStep, 0)),
+        obstacle_distance(p + Eigen::Vector2d(0, kStep)) - obstacle_distance(p - Eigen::Vector2d(0, kStep)));
+    const Eigen::Vector2d to = away.norm() > 1e-9 ? away : Eigen::Vector2d(-dir);
+    const double desired = std::atan2(to.y(), to.x());
+    const double error = std::remainder(desired - object->heading_rad, 2.0 * kPi);
+    object->turn_rate_radps =
+        std::copysign(std::min(options.max_turn_rate_radps, std::abs(error) / dt_s), error);
+  } else if (!InsideWithClearance(arena, ahead, clearance) ||
+             !InsideWithClearance(arena, p, clearance)) {
     // Steer inwards: away from the nearest boundary point (works for non-convex arenas too).
     const Eigen::Vector2d inward = p - ClosestBoundaryPoint(arena, p);
     const Eigen::Vector2d to = inward.norm() > 1e-9 ? inward : Centroid(arena) - p;
@@ -104,8 +125,8 @@ void StepMovingObject(const MovingObjectOptions& options, const Polygon2d& arena
       std::remainder(object->heading_rad + object->turn_rate_radps * dt_s, 2.0 * kPi);
   const Eigen::Vector2d new_dir(std::cos(object->heading_rad), std::sin(object->heading_rad));
   const Eigen::Vector2d next = p + new_dir * speed * dt_s;
-  // Hard guarantee: the disc never overlaps the boundary (it waits and turns instead).
-  if (InsideWithClearance(arena, next, 0.5 * object->spec.diameter_m)) {
+  // Hard guarantee: the disc never overlaps the boundary or an obstacle (it waits and turns).
+  if (InsideWithClearance(arena, next, radius) && obstacle_distance(next) >= radius) {
     object->p_W.head<2>() = next;
     object->v_W = Eigen::Vector3d(new_dir.x() * speed, new_dir.y() * speed, 0.0);
     return;

@@ -402,7 +402,8 @@ void World::StepObjects(double dt_s) {
     switch (o.status) {
       case ObjectStatus::kOnGround:
         if (o.spec.kind == ObjectKind::kMoving) {
-          StepMovingObject(scenario_.moving_objects, scenario_.boundary, dt_s, object_rng_, &o);
+          StepMovingObject(scenario_.moving_objects, scenario_.boundary, dt_s, object_rng_, &o,
+                           &obstacles_);
         }
         break;
       case ObjectStatus::kCarried: {

@@ -63,6 +63,9 @@ CallbackReturn MissionComponent::OnConfigure() {
       "octomap_file", "", {"static obstacles (.bt); empty: none", "", {}, {}, {}});
   const double clearance = DeclareParameter<double>(
       "obstacle_clearance_m", 1.5, {"distance kept from static obstacles", "m", 0.0, 20.0, {}});
+  o.pick_clearance_m = DeclareParameter<double>(
+      "pick_clearance_m", o.pick_clearance_m,
+      {"descent column above an object kept this far from obstacles, else no pick-up (0: no check)", "m", 0.0, 20.0, {}});
   o.cruise_speed_mps = DeclareParameter<double>(
       "cruise_speed_mps", 3.0, {"sweep and transit speed", "m/s", 0.1, 15.0, {}});
   o.battery_low_v = DeclareParameter<double>(
@@ -121,6 +124,13 @@ CallbackReturn MissionComponent::OnConfigure() {
   std::string error;
   logic_ = MissionLogic::Create(o, plan_, map_.get(), &error);
   if (!logic_) throw runtime::ParameterError(error);
+  if (!octomap_file.empty()) {
+    std::vector<common::Aabb> boxes;
+    if (!planning::LoadOccupiedBoxes(octomap_file, &boxes, &error)) {
+      throw runtime::ParameterError("octomap_file: " + error);
+    }
+    logic_->SetStaticObstacles(std::move(boxes));
+  }
   log().Info() << "region of " << own.area_m2 << " m^2, " << plan_.waypoints.size()
                << " waypoints, line spacing " << plan_.line_spacing_m << " m, path "
                << plan_.length_m << " m";

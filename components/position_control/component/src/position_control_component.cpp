@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "magpie/planning/obstacle_map.hpp"
 #include "magpie/position_control/options_yaml.hpp"
 
 namespace magpie::control {
@@ -45,6 +46,8 @@ CallbackReturn PositionControlComponent::OnConfigure() {
        "has lasted height / descend speed plus this", "s", 0.0, 600.0, {}});
   const bool enable_avoidance = DeclareParameter<bool>(
       "enable_avoidance", true, {"false only for negative-control experiments", "", {}, {}, {}});
+  const std::string octomap_file = DeclareParameter<std::string>(
+      "octomap_file", "", {"surveyed static obstacles (.bt), kept at static_clearance_m in every mode; empty: none", "", {}, {}, {}});
   PositionControllerOptions o;
   if (!options_file.empty()) {
     if (const std::string e = LoadPositionControllerYaml(options_file, &o); !e.empty()) {
@@ -57,6 +60,15 @@ CallbackReturn PositionControlComponent::OnConfigure() {
   o.enable_avoidance = enable_avoidance;
   if (const std::string e = o.Validate(); !e.empty()) throw runtime::ParameterError(e);
   controller_ = std::make_unique<PositionController>(o);
+  if (!octomap_file.empty()) {
+    std::vector<common::Aabb> boxes;
+    std::string error;
+    if (!planning::LoadOccupiedBoxes(octomap_file, &boxes, &error)) {
+      throw runtime::ParameterError("octomap_file: " + error);
+    }
+    const size_t kept = controller_->SetStaticObstacles(boxes);
+    log().Info() << "static obstacles: " << kept << " boxes from " << octomap_file;
+  }
 
   command_pub_ = CreatePublisher<magpie_msgs::msg::AttitudeThrustCommand>(
       AgentTopic("attitude_thrust_command"), "command");

@@ -23,6 +23,7 @@
 
 #include <Eigen/Core>
 
+#include "magpie/common/aabb.hpp"
 #include "magpie/planning/sweep_planner.hpp"
 
 namespace octomap {
@@ -101,5 +102,16 @@ class ObstacleMap {
   std::vector<unsigned char> blocked_;
   long blocked_count_ = 0;
 };
+
+// The occupied space of a surveyed OctoMap as few axis-aligned boxes, for constraints that need
+// the nearest obstacle surface (the position controller's static-obstacle half-spaces). Every
+// occupied leaf is split into voxels of the tree's resolution and the voxels are merged greedily
+// (runs along x, then whole runs along y, then whole rectangles along z), so the union of the
+// boxes is exactly the union of the occupied leaves: a 10 m tower is one box, a cylinder a few.
+// Deterministic (voxels visited in z, y, x order).
+std::vector<common::Aabb> MergeOccupiedBoxes(const octomap::OcTree& tree);
+// Reads a binary octree (.bt) and merges it. false and *error (naming the file) on failure.
+bool LoadOccupiedBoxes(const std::string& path, std::vector<common::Aabb>* boxes,
+                       std::string* error);
 
 }  // namespace magpie::planning

@@ -80,6 +80,15 @@ struct MissionOptions {
   // Sweep done: blacklisted objects get this many more rounds of attempts (failures reset)
   // before the agent lands, [0, 10].
   int blacklist_retry_rounds = 1;
+  // Pick-ups next to mapped obstacles (SetStaticObstacles): the descent column above an object
+  // (from the vehicle's grasp height up to transit_altitude_m) must keep the vehicle centre this
+  // far from every obstacle box, else a static object is blacklisted (with the reason in the
+  // transition log) and a moving one is followed at the servo height, not descended on, until it
+  // is clear, for at most blocked_follow_s, [0, 20] m; 0 = no check. Keep it above the position
+  // controller's static_clearance_m (which would stop the descent beside the obstacle anyway).
+  double pick_clearance_m = 1.1;
+  double blocked_follow_s = 15.0;     // (0, 1e4] s
+  double static_speed_mps = 0.1;      // tracks slower than this count as static here, [0, 10] m/s
                                         // (moving objects can slip past one pass), [1, 100]
   MissionTimeouts timeouts;
   ServoOptions servo;
@@ -107,6 +116,11 @@ class MissionLogic {
   const ObjectMemory& memory() const { return memory_; }
   const MissionStatus& status() const { return status_; }
   const MissionOptions& options() const { return options_; }
+  // The surveyed obstacles as boxes in W (planning::LoadOccupiedBoxes); replaces the previous.
+  void SetStaticObstacles(std::vector<common::Aabb> boxes) { static_boxes_ = std::move(boxes); }
+  // Smallest distance from the vehicle centre's descent column above the object at p_WO (grasp
+  // height .. transit_altitude_m) to a mapped box; +inf without boxes.
+  double DescentClearance(const Eigen::Vector3d& p_WO) const;
 
  private:
   MissionLogic(const MissionOptions& options, planning::SweepPlan sweep,
@@ -142,6 +156,9 @@ class MissionLogic {
   // Gives the target up (and enters `to`) when another agent's claim on it wins.
   bool YieldIfOutclaimed(const MissionInputs& in, Mode to, const char* context);
   void FailTarget();  // counts a failed attempt on the target (may blacklist it)
+  bool DescentBlocked(const Eigen::Vector3d& p_WO) const {
+    return options_.pick_clearance_m > 0.0 && DescentClearance(p_WO) < options_.pick_clearance_m;
+  }
   void Pulse(MagnetCommand magnet);
   std::vector<Eigen::Vector3d> Transit(const Eigen::Vector3d& from, const Eigen::Vector3d& to);
   bool ExploreTarget(Eigen::Vector3d* target, double* yaw) const;
@@ -154,6 +171,7 @@ class MissionLogic {
   MissionOptions options_;
   planning::SweepPlan sweep_;
   const planning::ObstacleMap* map_;
+  std::vector<common::Aabb> static_boxes_;
 
   Mode mode_ = Mode::kIdle;
   int64_t now_ns_ = 0;
@@ -193,6 +211,7 @@ class MissionLogic {
   Claim claim_;
   double yaw_hold_ = 0.0;
   int64_t centred_since_ns_ = -1;
+  int64_t blocked_since_ns_ = -1;  // servo target next to an obstacle since then
   double z_ref_G_ = 0.0;
   int64_t last_pulse_ns_ = 0;
   int64_t bottom_since_ns_ = -1;

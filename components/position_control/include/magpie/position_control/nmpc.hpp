@@ -14,14 +14,27 @@
 // augmented Lagrangian: a steep quadratic penalty plus a multiplier per obstacle and node that is
 // warm-started across ticks, so they are soft in transients and exact once the closed loop
 // settles against them.
+//
+// Static constraints (the ground and the surveyed obstacles, NmpcStatic): the ground is a floor
+// on z at every node; each obstacle box gives, per node, the half-space through the box point
+// nearest to that node's predicted position, normal towards it: n'(p_k - q_k) >= clearance
+// (the box is convex, so the plane separates it, and the half-space keeps the clearance from the
+// whole box). Unlike agents they never move through us, so per-node normals are safe. They
+// rank above agents: when the QP with every constraint hard is infeasible, it is re-solved with
+// the static ones hard and the agents soft, and only when that is infeasible too is everything
+// soft. A spoofed or misbehaving agent therefore cannot push the vehicle into the ground or a
+// mapped obstacle while a feasible way out exists.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "magpie/common/aabb.hpp"
 #include "magpie/position_control/dense_qp.hpp"
 #include "magpie/position_control/model.hpp"
 
@@ -55,6 +68,9 @@ struct NmpcOptions {
   // Obstacle constraints as hard linear constraints of the QP (Goldfarb-Idnani dual active set)
   // when that QP is feasible; otherwise (and when false) soft through the augmented Lagrangian.
   bool hard_obstacle_constraints = true;
+  // Static constraints (ground, boxes) kept by more than this at every node of the rollout are
+  // left out of the QP, [0, 100] m.
+  double static_activation_margin_m = 1.0;
 
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }
@@ -70,11 +86,29 @@ struct NmpcObstacle {
   double distance_m = 1.0;
 };
 
+// Static constraints of one solve (world frame W, metres).
+struct NmpcStaticBox {
+  uint32_t id = 0;  // stable per box (the multipliers follow it across ticks)
+  common::Aabb box;
+};
+struct NmpcStatic {
+  std::vector<NmpcStaticBox> boxes;  // kept at clearance_m from at every node
+  double clearance_m = 1.0;          // centre of the vehicle to the box surface, m
+  // p_z >= floor_z_m at every node; -infinity: no floor.
+  double floor_z_m = -std::numeric_limits<double>::infinity();
+  bool empty() const { return boxes.empty() && !std::isfinite(floor_z_m); }
+};
+
 struct NmpcResult {
   bool ok = false;          // finite solution
   InputVector u0 = InputVector::Zero();  // [roll_ref rad, pitch_ref rad, T m/s^2]
   int qp_iterations = 0;
-  bool hard_constraints = false;  // obstacles were hard constraints in the last QP
+  bool hard_constraints = false;  // agents (and statics) were hard constraints in the last QP
+  bool static_hard = false;       // the static constraints were hard in the last QP
+  int static_constraints = 0;     // boxes and floor in the last QP (after the activation margin)
+  // Predicted, over nodes, boxes and the floor: the smallest distance by which a static
+  // constraint is kept (box distance - clearance, z - floor); negative = violated; inf if none.
+  double min_static_margin_m = 0.0;
   double cost = 0.0;
   double min_distance_m = 0.0;  // predicted, over nodes and obstacles (inf without obstacles)
 };
@@ -95,10 +129,19 @@ class Nmpc {
   // u_prev: the command applied since the last tick (input-rate cost); elapsed_s: time since the
   // last Solve (warm-start shift). Returns false (and result->ok = false) on a non-finite or
   // failed solve; the warm start is then dropped.
+  // `statics`: the ground and static obstacles (see above).
+  bool Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps2,
+             const Eigen::Matrix3Xd& p_ref, const Eigen::Matrix3Xd& v_ref,
+             const std::vector<NmpcObstacle>& obstacles, const NmpcStatic& statics,
+             const InputVector& u_prev, double elapsed_s, NmpcResult* result);
+  // Without static constraints.
   bool Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps2,
              const Eigen::Matrix3Xd& p_ref, const Eigen::Matrix3Xd& v_ref,
              const std::vector<NmpcObstacle>& obstacles, const InputVector& u_prev,
-             double elapsed_s, NmpcResult* result);
+             double elapsed_s, NmpcResult* result) {
+    return Solve(x0, yaw, f_mps2, p_ref, v_ref, obstacles, NmpcStatic(), u_prev, elapsed_s,
+                 result);
+  }
 
   // Predicted states at nodes 0..N and inputs 0..N-1 of the last successful solve.
   const std::vector<StateVector>& predicted_states() const { return x_; }
@@ -109,22 +152,32 @@ class Nmpc {
 
  private:
   struct Multipliers {
-    uint32_t id = 0;
+    uint64_t key = 0;            // kAgentKey / kBoxKey / kFloorKey | id
     std::vector<double> lambda;  // per node 1..N (index k-1)
     bool seen = false;
   };
+  // One constraint source (an agent, a box, the floor), linearised at the current rollout:
+  // h_k + grad_k' dp_k <= 0 at nodes k = 1..N (index k).
+  struct Constraint {
+    uint64_t key = 0;
+    bool is_static = false;
+    double distance_m = 0.0;  // required distance (agents) or clearance (boxes); 0 for the floor
+    std::vector<Eigen::Vector3d> grad;
+    std::vector<double> h;
+  };
+  static constexpr uint64_t kAgentKey = 0;
+  static constexpr uint64_t kBoxKey = 1ull << 32;
+  static constexpr uint64_t kFloorKey = 2ull << 32;
 
   void Rollout(const StateVector& x0, double yaw, const Eigen::Vector3d& f, bool jacobians);
   void ClampInputs();
-  Multipliers& MultipliersFor(uint32_t id);
-  // Linearised constraint at node k for obstacle j: normal n (unit) and required distance.
-  // The constraint is h = distance_m - n'S(p - o) <= 0, S = diag(1, 1, s); *grad = -S n.
-  void ConstraintAt(const NmpcObstacle& ob, size_t j, int k, Eigen::Vector3d* grad,
-                    double* h) const;
+  Multipliers& MultipliersFor(uint64_t key);
   Eigen::Vector3d NormalAt(const NmpcObstacle& ob, int k) const;
-  void ComputeNormals(const std::vector<NmpcObstacle>& obstacles);
+  // Linearises every constraint at the current rollout x_ (constraints_).
+  void BuildConstraints(const std::vector<NmpcObstacle>& obstacles, const NmpcStatic& statics);
   bool SolveBoxQp(int* iterations);
-  bool SolveHardQp(const std::vector<NmpcObstacle>& obstacles, int* iterations);
+  // Hard QP with the static constraints and, if with_agents, the agents' constraints.
+  bool SolveHardQp(bool with_agents, int* iterations);
 
   NmpcOptions options_;
   ModelParams params_;
@@ -144,7 +197,8 @@ class Nmpc {
   std::vector<StateMatrix> P_;   // N+1
   std::vector<StateVector> s_;   // N+1
   std::vector<Multipliers> multipliers_;
-  std::vector<Eigen::Vector3d> obstacle_normals_;  // scratch
+  std::vector<Constraint> constraints_;  // scratch, rebuilt after every rollout
+  size_t num_constraints_ = 0;           // used entries of constraints_
 
   // QP: min 0.5 d'Hd + g'd, lo <= d <= hi.
   Eigen::MatrixXd H_;

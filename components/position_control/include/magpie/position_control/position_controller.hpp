@@ -22,13 +22,26 @@
 //     bad must not make the "descent" climb (seen in mbzirc2017 seed 17: a MAV hovered 90 s
 //     and drifted 170 m downwind).
 //     Fresh odometry returns to kNominal with a cold NMPC start.
+//
+// Static constraints (in every mission mode: the controller does not know the mode): the
+// surveyed obstacles (SetStaticObstacles, boxes) within static_range_m are kept at
+// static_clearance_m from the vehicle centre at every node, and the ground is a floor on z:
+//   allowed = min(ground_z_m + min_height_m, lowest reference node - floor_slack_m)
+//   floor   = min(allowed, max(previous floor, z - floor_slack_m))
+// The floor only moves down when the plan itself goes lower (a grasp descent, a landing), and
+// rises with the vehicle up to min_height_m (a take-off), so nothing but the reference -- no
+// agent's constraint, spoofed or real -- can take the vehicle below min_height_m, or below the
+// height it has reached. Static constraints outrank agents in the NMPC (nmpc.hpp): when both
+// cannot hold, the agent's constraint gives way. The floor restarts when the controller is idle.
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "magpie/common/aabb.hpp"
 #include "magpie/position_control/agent_filter.hpp"
 #include "magpie/position_control/disturbance_observer.hpp"
 #include "magpie/position_control/model.hpp"
@@ -69,6 +82,14 @@ struct PositionControllerOptions {
   double odometry_hover_s = 1.0;     // level hover before descending, [0, 60] s
   double descend_speed_mps = 0.5;    // open-loop descent speed, (0, 5] m/s
   double descend_accel_mps2 = 0.5;   // acceleration used to reach it, (0, 5] m/s^2
+  // Static constraints (see above).
+  bool enable_static_constraints = true;  // off: ground and map ignored (negative control only!)
+  double static_clearance_m = 1.0;  // vehicle centre to any mapped obstacle surface, [0, 20] m
+  double static_range_m = 8.0;      // boxes nearer than this to the vehicle are used, (0, 1000] m
+  int max_static_boxes = 8;         // nearest boxes used as constraints, [0, 64]
+  double ground_z_m = 0.0;          // ground height in W, [-1e4, 1e4] m
+  double min_height_m = 1.0;        // floor above the ground outside planned descents, [0, 100] m
+  double floor_slack_m = 0.3;       // floor kept this far below the plan's lowest point, [0, 10] m
 
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }
@@ -89,6 +110,10 @@ class PositionController {
   bool SetReference(const PositionReference& reference);
   // The latest broadcast of any number of agents (own id ignored); validated at Compute().
   void SetAgentStates(const std::vector<AgentObstacle>& agents);
+  // The static obstacle map as boxes in W (e.g. planning::LoadOccupiedBoxes of the surveyed
+  // OctoMap); replaces the previous set. Invalid boxes (non-finite, lo > hi) are dropped and
+  // counted in ControllerStatus::static_boxes_rejected; returns the number kept.
+  size_t SetStaticObstacles(const std::vector<common::Aabb>& boxes);
 
   ControlOutput Compute(int64_t stamp_ns);
 
@@ -106,6 +131,8 @@ class PositionController {
   AttitudeThrustCommand Hover(int64_t stamp_ns) const;
   AttitudeThrustCommand Clamp(AttitudeThrustCommand c) const;
   void BuildReferences(int64_t stamp_ns, const Eigen::Vector3d& p0_W);
+  // The ground floor and the nearest boxes for this tick (statics_), after BuildReferences.
+  void BuildStatics(const Eigen::Vector3d& p0_W);
   double HoverThrustN() const;
 
   PositionControllerOptions options_;
@@ -119,6 +146,9 @@ class PositionController {
   std::vector<AgentObstacle> pending_agents_;
   std::vector<AgentObstacle> valid_agents_;
   std::vector<NmpcObstacle> obstacles_;
+  std::vector<common::Aabb> static_boxes_;
+  NmpcStatic statics_;
+  double floor_z_m_ = -std::numeric_limits<double>::infinity();  // the ratchet above
   Eigen::Matrix3Xd p_ref_, v_ref_;
 
   AttitudeThrustCommand last_command_;   // applied (any mode)

@@ -84,6 +84,14 @@ struct ControllerStatus {
   // The plan comes closer than min_distance_m to an agent (soft constraint giving way, e.g. an
   // agent approaching faster than we can escape): a warning for the mission / operator.
   bool separation_violation_predicted = false;
+  // Static constraints (ground floor and mapped boxes): how many boxes were in the last solve,
+  // whether they (and the floor) were hard, and the smallest predicted margin (m; negative = the
+  // plan violates the clearance or the floor; inf without static constraints).
+  int active_static_boxes = 0;
+  int static_constraints = 0;  // of those and the floor, in the QP (nearer than the activation margin)
+  bool static_hard = false;
+  double min_static_margin_m = 0.0;
+  bool static_violation_predicted = false;
   Eigen::Vector3d f_ext_W_n = Eigen::Vector3d::Zero();  // estimated external force, N
   // Odometry loss: seconds since the odometry timed out (0 while fresh) and the height of the
   // last odometry (world z, m), so the adapter can tell when an open-loop descent has surely
@@ -98,6 +106,7 @@ struct ControllerStatus {
   uint64_t odometry_rejected = 0;       // non-finite or non-increasing stamp
   uint64_t references_rejected = 0;     // non-finite or malformed trajectory
   uint64_t observer_frozen_updates = 0;  // observer updates with F_ext held (saturated command)
+  uint64_t static_boxes_rejected = 0;    // non-finite or inverted boxes given to the map
 };
 
 }  // namespace magpie::control

@@ -15,6 +15,7 @@
 
 #include "magpie/common/rng.hpp"
 #include "magpie/sim/geometry2d.hpp"
+#include "magpie/sim/obstacles.hpp"
 
 namespace magpie::sim {
 
@@ -89,7 +90,11 @@ struct MovingObjectOptions {
 };
 
 // Advances one moving object lying on the ground by dt_s inside `arena`.
+// Obstacles (optional) are treated like the boundary: a disc whose path ahead comes within
+// radius + boundary_margin_m of one steers away from it, and it never moves into one (it waits
+// and turns instead), as a real ground robot would be stopped.
 void StepMovingObject(const MovingObjectOptions& options, const Polygon2d& arena, double dt_s,
-                      common::Rng& rng, ObjectState* object);
+                      common::Rng& rng, ObjectState* object,
+                      const Obstacles* obstacles = nullptr);
 
 }  // namespace magpie::sim
