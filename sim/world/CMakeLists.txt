@@ -5,6 +5,7 @@ magpie_add_library(magpie_sim_world
     src/battery.cpp
     src/geometry2d.cpp
     src/gripper.cpp
+    src/fcu_failsafe.cpp
     src/hover_controller.cpp
     src/multicopter.cpp
     src/objects.cpp

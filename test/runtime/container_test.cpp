@@ -135,6 +135,36 @@ TEST(Container, TwoComponentsExchangeATopicInProcess) {
   container->Shutdown();
 }
 
+// Pause is a frozen process: no callbacks, nothing received; Resume carries on with the state
+// kept (the listener's count continues).
+TEST(Container, PauseStopsEveryCallbackAndResumeCarriesOn) {
+  TempDir dir;
+  const std::string path =
+      dir.Write("c.yaml", Config(testing::UniqueDomain(4),
+                                 "  talker:\n    plugin: magpie_example_talker\n"
+                                 "    parameters: {rate_hz: 20}\n"
+                                 "  listener:\n    plugin: magpie_example_listener\n"));
+  ContainerConfig config;
+  std::string error;
+  ASSERT_TRUE(LoadContainerConfig(path, &config, &error)) << error;
+  SimClock clock;
+  Executor executor(clock);
+  auto container = Container::Create(config, executor, &error);
+  ASSERT_TRUE(container) << error;
+  auto* listener =
+      dynamic_cast<examples::HeartbeatListener*>(container->component("listener"));
+  ASSERT_NE(listener, nullptr);
+  executor.SpinLockstep(clock, SToNs(1.0));
+  EXPECT_EQ(listener->received(), 20u);
+  ASSERT_TRUE(container->Pause(&error)) << error;
+  executor.SpinLockstep(clock, SToNs(3.0));
+  EXPECT_EQ(listener->received(), 20u);
+  ASSERT_TRUE(container->Resume(&error)) << error;
+  executor.SpinLockstep(clock, SToNs(4.0));
+  EXPECT_EQ(listener->received(), 40u);
+  container->Shutdown();
+}
+
 TEST(Container, UnknownOrWrongTypedParameterFailsStartUp) {
   TempDir dir;
   ContainerConfig config;

@@ -1,5 +1,6 @@
 magpie_add_gtest(magpie_test_sim_world
   SOURCES
+    fcu_failsafe_test.cpp
     geodesy_test.cpp
     multicopter_test.cpp
     scenario_test.cpp

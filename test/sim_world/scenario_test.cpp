@@ -223,6 +223,34 @@ TEST(ScenarioErrors, EventWithTwoFaults) {
               "events[0]", "exactly one of");
 }
 
+TEST(Scenario, AgentFaultEventsLoad) {
+  const auto r = Load(std::string(kBase) +
+                      "events:\n"
+                      "  - {t_s: 120, agent: mav1, kill: true}\n"
+                      "  - {t_s: 40, agent: mav1, freeze_s: 10}\n"
+                      "  - {t_s: 60, agent: mav1, gripper_failure: true, duration_s: 30}\n");
+  ASSERT_TRUE(r.ok()) << r.ErrorText();
+  ASSERT_EQ(r.scenario->events.size(), 3u);  // sorted by time
+  EXPECT_EQ(r.scenario->events[0].type, ScenarioEvent::Type::kFreeze);
+  EXPECT_DOUBLE_EQ(r.scenario->events[0].duration_s, 10.0);
+  EXPECT_EQ(r.scenario->events[1].type, ScenarioEvent::Type::kGripperFailure);
+  EXPECT_DOUBLE_EQ(r.scenario->events[1].duration_s, 30.0);
+  EXPECT_EQ(r.scenario->events[2].type, ScenarioEvent::Type::kKill);
+}
+
+TEST(ScenarioErrors, AgentFaultEventsAreValidated) {
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, agent: mav1, kill: false}]\n"),
+              "events[0].kill", "one of: true");
+  ExpectError(
+      Load(std::string(kBase) + "events: [{t_s: 1, agent: mav1, kill: true, duration_s: 5}]\n"),
+      "events[0].duration_s", "freeze_s");
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, agent: mav1, freeze_s: -2}]\n"),
+              "events[0].freeze_s", "[0.01, 1e+06]");
+  ExpectError(Load(std::string(kBase) +
+                   "events: [{t_s: 1, agent: mav1, kill: true, gripper_failure: true}]\n"),
+              "events[0]", "exactly one of");
+}
+
 TEST(ScenarioErrors, RegionCountMustMatchAgents) {
   ExpectError(Load(Replace(kBase, "arena: {boundary: [[0, 0], [20, 0], [20, 20], [0, 20]]}",
                            "arena: {boundary: [[0, 0], [20, 0], [20, 20], [0, 20]], regions: "

@@ -433,6 +433,7 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
   const Eigen::Vector2d wa = options_.q_attitude;
   const Eigen::Vector3d R = options_.r_input, Rd = options_.r_input_rate;
   int qp_total = 0;
+  bool agents_yield = false;  // the last QP had the statics hard and the agents yielding
 
   for (int sqp = 0; sqp < options_.sqp_iterations; ++sqp) {
     Rollout(x0, yaw, f_mps2, true);
@@ -440,7 +441,8 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
 
     // Builds the condensed QP (H_, g_, lo_, hi_); the agents' (penalise_agents) and the static
     // (penalise_static) constraints as augmented-Lagrangian terms in the cost.
-    auto build = [&](bool penalise_agents, bool penalise_static) {
+    // yield_agents: the agents' penalty without their multipliers (see below).
+    auto build = [&](bool penalise_agents, bool penalise_static, bool yield_agents = false) {
       // Per-node Gauss-Newton quadratic of the state residuals.
       for (int k = 1; k <= N; ++k) {
         const double w = k == N ? options_.terminal_weight_factor : 1.0;
@@ -462,7 +464,8 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
           const Constraint& c = constraints_[j];
           if (!(c.is_static ? penalise_static : penalise_agents)) continue;
           const Multipliers& m = MultipliersFor(c.key);
-          const double psi = c.h[k] + m.lambda[k - 1] / rho;
+          const double lambda = yield_agents && !c.is_static ? 0.0 : m.lambda[k - 1];
+          const double psi = c.h[k] + lambda / rho;
           if (psi > 0.0) {
             Qk.topLeftCorner<3, 3>().noalias() += rho * c.grad[k] * c.grad[k].transpose();
             qk.head<3>() += rho * psi * c.grad[k];
@@ -525,6 +528,7 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
     for (size_t j = 0; j < num_constraints_; ++j) in_qp += constraints_[j].is_static ? 1 : 0;
     result->static_constraints = in_qp;
     const bool have_static = in_qp > 0;
+    agents_yield = false;
     if (options_.hard_obstacle_constraints && num_constraints_ > 0) {
       // Hard: linearised constraints (and the bounds) in a general QP. If infeasible (e.g. an
       // agent already too close to escape by the next node), the static ones stay hard and the
@@ -534,7 +538,11 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
       result->hard_constraints = solved;
       result->static_hard = solved && have_static;
       if (!solved && have_static && !obstacles.empty()) {
-        build(true, false);
+        // The agents give way: a plain penalty on their violation, without the multipliers,
+        // which would wind up against a constraint that cannot hold and push the vehicle into
+        // the hard static one at full authority (bang-bang commands seen at a drop box).
+        agents_yield = true;
+        build(true, false, true);
         if (H_.allFinite() && g_.allFinite()) solved = SolveHardQp(false, &qp_it);
         if (!solved) {
           // The agents' penalty and the static constraints cannot be reconciled in this QP (a
@@ -578,7 +586,9 @@ bool Nmpc::Solve(const StateVector& x0, double yaw, const Eigen::Vector3d& f_mps
       const double h = c.h[k];
       const double psi = std::max(0.0, h + m.lambda[k - 1] / rho);
       cost += 0.5 * rho * psi * psi;
-      m.lambda[k - 1] = std::clamp(m.lambda[k - 1] + rho * h, 0.0, options_.max_multiplier);
+      m.lambda[k - 1] = agents_yield && !c.is_static
+                            ? 0.0  // no windup while the agent gives way
+                            : std::clamp(m.lambda[k - 1] + rho * h, 0.0, options_.max_multiplier);
       if (c.is_static) {
         min_static = std::min(min_static, -h);
       } else {

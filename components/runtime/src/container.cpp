@@ -352,6 +352,24 @@ void Container::Shutdown() {
   context_.reset();
 }
 
+bool Container::Pause(std::string* error) {
+  for (auto it = components_.rbegin(); it != components_.rend(); ++it) {
+    if (it->instance->state() == LifecycleState::kActive && !it->instance->Deactivate(error)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+bool Container::Resume(std::string* error) {
+  for (auto& c : components_) {
+    if (c.instance->state() == LifecycleState::kInactive && !c.instance->Activate(error)) {
+      return false;
+    }
+  }
+  return true;
+}
+
 Container::~Container() { Shutdown(); }
 
 }  // namespace magpie::runtime

@@ -63,9 +63,17 @@ CallbackReturn SimBridge::OnConfigure() {
       "idle_command", "idle",
       {"what a vehicle never commanded does: idle (motors off) or hover (built-in, 2 m)", "", {}, {},
        {"idle", "hover"}});
-  const double command_timeout_s = DeclareParameter<double>(
-      "command_timeout_s", 0.5,
-      {"FCU failsafe: descend when no attitude command came for this long", "s", 0.01, 10.0, {}});
+  FcuFailsafeOptions fcu;
+  fcu.command_timeout_s = DeclareParameter<double>(
+      "command_timeout_s", fcu.command_timeout_s,
+      {"FCU failsafe: hold, then land, when no attitude command came for this long", "s", 0.01, 10.0, {}});
+  fcu.hold_s = DeclareParameter<double>(
+      "failsafe_hold_s", fcu.hold_s, {"FCU failsafe: hover in place this long before landing", "s", 0.0, 60.0, {}});
+  fcu.land_speed_mps = DeclareParameter<double>(
+      "failsafe_land_speed_mps", fcu.land_speed_mps, {"FCU failsafe descent speed", "m/s", 0.1, 3.0, {}});
+  fcu.resume_s = DeclareParameter<double>(
+      "failsafe_resume_s", fcu.resume_s,
+      {"commands back without a gap this long before the stack takes over again", "s", 0.0, 60.0, {}});
   const int render_threads = static_cast<int>(DeclareParameter<int64_t>(
       "render_threads", 1,
       {"worker threads rendering the camera frames in bands besides the executor thread (which "
@@ -124,6 +132,7 @@ CallbackReturn SimBridge::OnConfigure() {
   for (int i = 0; i < world_->num_agents(); ++i) {
     AgentIo& a = agents_[i];
     a.id = world_->agent_id(i);
+    a.fcu = FcuFailsafe(fcu);
     const std::string ns = "rt/" + a.id + "/";
     a.imu = CreatePublisher<sensor_msgs::msg::Imu>(ns + "imu", "sensor");
     a.mag = CreatePublisher<sensor_msgs::msg::MagneticField>(ns + "magnetic_field", "sensor");
@@ -160,7 +169,6 @@ CallbackReturn SimBridge::OnConfigure() {
   if (publish_clock) clock_pub_ = CreatePublisher<rosgraph_msgs::msg::Clock>("rt/clock", "sensor");
   camera_period_ns_ = camera_rate_hz_ > 0.0 ? runtime::SToNs(1.0 / camera_rate_hz_) : 0;
   truth_period_ns_ = runtime::SToNs(1.0 / truth_rate_hz);
-  command_timeout_ns_ = runtime::SToNs(command_timeout_s);
   next_camera_ns_ = next_truth_ns_ = 0;
   timer_ = CreateTimer(runtime::NsToS(world_->physics_step_ns()), [this] { Tick(); });
   log().Info() << "scenario '" << world_->scenario().name << "': " << world_->num_agents()
@@ -368,9 +376,9 @@ void SimBridge::OnCommand(int agent, const magpie_msgs::msg::AttitudeThrustComma
     ++a.counters.commands_rejected;
     return;
   }
-  world_->SetAttitudeThrust(agent, {c.roll(), c.pitch(), c.yaw_rate(), c.thrust()});
+  a.last_command = {c.roll(), c.pitch(), c.yaw_rate(), c.thrust()};
   a.last_command_ns = world_->now_ns();
-  a.failsafe = false;
+  if (a.fcu.mode() == FcuMode::kOffboard) world_->SetAttitudeThrust(agent, a.last_command);
   ++a.counters.commands;
 }
 
@@ -380,17 +388,21 @@ void SimBridge::CheckCommandTimeout(int agent) {
     if (idle_command_ == "hover") HoverCommand(agent);
     return;
   }
-  if (world_->now_ns() - a.last_command_ns <= command_timeout_ns_) return;
-  // The flight controller's own failsafe: level attitude, thrust a little below hover, so the
-  // vehicle sinks at a moderate rate and lands.
-  if (!a.failsafe) {
-    a.failsafe = true;
-    ++a.counters.command_timeouts;
-    log().Warn() << a.id << ": no attitude command for " << runtime::NsToS(command_timeout_ns_)
-                 << " s, FCU failsafe descent";
+  // The flight controller's own failsafe (fcu_failsafe.hpp): hold, land, disarm; the stack
+  // takes over again only from a safe state.
+  const FcuMode before = a.fcu.mode();
+  AttitudeThrustInput u;
+  const bool failsafe =
+      a.fcu.Step(world_->now_ns(), a.last_command_ns, world_->vehicle_state(agent),
+                 world_->scenario().agents[agent].vehicle.mass_kg, 0.0, &u);
+  if (failsafe) world_->SetAttitudeThrust(agent, u);
+  if (a.fcu.mode() == before) return;
+  log().Warn() << a.id << ": FCU " << ToString(before) << " -> " << ToString(a.fcu.mode());
+  if (before == FcuMode::kOffboard) ++a.counters.command_timeouts;
+  if (a.fcu.mode() == FcuMode::kOffboard) {
+    ++a.counters.failsafe_resumptions;
+    world_->SetAttitudeThrust(agent, a.last_command);
   }
-  const double mass = world_->scenario().agents[agent].vehicle.mass_kg;
-  world_->SetAttitudeThrust(agent, {0.0, 0.0, 0.0, 0.85 * mass * 9.80665});
 }
 
 void SimBridge::HoverCommand(int agent) {

@@ -1,5 +1,8 @@
 // magpie_mission: one command flies the whole MBZIRC-style mission in simulation and says what
 // happened. See docs/running.md.
+#include <signal.h>
+
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -8,6 +11,8 @@
 #include "magpie/sim/mission_runner.hpp"
 
 namespace {
+std::atomic<bool> g_interrupted{false};
+
 void Usage(FILE* out) {
   std::fprintf(out,
       "usage: magpie_mission --scenario FILE [--seed N] [--speed max|FACTOR] [--report FILE.json]\n"
@@ -23,7 +28,10 @@ void Usage(FILE* out) {
       "  in the work directory), discovering the simulator over DDS with no master, following\n"
       "  rt/clock; time is paced (--speed F, default 1: real time). --launcher CMD prefixes each\n"
       "  container's command line, {id} replaced by the agent id (e.g. 'ip netns exec ns_{id}').\n"
-      "Exit status: 0 all delivered, 3 otherwise, 1 configuration error, 2 usage error.\n");
+      "SIGINT/SIGTERM stop the run: containers stopped, report and plot written (outcome\n"
+      "  interrupted).\n"
+      "Exit status: 0 all delivered, 3 otherwise, 130 interrupted, 1 configuration error, 2 usage\n"
+      "  error.\n");
 }
 }  // namespace
 
@@ -96,6 +104,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "magpie_mission: --launcher needs --processes\n");
     return 2;
   }
+  // SIGINT/SIGTERM end the run cleanly: containers stopped, report and plot written.
+  struct sigaction sa {};
+  sa.sa_handler = [](int) { g_interrupted.store(true); };
+  sigemptyset(&sa.sa_mask);
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
+  o.interrupt = &g_interrupted;
   magpie::sim::MissionReport r;
   std::string error;
   if (!magpie::sim::RunMission(o, &r, &error)) {
@@ -118,5 +133,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "magpie_mission: %s\n", error.c_str());
     return 1;
   }
+  if (r.outcome == "interrupted") return 130;
   return r.outcome == "all_delivered" ? 0 : 3;
 }

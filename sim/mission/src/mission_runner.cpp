@@ -316,7 +316,9 @@ pid_t SpawnContainer(const std::string& launcher, const std::string& id, const s
 // Stops the containers (SIGTERM, then SIGKILL after timeout_s) and reaps them.
 void StopContainers(const std::vector<pid_t>& pids, double timeout_s) {
   for (pid_t p : pids) {
-    if (p > 0) ::kill(p, SIGTERM);
+    if (p <= 0) continue;
+    ::kill(p, SIGCONT);  // a frozen one (freeze event) must run to handle SIGTERM
+    ::kill(p, SIGTERM);
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   for (pid_t p : pids) {
@@ -496,19 +498,73 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   int64_t next_sample_ns = 0, next_progress_ns = 0;
   const int64_t end_ns = rt::SToNs(scenario.time_limit_s);
   std::string outcome = "time_limit";
+  std::vector<bool> lost(n, false);       // killed, or its container died
+  std::vector<int64_t> thaw_ns(n, -1);    // frozen until then (-1: not frozen)
   auto all_landed = [&] {
     for (int i = 0; i < n; ++i) {
       const auto& s = world.vehicle_state(i);
       const std::string state = observer.status(i).state();
       if (s.crashed) continue;
+      if (thaw_ns[i] >= 0) return false;      // frozen: it will come back
+      if (lost[i] && s.on_ground) continue;  // landed by its FCU
       if (!s.on_ground || (state != "landed" && state != "idle")) return false;
     }
     return true;
   };
   bool took_off = false;
   std::vector<std::string> child_incidents;
+  // Agent faults of the scenario (kill, freeze): applied here, to the agent's flight stack. A
+  // lost agent (killed, or its container died) is done once its vehicle is down: the FCU's
+  // failsafe lands it (fcu_failsafe.hpp).
+  size_t next_fault = 0;
+  auto incident = [&](int k, const std::string& what) {
+    child_incidents.push_back(std::to_string(world.now_s()) + " s: " + ids[k] + ": " + what);
+  };
+  auto apply_faults = [&](int64_t now) {
+    const auto& events = scenario.events;
+    for (; next_fault < events.size() && rt::SToNs(events[next_fault].t_s) <= now; ++next_fault) {
+      const ScenarioEvent& ev = events[next_fault];
+      const int k = ev.agent;
+      if (lost[k]) continue;
+      std::string err;
+      if (ev.type == ScenarioEvent::Type::kKill) {
+        lost[k] = true;
+        if (options.processes) {
+          if (pids[k] > 0) ::kill(pids[k], SIGKILL);
+        } else {
+          containers[k]->Shutdown();
+        }
+        incident(k, options.processes ? "stack killed (scenario event, SIGKILL)"
+                                      : "stack killed (scenario event, its components stopped)");
+      } else if (ev.type == ScenarioEvent::Type::kFreeze && thaw_ns[k] < 0) {
+        thaw_ns[k] = now + rt::SToNs(ev.duration_s);
+        if (options.processes) {
+          if (pids[k] > 0) ::kill(pids[k], SIGSTOP);
+        } else if (!containers[k]->Pause(&err)) {
+          incident(k, "freeze failed: " + err);
+        }
+        incident(k, "stack frozen for " + std::to_string(ev.duration_s) + " s (scenario event)");
+      }
+    }
+    for (int k = 0; k < n; ++k) {
+      if (thaw_ns[k] < 0 || now < thaw_ns[k]) continue;
+      thaw_ns[k] = -1;
+      std::string err;
+      if (options.processes) {
+        if (pids[k] > 0) ::kill(pids[k], SIGCONT);
+      } else if (!containers[k]->Resume(&err)) {
+        incident(k, "thaw failed: " + err);
+      }
+      incident(k, "stack thawed");
+    }
+  };
   auto stop = [&]() -> bool {
     const int64_t now = world.now_ns();
+    if (options.interrupt != nullptr && options.interrupt->load()) {
+      outcome = "interrupted";
+      return true;
+    }
+    apply_faults(now);
     if (now >= next_sample_ns) {
       next_sample_ns = now + rt::kNsPerS;
       double min_sep = 1e9;
@@ -540,11 +596,13 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
       int status = 0;
       if (pids[k] > 0 && ::waitpid(pids[k], &status, WNOHANG) == pids[k]) {
         pids[k] = -1;
-        child_incidents.push_back(std::to_string(world.now_s()) + " s: " + ids[k] +
-                                  ": container exited (status " + std::to_string(status) +
-                                  ", log " + work + "/" + ids[k] + ".log)");
-        outcome = "aborted";
-        return true;
+        // The others fly on; this agent's vehicle is left to its FCU's failsafe.
+        lost[k] = true;
+        incident(static_cast<int>(k), "container exited (" +
+                                          (WIFSIGNALED(status)
+                                               ? "signal " + std::to_string(WTERMSIG(status))
+                                               : "status " + std::to_string(WEXITSTATUS(status))) +
+                                          ", log " + work + "/" + ids[k] + ".log)");
       }
     }
     const bool all_delivered = world.score().objects_total > 0 &&
@@ -587,7 +645,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   for (int i = 0; i < n; ++i) {
     agents[i].failed_grasps = static_cast<int>(observer.status(i).failed_grasps());
     agents[i].estimation_rmse_m = observer.rmse(i);
-    agents[i].final_mode = observer.status(i).state();
+    agents[i].final_mode = lost[i] ? "lost" : observer.status(i).state();
     agents[i].modes = observer.modes(i);
   }
   r.agents = agents;
@@ -635,6 +693,14 @@ std::string MissionReport::ToJson() const {
       << ", \"failed_grasps\": " << a.failed_grasps << ", \"distance_m\": " << a.distance_m
       << ", \"estimation_rmse_m\": " << a.estimation_rmse_m << ", \"final_mode\": \""
       << a.final_mode << "\"}" << (i + 1 < agents.size() ? "," : "") << "\n";
+  }
+  s << "  ],\n  \"objects\": [\n";
+  for (size_t i = 0; i < objects.size(); ++i) {
+    const ObjectReport& o = objects[i];
+    s << "    {\"id\": " << o.id << ", \"color\": \"" << o.color << "\", \"kind\": \"" << o.kind
+      << "\", \"delivered\": " << (o.delivered ? "true" : "false") << ", \"start\": ["
+      << o.start.x() << ", " << o.start.y() << "], \"final\": [" << o.final.x() << ", "
+      << o.final.y() << "]}" << (i + 1 < objects.size() ? "," : "") << "\n";
   }
   s << "  ]\n}\n";
   return s.str();

@@ -787,7 +787,7 @@ private:
       const YAML::Node e = n[i];
       if (!r_.Map(e, path,
                   {"t_s", "agent", "gps_mode", "gps_jump_m", "vio_outage_s", "vio_divergence_s",
-                   "duration_s"},
+                   "kill", "freeze_s", "gripper_failure", "duration_s"},
                   {"t_s", "agent"})) {
         continue;
       }
@@ -807,12 +807,14 @@ private:
         ok = false;
       }
       const int kinds = (e["gps_mode"] ? 1 : 0) + (e["gps_jump_m"] ? 1 : 0) +
-                        (e["vio_outage_s"] ? 1 : 0) + (e["vio_divergence_s"] ? 1 : 0);
+                        (e["vio_outage_s"] ? 1 : 0) + (e["vio_divergence_s"] ? 1 : 0) +
+                        (e["kill"] ? 1 : 0) + (e["freeze_s"] ? 1 : 0) +
+                        (e["gripper_failure"] ? 1 : 0);
       if (kinds != 1) {
         r_.Error(e, path,
                  "has " + std::to_string(kinds) +
                      " fault keys, expected exactly one of: gps_mode, gps_jump_m, "
-                     "vio_outage_s, vio_divergence_s");
+                     "vio_outage_s, vio_divergence_s, kill, freeze_s, gripper_failure");
         continue;
       }
       if (e["duration_s"]) {
@@ -837,6 +839,19 @@ private:
           r_.Error(e, Child(path, "duration_s"), "missing, expected how long the jump lasts [s]");
           ok = false;
         }
+      } else if (e["kill"] || e["gripper_failure"]) {
+        const char* key = e["kill"] ? "kill" : "gripper_failure";
+        ev.type = e["kill"] ? ScenarioEvent::Type::kKill : ScenarioEvent::Type::kGripperFailure;
+        std::string yes;
+        ok &= r_.Choice(e[key], Child(path, key), {"true"}, &yes);
+        if (ev.type == ScenarioEvent::Type::kKill && e["duration_s"]) {
+          r_.Error(e["duration_s"], Child(path, "duration_s"),
+                   "got a duration, expected none: a kill is for good (use freeze_s for a stack that comes back)");
+          ok = false;
+        }
+      } else if (e["freeze_s"]) {
+        ev.type = ScenarioEvent::Type::kFreeze;
+        ok &= r_.Double(e["freeze_s"], Child(path, "freeze_s"), &ev.duration_s, 0.01, 1e6);
       } else if (e["vio_divergence_s"]) {
         ev.type = ScenarioEvent::Type::kVioDivergence;
         ok &= r_.Double(e["vio_divergence_s"], Child(path, "vio_divergence_s"), &ev.duration_s, 0.0,

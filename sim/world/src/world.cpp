@@ -73,6 +73,7 @@ struct World::Agent {
   SensorCounts counts;
   bool crash_recorded = false;
   bool in_obstacle_contact = false;
+  bool gripper_failed = false;  // the EPM ignores pulses (scenario gripper_failure)
   std::vector<bool> in_vehicle_contact;
 };
 
@@ -116,7 +117,13 @@ void World::SetAttitudeThrust(int agent, const AttitudeThrustInput& input) {
 }
 
 void World::SetGripper(int agent, const GripperCommand& command) {
-  if (agent >= 0 && agent < num_agents()) agents_[agent]->gripper.SetCommand(command);
+  if (agent >= 0 && agent < num_agents() && !agents_[agent]->gripper_failed) {
+    agents_[agent]->gripper.SetCommand(command);
+  }
+}
+
+void World::SetGripperFailure(int agent, bool failed) {
+  if (agent >= 0 && agent < num_agents()) agents_[agent]->gripper_failed = failed;
 }
 
 void World::SetGpsMode(int agent, GpsFixMode mode) {
@@ -256,6 +263,7 @@ void World::ApplyEvents() {
       if (it->second.second == 0) agents_[agent]->gps.SetMode(GpsFixMode::kFix);
       if (it->second.second == 1) agents_[agent]->vio.SetOutage(false);
       if (it->second.second == 2) agents_[agent]->vio.SetDivergence(false);
+      if (it->second.second == 3) agents_[agent]->gripper_failed = false;
       it = pending_restores_.erase(it);
     } else {
       ++it;
@@ -282,6 +290,13 @@ void World::ApplyEvents() {
         agents_[e.agent]->vio.SetDivergence(true);
         pending_restores_.push_back({end_ns, {e.agent, 2}});
         break;
+      case ScenarioEvent::Type::kGripperFailure:
+        agents_[e.agent]->gripper_failed = true;
+        if (e.duration_s > 0.0) pending_restores_.push_back({end_ns, {e.agent, 3}});
+        break;
+      case ScenarioEvent::Type::kKill:
+      case ScenarioEvent::Type::kFreeze:
+        break;  // the agent's flight stack, not the world: the mission runner applies them
     }
   }
 }

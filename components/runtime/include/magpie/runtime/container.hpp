@@ -60,6 +60,12 @@ class Container {
   ~Container();  // = Shutdown()
   // Deactivates (reverse load order), cleans up, destroys components, then the participant.
   void Shutdown();
+  // Deactivates every active component (reverse load order) / activates every inactive one
+  // again (load order): the container's callbacks and timers stop and samples arriving
+  // meanwhile are dropped (counted), as for a frozen process. State is kept. false with *error
+  // naming the component when a transition fails.
+  bool Pause(std::string* error);
+  bool Resume(std::string* error);
 
   Context& context() { return *context_; }
   const ContainerConfig& config() const { return config_; }

@@ -21,6 +21,7 @@
 
 #include "magpie/runtime/component.hpp"
 #include "magpie/sim/camera_model.hpp"
+#include "magpie/sim/fcu_failsafe.hpp"
 #include "magpie/sim/render_pool.hpp"
 #include "magpie/sim/renderer.hpp"
 #include "magpie/sim/world.hpp"
@@ -43,7 +44,8 @@ struct BridgeCounters {
   uint64_t imu = 0, magnetometer = 0, gnss = 0, vio = 0, battery = 0, gripper = 0, images = 0;
   uint64_t commands = 0;           // attitude commands applied
   uint64_t commands_rejected = 0;  // non-finite or negative thrust: ignored
-  uint64_t command_timeouts = 0;   // times the FCU fell back to its descend failsafe
+  uint64_t command_timeouts = 0;   // times the FCU's failsafe took over (hold, then land)
+  uint64_t failsafe_resumptions = 0;  // times the stack took over again from the failsafe
 };
 
 class SimBridge : public runtime::Component {
@@ -78,7 +80,8 @@ class SimBridge : public runtime::Component {
     std::shared_ptr<runtime::Subscription<magpie_msgs::msg::AttitudeThrustCommand>> command_sub;
     std::shared_ptr<runtime::Subscription<magpie_msgs::msg::GripperCommand>> pulse_sub;
     int64_t last_command_ns = -1;
-    bool failsafe = false;
+    AttitudeThrustInput last_command;  // the stack's, re-applied when it takes over again
+    FcuFailsafe fcu;
     BridgeCounters counters;
     // Reused messages (an image keeps its buffer).
     sensor_msgs::msg::Image image_msg;
@@ -111,7 +114,6 @@ class SimBridge : public runtime::Component {
   SensorSamples samples_;
   int64_t camera_period_ns_ = 0, next_camera_ns_ = 0;
   int64_t truth_period_ns_ = 0, next_truth_ns_ = 0;
-  int64_t command_timeout_ns_ = 0;
   double camera_rate_hz_ = 0.0;
   std::string idle_command_;
   bool stop_when_finished_ = true;

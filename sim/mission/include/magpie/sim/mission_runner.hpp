@@ -4,6 +4,7 @@
 // clock. Deterministic for a scenario and seed; as fast as the machine allows (or paced).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -33,6 +34,9 @@ struct MissionRunOptions {
   // --processes: command prefix for each container, "{id}" replaced by the agent id (e.g.
   // "ip netns exec magpie_{id}" to give each MAV its own network namespace). Empty: none.
   std::string launcher;
+  // Set to true (e.g. from a SIGINT/SIGTERM handler) to end the run at the next simulated
+  // instant: the report is written with outcome "interrupted" and every container stopped.
+  const std::atomic<bool>* interrupt = nullptr;
 };
 
 // The first agent over time (20 Hz), for the servoing figure.
@@ -65,7 +69,7 @@ struct ObjectReport {
 struct MissionReport {
   std::string scenario;
   uint64_t seed = 0;
-  std::string outcome;                    // all_delivered | time_limit | aborted
+  std::string outcome;                    // all_delivered | time_limit | aborted | interrupted
   double sim_time_s = 0.0;
   double wall_time_s = 0.0;
   int objects_total = 0;

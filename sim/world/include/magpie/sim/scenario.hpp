@@ -63,7 +63,11 @@ struct DropZone {
 
 // Faults scheduled in the scenario (`events:`).
 struct ScenarioEvent {
-  enum class Type { kGpsMode, kGpsJump, kVioOutage, kVioDivergence };
+  // kKill and kFreeze stop the agent's flight stack (for good / for duration_s): the mission
+  // runner applies them (docs/scenarios.md), the World ignores them. kGripperFailure: the
+  // agent's gripper ignores every EPM pulse (for duration_s; 0 = for good).
+  enum class Type { kGpsMode, kGpsJump, kVioOutage, kVioDivergence, kKill, kFreeze,
+                    kGripperFailure };
   double t_s = 0.0;
   int agent = 0;  // index into agents
   Type type = Type::kGpsMode;

@@ -140,6 +140,8 @@ public:
   void InjectGpsJump(int agent, const Eigen::Vector3d& offset_W_m, double duration_s);
   void SetVioOutage(int agent, bool outage);
   void SetVioDivergence(int agent, bool diverging);
+  // The gripper ignores EPM pulses while failed (its state stays as it was).
+  void SetGripperFailure(int agent, bool failed);
 
   // Truth (evaluation and plots only; never for agents).
   const MulticopterState& vehicle_state(int agent) const;
