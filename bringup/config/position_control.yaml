@@ -27,6 +27,8 @@ position_control:
   odometry_hover_s: 1.0       # then hover level this long before descending, [0, 60]
   descend_speed_mps: 0.5      # open-loop descent speed, (0, 5]
   descend_accel_mps2: 0.5     # acceleration used to reach it, (0, 5]
+  hand_over_on_odometry_loss: true  # after the hover: no command, the FCU's failsafe lands it
+                                    # (false: the open-loop descent above)
   # Static constraints in every mode (docs/control.md "Static obstacles and the ground"): the
   # surveyed map (the component's octomap_file, merged into boxes) and a floor above the ground.
   enable_static_constraints: true  # false only for negative-control experiments

@@ -125,8 +125,29 @@ TEST(PositionController, SolverFailureHoldsLastCommandThenHovers) {
   EXPECT_EQ(out.status.mode, ControlMode::kNominal);  // recovers
 }
 
-TEST(PositionController, OdometryLossHoversThenDescends) {
+TEST(PositionController, OdometryLossHoversThenHandsOverToTheFcu) {
   PositionControllerOptions o = DefaultControllerOptions();
+  o.odometry_timeout_s = 0.1;
+  o.odometry_hover_s = 0.5;
+  PositionController c(o);
+  ASSERT_TRUE(c.SetReference(Hold({0, 0, 2})));
+  ASSERT_TRUE(c.SetOdometry(Hovering(0)));
+  EXPECT_TRUE(c.Compute(0).publish);
+  ControlOutput out = c.Compute(150 * kMs);
+  EXPECT_EQ(out.status.mode, ControlMode::kOdometryLostHover);
+  EXPECT_TRUE(out.publish);
+  out = c.Compute(700 * kMs);
+  EXPECT_EQ(out.status.mode, ControlMode::kOdometryLostHandover);
+  EXPECT_FALSE(out.publish);
+  ASSERT_TRUE(c.SetOdometry(Hovering(710 * kMs)));
+  out = c.Compute(710 * kMs);
+  EXPECT_EQ(out.status.mode, ControlMode::kNominal);
+  EXPECT_TRUE(out.publish);
+}
+
+TEST(PositionController, OdometryLossHoversThenDescendsWithoutHandover) {
+  PositionControllerOptions o = DefaultControllerOptions();
+  o.hand_over_on_odometry_loss = false;
   o.odometry_timeout_s = 0.1;
   o.odometry_hover_s = 0.5;
   PositionController c(o);
@@ -150,6 +171,7 @@ TEST(PositionController, OdometryLossHoversThenDescends) {
 // when the state estimate goes bad before it is declared degraded), then the odometry stops.
 TEST(PositionController, OpenLoopDescentNeverCommandsMoreThanNominalHover) {
   PositionControllerOptions o = DefaultControllerOptions();
+  o.hand_over_on_odometry_loss = false;
   o.odometry_timeout_s = 0.1;
   o.odometry_hover_s = 0.5;
   PositionController c(o);

@@ -1,8 +1,10 @@
 #include "magpie/state_estimation/estimator.hpp"
 
 #include <gtest/gtest.h>
+
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -320,6 +322,50 @@ TEST(Estimator, GnssOutageGrowsCovarianceAndRecovers) {
   EXPECT_LT(max_err, 1.0);
   EXPECT_EQ(r.back().est.health, Health::kNominal);
   EXPECT_LT(r.back().Error(), 0.05);
+}
+
+// A frozen process: 10 s without any sample while hovering. Integrating the last IMU sample over
+// the gap would put the estimate metres off and gate every fix after it; the filter restarts
+// instead and is back to centimetres within a few seconds of the samples resuming.
+TEST(Estimator, LongImuGapRestartsTheFilterInsteadOfDeadReckoning) {
+  const Trajectory traj = synth::Static(Eigen::Vector3d(4, 2, 6), 0.7);  // hovering
+  SensorConfig c;
+  c.duration_s = 40.0;
+  std::vector<synth::Event> events = Generate(traj, c);
+  events.erase(std::remove_if(events.begin(), events.end(),
+                              [](const synth::Event& e) {
+                                return e.deliver_ns >= ToNs(20.0) && e.deliver_ns < ToNs(30.0);
+                              }),
+               events.end());
+  struct Flight {
+    double worst_first_4s = 0.0, worst_after_4s = 0.0;
+    uint64_t restarts = 0;
+    Health last = Health::kNotInitialised;
+  };
+  auto fly = [&](double restart_gap_s) {
+    EstimatorOptions o = TestOptions();
+    o.imu_restart_gap_s = restart_gap_s;
+    Estimator est(o);
+    const std::vector<Sample> r = RunEvents(&est, events, traj);
+    Flight f;
+    for (const Sample& s : r) {
+      if (s.t > 30.0 && s.t < 34.0) f.worst_first_4s = std::max(f.worst_first_4s, s.Error());
+      if (s.t > 34.0) f.worst_after_4s = std::max(f.worst_after_4s, s.Error());
+    }
+    f.restarts = est.counters().restarts;
+    f.last = r.back().est.health;
+    return f;
+  };
+  const Flight dead = fly(60.0);  // negative control: integrates the gap
+  const Flight restarted = fly(1.0);
+  EXPECT_EQ(dead.restarts, 0u);
+  EXPECT_EQ(restarted.restarts, 1u);
+  EXPECT_EQ(restarted.last, Health::kNominal);
+  EXPECT_LT(restarted.worst_after_4s, 0.1);
+  EXPECT_LT(restarted.worst_first_4s, 0.5 * dead.worst_first_4s);
+  const double first_4s = restarted.worst_first_4s, dead_reckoned = dead.worst_first_4s;
+  std::printf("first 4 s after a 10 s gap: worst error %.3f m restarted, %.3f m dead-reckoned\n",
+              first_4s, dead_reckoned);
 }
 
 TEST(Estimator, DivergentVioIsDetectedAndExcluded) {

@@ -49,6 +49,7 @@ std::map<std::string, Setter> Setters(PositionControllerOptions* o) {
   s["odometry_hover_s"] = Scalar(&o->odometry_hover_s);
   s["descend_speed_mps"] = Scalar(&o->descend_speed_mps);
   s["descend_accel_mps2"] = Scalar(&o->descend_accel_mps2);
+  s["hand_over_on_odometry_loss"] = Scalar(&o->hand_over_on_odometry_loss);
   s["enable_static_constraints"] = Scalar(&o->enable_static_constraints);
   s["static_clearance_m"] = Scalar(&o->static_clearance_m);
   s["static_range_m"] = Scalar(&o->static_range_m);

@@ -30,6 +30,7 @@ const char* ToString(ControlMode mode) {
     case ControlMode::kHoverFallback: return "hover_fallback";
     case ControlMode::kOdometryLostHover: return "odometry_lost_hover";
     case ControlMode::kOdometryLostDescend: return "odometry_lost_descend";
+    case ControlMode::kOdometryLostHandover: return "odometry_lost_handover";
   }
   return "unknown";
 }
@@ -355,6 +356,11 @@ ControlOutput PositionController::Compute(int64_t stamp_ns) {
     cmd.thrust_n = std::min(cmd.thrust_n, model.mass_kg * model.gravity_mps2);
     if (lost_s < options_.odometry_hover_s) {
       st.mode = ControlMode::kOdometryLostHover;
+    } else if (options_.hand_over_on_odometry_loss) {
+      // The FCU has an estimator of its own: stop commanding, its offboard-loss failsafe holds
+      // and lands the vehicle on it (better than any open-loop descent from here).
+      st.mode = ControlMode::kOdometryLostHandover;
+      out.publish = false;
     } else {
       st.mode = ControlMode::kOdometryLostDescend;
       const double t_desc = lost_s - options_.odometry_hover_s;

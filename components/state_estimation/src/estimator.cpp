@@ -81,6 +81,14 @@ std::optional<Estimate> Estimator::AddImu(const ImuSample& s) {
     return std::nullopt;
   }
   ++counters_.accepted[static_cast<int>(Input::kImu)];
+  if (!nodes_.empty() && Seconds(s.stamp_ns - newest_imu_stamp()) > options_.imu_restart_gap_s) {
+    // Not integrated: start again from this sample (counters kept), as at start-up.
+    Counters kept = counters_;
+    ++kept.imu_gaps;
+    ++kept.restarts;
+    *this = Estimator(options_);
+    counters_ = kept;
+  }
   if (!nodes_.empty()) {
     const double dt = Seconds(s.stamp_ns - newest_imu_stamp());
     if (dt > options_.imu_max_gap_s) ++counters_.imu_gaps;

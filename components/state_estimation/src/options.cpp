@@ -52,6 +52,7 @@ std::string EstimatorOptions::Validate() const {
   check(Range("buffer_duration_s", buffer_duration_s, 0.05, 10.0, false));
   check(Range("max_future_s", max_future_s, 0.0, 1.0, false));
   check(Range("imu_max_gap_s", imu_max_gap_s, 0.0, 1.0, true));
+  check(Range("imu_restart_gap_s", imu_restart_gap_s, imu_max_gap_s, 60.0, true));
   check(Range("imu_max_accel", imu_max_accel, 0.0, 1000.0, true));
   check(Range("imu_max_rate", imu_max_rate, 0.0, 100.0, true));
   check(Range("max_position_m", max_position_m, 0.0, 1e7, true));

@@ -85,7 +85,8 @@ std::string Counters::ToString() const {
   out << "gnss_recoveries=" << gnss_recoveries << "\ngnss_drift_recoveries=" << gnss_drift_recoveries
       << "\nvio_failures=" << vio_failures
       << "\nvio_timeouts=" << vio_timeouts << "\nvio_reanchors=" << vio_reanchors
-      << "\nimu_gaps=" << imu_gaps << "\nrepropagations=" << repropagations << "\n";
+      << "\nimu_gaps=" << imu_gaps << "\nrestarts=" << restarts
+      << "\nrepropagations=" << repropagations << "\n";
   return out.str();
 }
 

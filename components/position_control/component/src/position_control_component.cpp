@@ -180,6 +180,7 @@ void PositionControlComponent::Tick() {
     log().Info() << "mode " << ToString(last_mode_) << " -> " << ToString(out.status.mode);
     last_mode_ = out.status.mode;
   }
+  if (!landed && !out.publish) return;  // handed over: the FCU's failsafe has the vehicle
   magpie_msgs::msg::AttitudeThrustCommand c;
   runtime::SetStampNs(c.header().stamp(), now);
   c.header().frame_id(agent_id() + "/base_link");

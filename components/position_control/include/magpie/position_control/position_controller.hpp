@@ -15,7 +15,9 @@
 //     hold_last_command_s, then kHoverFallback (level attitude, hover thrust including the
 //     estimated external force) until the solver succeeds again;
 //   - odometry older than odometry_timeout_s: kOdometryLostHover (level attitude, hover thrust)
-//     for odometry_hover_s, then kOdometryLostDescend: open-loop descent (thrust lowered by
+//     for odometry_hover_s, then kOdometryLostHandover (no command: the FCU's failsafe lands
+//     on its own estimator) or, with hand_over_on_odometry_loss off, kOdometryLostDescend:
+//     open-loop descent (thrust lowered by
 //     descend_accel_mps2 * mass until descend_speed_mps would be reached, then hover thrust
 //     less the drag at that speed). Open loop, the hover thrust is never more than the nominal
 //     model's (mass * g): an external-force estimate made while the state estimate was going
@@ -82,6 +84,10 @@ struct PositionControllerOptions {
   double odometry_hover_s = 1.0;     // level hover before descending, [0, 60] s
   double descend_speed_mps = 0.5;    // open-loop descent speed, (0, 5] m/s
   double descend_accel_mps2 = 0.5;   // acceleration used to reach it, (0, 5] m/s^2
+  // After odometry_hover_s without odometry: stop commanding (kOdometryLostHandover) so that
+  // the flight controller's offboard-loss failsafe lands on its own estimator (PX4: Hold, then
+  // Land). false: the open-loop descent (kOdometryLostDescend), for FCUs without one.
+  bool hand_over_on_odometry_loss = true;
   // Static constraints (see above).
   bool enable_static_constraints = true;  // off: ground and map ignored (negative control only!)
   double static_clearance_m = 1.0;  // vehicle centre to any mapped obstacle surface, [0, 20] m
@@ -96,6 +102,7 @@ struct PositionControllerOptions {
 };
 
 struct ControlOutput {
+  bool publish = true;  // false: send no command (kOdometryLostHandover)
   AttitudeThrustCommand command;
   ControllerStatus status;
 };

@@ -68,6 +68,7 @@ enum class ControlMode : uint8_t {
   kHoverFallback = 3,      // solver failed for longer than hold: level attitude, hover thrust
   kOdometryLostHover = 4,  // odometry older than timeout: level attitude, hover thrust
   kOdometryLostDescend = 5,  // odometry lost for longer: open-loop slow descent
+  kOdometryLostHandover = 6,  // odometry lost for longer: no command, the FCU's failsafe lands
 };
 
 const char* ToString(ControlMode mode);

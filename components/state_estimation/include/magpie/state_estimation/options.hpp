@@ -44,6 +44,11 @@ struct EstimatorOptions {
   double buffer_duration_s = 1.0;  // state/IMU history for delayed samples [s], [0.05, 10]
   double max_future_s = 0.1;       // measurement stamps allowed ahead of newest IMU [s], [0, 1]
   double imu_max_gap_s = 0.05;     // longer IMU gaps are counted (still propagated) [s], (0, 1]
+  // An IMU gap longer than this (a frozen process, a dead driver) is not integrated: the filter
+  // restarts and re-initialises from the next quasi-static window and fix, as at start-up (a
+  // 10 s dead-reckoning of the last IMU sample is metres off and gates every fix after it)
+  // [s], (imu_max_gap_s, 60]
+  double imu_restart_gap_s = 1.0;
 
   // --- Sanity limits ---
   double imu_max_accel = 16.0 * 9.80665;    // |f_B| limit [m/s^2], (0, 1000]

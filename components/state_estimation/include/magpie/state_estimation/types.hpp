@@ -115,6 +115,7 @@ struct Counters {
   uint64_t vio_timeouts = 0;     // VIO declared stale
   uint64_t vio_reanchors = 0;    // VIO frame offset (re)initialised
   uint64_t imu_gaps = 0;         // IMU intervals longer than imu_max_gap_s
+  uint64_t restarts = 0;         // restarts after an IMU gap longer than imu_restart_gap_s
   uint64_t repropagations = 0;   // times the buffer was re-propagated for a late sample
 
   uint64_t Rejected(Input input, RejectReason reason) const {
