@@ -850,8 +850,8 @@ TEST(MissionLogic, StaticObjectNextToAnObstacleIsBlacklistedWithItsReason) {
     sim.Step();
     ASSERT_NE(sim.mode(), Mode::kGrasp);
     for (const auto& t : sim.logic->status().recent_transitions) {
-      noted = noted || t.reason.find("blacklisted: its descent passes 0.3 m from a mapped "
-                                     "obstacle (1.1 m needed)") != std::string::npos;
+      noted = noted || t.reason.find("blacklisted: its descent passes 0.3 m from an obstacle "
+                                     "(1.1 m needed)") != std::string::npos;
     }
   }
   EXPECT_TRUE(noted);
@@ -898,6 +898,49 @@ TEST(MissionLogic, MovingObjectThatStaysNextToAnObstacleIsGivenUp) {
   EXPECT_EQ(sim.Last().reason, "object stayed next to an obstacle for 15.0 s");
   EXPECT_EQ(sim.logic->status().grasp_failures, 1);
   EXPECT_FALSE(sim.objects[0].attached);
+}
+
+// ---- Region takeover -----------------------------------------------------------------------------
+
+// mav2 (team index 1, the region east of ours) broadcasts its progress, then falls silent: after
+// its own sweep this agent flies every waypoint of mav2's remainder (from the leg it was on),
+// keeps its descents clear of where mav2 came down, and only then lands.
+TEST(MissionLogic, TakesOverTheRemainderOfASilentTeamMember) {
+  planning::Region east;
+  east.cells.push_back({{20, 0}, {40, 0}, {40, 20}, {20, 20}});
+  east.area_m2 = 400;
+  planning::SweepOptions so;
+  so.altitude_m = 10.0;
+  const planning::SweepPlan theirs = planning::PlanSweep(east, {0, 0}, so);
+  ASSERT_GE(theirs.waypoints.size(), 4u);
+  Sim sim;
+  std::string error;
+  ASSERT_TRUE(sim.logic->SetTeam({SmallPlan(), theirs}, 0, &error)) << error;
+  PeerState peer;
+  peer.agent_id = "mav2";
+  peer.team_index = 1;
+  peer.sweep_next_index = 3;
+  peer.sweep_waypoints = static_cast<uint32_t>(theirs.waypoints.size());
+  peer.p_WB = Eigen::Vector3d(30, 10, 10);
+  sim.Step(Command::kStart);
+  std::vector<bool> visited(theirs.waypoints.size(), false);
+  bool noted = false;
+  for (int i = 0; i < static_cast<int>(600 / kTickS) && sim.mode() != Mode::kLanded; ++i) {
+    if (sim.t < 20'000'000'000) peer.stamp_ns = sim.t;  // then silent
+    sim.peers = {peer};
+    sim.Step();
+    for (size_t k = 0; k < theirs.waypoints.size(); ++k) {
+      visited[k] = visited[k] || (sim.p - theirs.waypoints[k].p_W).norm() < 1.0;
+    }
+    noted = noted || sim.Last().reason == "team: mav2 lost; taking over mav2's waypoints 2-" +
+                                              std::to_string(theirs.waypoints.size() - 1);
+  }
+  EXPECT_TRUE(noted) << sim.Last().reason;
+  EXPECT_EQ(sim.mode(), Mode::kLanded);
+  for (size_t k = 2; k < theirs.waypoints.size(); ++k) EXPECT_TRUE(visited[k]) << k;
+  ASSERT_EQ(sim.logic->takeover_pieces().size(), 1u);
+  EXPECT_LT(sim.logic->DescentClearance(Eigen::Vector3d(30.5, 10, 0.1)), 1.1);
+  EXPECT_GT(sim.logic->DescentClearance(Eigen::Vector3d(10, 10, 0.1)), 5.0);
 }
 
 // ---- A whole (small) mission ---------------------------------------------------------------------

@@ -167,6 +167,8 @@ std::string MissionOptions::Validate() const {
     if (!sub.empty()) return "claims." + sub;
     sub = memory.Validate();
     if (!sub.empty()) return "memory." + sub;
+    sub = takeover.Validate();
+    if (!sub.empty()) return "takeover." + sub;
   }
   return err.str();
 }
@@ -332,15 +334,18 @@ bool MissionLogic::PeerBeatsObject(const MissionInputs& in, const TrackedObject&
 
 double MissionLogic::DescentClearance(const Eigen::Vector3d& p_WO) const {
   // The vehicle centre's column: from its height at the grasp (the gripper on the object) up
-  // to the transit altitude.
+  // to the transit altitude; against the mapped obstacles and the lost members' vehicles.
   const double z_lo = p_WO.z() - options_.servo.p_BG.z();
   const double z_hi = std::max(z_lo, options_.ground_z_m + options_.transit_altitude_m);
   double d = std::numeric_limits<double>::infinity();
-  for (const auto& b : static_boxes_) {
-    const Eigen::Vector2d q = p_WO.head<2>().cwiseMax(b.lo_W.head<2>()).cwiseMin(b.hi_W.head<2>());
-    const double dxy = (p_WO.head<2>() - q).norm();
-    const double dz = std::max({0.0, b.lo_W.z() - z_hi, z_lo - b.hi_W.z()});
-    d = std::min(d, std::hypot(dxy, dz));
+  for (const auto* boxes : {&static_boxes_, &lost_vehicles_}) {
+    for (const auto& b : *boxes) {
+      const Eigen::Vector2d q =
+          p_WO.head<2>().cwiseMax(b.lo_W.head<2>()).cwiseMin(b.hi_W.head<2>());
+      const double dxy = (p_WO.head<2>() - q).norm();
+      const double dz = std::max({0.0, b.lo_W.z() - z_hi, z_lo - b.hi_W.z()});
+      d = std::min(d, std::hypot(dxy, dz));
+    }
   }
   return d;
 }
@@ -356,7 +361,7 @@ int MissionLogic::SelectCandidate(const MissionInputs& in) {
       // A static object whose descent would enter the obstacle clearance: never attempted.
       memory_.Find(o.id)->blacklisted = true;
       Enter(mode_, "object " + std::to_string(o.id) + " blacklisted: its descent passes " +
-                       Fmt(DescentClearance(o.last.p_WO), 1) + " m from a mapped obstacle (" +
+                       Fmt(DescentClearance(o.last.p_WO), 1) + " m from an obstacle (" +
                        Fmt(options_.pick_clearance_m, 1) + " m needed)");
       continue;
     }
@@ -387,6 +392,94 @@ std::vector<Eigen::Vector3d> MissionLogic::Transit(const Eigen::Vector3d& from,
   return std::vector<Eigen::Vector3d>(path.points_W.begin() + 1, path.points_W.end());
 }
 
+bool MissionLogic::SetTeam(std::vector<planning::SweepPlan> plans, int own_index,
+                           std::string* error) {
+  if (own_index < 0 || own_index >= static_cast<int>(plans.size())) {
+    if (error) *error = "team: own index " + std::to_string(own_index) + " not in [0, " +
+                        std::to_string(plans.size()) + ")";
+    return false;
+  }
+  team_plans_ = std::move(plans);
+  own_index_ = own_index;
+  return true;
+}
+
+void MissionLogic::UpdateTakeover(const MissionInputs& in) {
+  if (team_plans_.empty() || !options_.takeover.enabled) return;
+  if (now_ns_ - awake_since_ns_ < ToNs(options_.takeover.lost_timeout_s)) return;
+  const int n = static_cast<int>(team_plans_.size());
+  std::vector<MemberState> members(n);
+  std::vector<size_t> next(n, 0);
+  std::vector<std::string> names(n);
+  std::vector<Eigen::Vector3d> last_p(n, Eigen::Vector3d::Constant(std::nan("")));
+  for (int i = 0; i < n; ++i) names[i] = "team member " + std::to_string(i);
+  for (const auto& p : in.peers) {
+    const int j = p.team_index;
+    if (j < 0 || j >= n || j == own_index_ || p.stamp_ns < members[j].last_heard_ns) continue;
+    MemberState& m = members[j];
+    m.index = j;
+    m.last_heard_ns = p.stamp_ns;
+    m.sweep_next_index = p.sweep_next_index;
+    m.sweep_waypoints = p.sweep_waypoints;
+    m.on_ground = p.on_ground;
+    names[j] = p.agent_id;
+    last_p[j] = p.p_WB;
+    // Its progress counts only if its plan is ours of its region (same parameters everywhere);
+    // otherwise its whole region is the remainder.
+    next[j] = p.sweep_waypoints == team_plans_[j].waypoints.size() ? p.sweep_next_index : 0;
+  }
+  const double flight_s =
+      flight_since_ns_ < 0 ? 0.0 : static_cast<double>(now_ns_ - flight_since_ns_) / kNsPerS;
+  const std::vector<int> lost = LostMembers(members, own_index_, now_ns_, flight_s,
+                                            options_.takeover);
+  if (lost == lost_) return;
+  std::vector<TakeoverPiece> pieces = SplitRemainder(team_plans_, lost, next, own_index_);
+  // Progress on a piece we already had carries over.
+  std::vector<size_t> piece_next(pieces.size());
+  std::vector<bool> started(pieces.size(), false);
+  for (size_t k = 0; k < pieces.size(); ++k) {
+    piece_next[k] = pieces[k].begin;
+    for (size_t o = 0; o < pieces_.size(); ++o) {
+      if (pieces_[o].region == pieces[k].region && piece_next_[o] >= pieces[k].begin &&
+          piece_next_[o] <= pieces[k].end) {
+        piece_next[k] = piece_next_[o];
+        started[k] = piece_started_[o];
+      }
+    }
+  }
+  std::string note = "team: ";
+  for (size_t k = 0; k < lost.size(); ++k) note += (k ? ", " : "") + names[lost[k]];
+  note += lost.empty() ? "nobody lost" : " lost";
+  for (size_t k = 0; k < pieces.size(); ++k) {
+    note += (k ? ", " : "; taking over ") + names[pieces[k].region] + "'s waypoints " +
+            std::to_string(pieces[k].begin) + "-" + std::to_string(pieces[k].end - 1);
+  }
+  lost_ = lost;
+  lost_vehicles_.clear();
+  const double r = options_.takeover.lost_vehicle_radius_m;
+  for (int j : lost) {
+    if (!last_p[j].allFinite()) continue;
+    common::Aabb b;
+    b.lo_W << last_p[j].x() - r, last_p[j].y() - r, options_.ground_z_m;
+    b.hi_W << last_p[j].x() + r, last_p[j].y() + r,
+        std::max(options_.ground_z_m + 1.0, last_p[j].z() + 0.5);
+    lost_vehicles_.push_back(b);
+  }
+  pieces_ = std::move(pieces);
+  piece_next_ = std::move(piece_next);
+  piece_started_ = std::move(started);
+  Enter(mode_, note);
+}
+
+const planning::Waypoint* MissionLogic::TakeoverWaypoint() const {
+  for (size_t k = 0; k < pieces_.size(); ++k) {
+    if (piece_next_[k] < pieces_[k].end) {
+      return &team_plans_[pieces_[k].region].waypoints[piece_next_[k]];
+    }
+  }
+  return nullptr;
+}
+
 bool MissionLogic::ExploreTarget(Eigen::Vector3d* target, double* yaw) const {
   *yaw = yaw_hold_;
   if (route_index_ < route_.size()) {
@@ -408,6 +501,12 @@ bool MissionLogic::ExploreTarget(Eigen::Vector3d* target, double* yaw) const {
     *yaw = sweep_.waypoints[progress_.next_index].yaw_rad;
     return true;
   }
+  // Our own region done: the pieces of lost members' regions.
+  if (const planning::Waypoint* w = TakeoverWaypoint()) {
+    *target = w->p_W;
+    *yaw = w->yaw_rad;
+    return true;
+  }
   return false;
 }
 
@@ -420,8 +519,15 @@ void MissionLogic::AdvanceExplore() {
     ++route_index_;
   } else if (progress_.has_resume_point) {
     progress_.has_resume_point = false;
-  } else {
+  } else if (progress_.next_index < sweep_.waypoints.size()) {
     ++progress_.next_index;
+  } else {
+    for (size_t k = 0; k < pieces_.size(); ++k) {
+      if (piece_next_[k] < pieces_[k].end) {
+        ++piece_next_[k];
+        break;
+      }
+    }
   }
 }
 
@@ -472,15 +578,16 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
     status_.recent_transitions.erase(status_.recent_transitions.begin());
   }
   ++status_.transitions_total;
+  last_output_.transitioned = true;  // published (MissionStatus) whether or not the mode changes
   if (to == mode_) return;  // a logged event without a mode change (e.g. a refused command)
   const Mode from = mode_;
   if (from == Mode::kExplore) explore_time_s_ += Elapsed();
   mode_ = to;
   mode_since_ns_ = now_ns_;
-  last_output_.transitioned = true;
   const Eigen::Vector3d p = vehicle_.p_WB;
   switch (to) {
     case Mode::kTakeOff:
+      if (flight_since_ns_ < 0) flight_since_ns_ = now_ns_;
       hold_W_ = p;
       z_ramp_ = p.z();
       yaw_hold_ = vehicle_.yaw_rad;
@@ -629,6 +736,19 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
     claim_.carrying = false;
     Enter(Mode::kServo, "detected " + Describe(o->last));
     return;
+  }
+  // Starting a piece of a lost member's region: a transit to it around the obstacles first.
+  if (progress_.Done(sweep_) && !progress_.has_resume_point && route_index_ >= route_.size()) {
+    for (size_t k = 0; k < pieces_.size(); ++k) {
+      if (piece_next_[k] >= pieces_[k].end) continue;
+      if (!piece_started_[k]) {
+        piece_started_[k] = true;
+        route_ = Transit(vehicle_.p_WB, team_plans_[pieces_[k].region].waypoints[piece_next_[k]].p_W);
+        route_index_ = 0;
+        segment_start_ = vehicle_.p_WB;
+      }
+      break;
+    }
   }
   Eigen::Vector3d target;
   double yaw;
@@ -1016,11 +1136,15 @@ MissionOutput MissionLogic::Tick(const MissionInputs& in) {
   }
   dt_s_ = have_tick_ ? static_cast<double>(in.stamp_ns - now_ns_) / kNsPerS : 0.0;
   if (!have_tick_) mode_since_ns_ = in.stamp_ns;
+  // After a gap in our own ticks (a frozen process) every peer looks silent until its next
+  // sample: judge nobody lost before we have been running for the lost timeout again.
+  if (!have_tick_ || dt_s_ > 1.0) awake_since_ns_ = in.stamp_ns;
   have_tick_ = true;
   now_ns_ = in.stamp_ns;
   last_output_.transitioned = false;
   gripper_cmd_.action = GripperAction::kNone;
   ReadInputs(in);
+  UpdateTakeover(in);
   HandleCommand(in.command);
   Step(in);
   last_output_ = Output(in);

@@ -175,7 +175,8 @@ void Nmpc::BuildConstraints(const std::vector<NmpcObstacle>& obstacles,
     const Constraint& c = constraints_[num_constraints_ - 1];
     const double h_max = *std::max_element(c.h.begin() + 1, c.h.end());
     if (-h_max > options_.static_activation_margin_m) {
-      std::fill(MultipliersFor(c.key).lambda.begin(), MultipliersFor(c.key).lambda.end(), 0.0);
+      std::vector<double>& lambda = MultipliersFor(c.key).lambda;
+      std::fill(lambda.begin(), lambda.end(), 0.0);
       --num_constraints_;
     }
   };
@@ -214,9 +215,14 @@ void Nmpc::BuildConstraints(const std::vector<NmpcObstacle>& obstacles,
         double depth = std::numeric_limits<double>::infinity();
         double sign = 1.0;
         for (int i = 0; i < 3; ++i) {
-          const double to_lo = p[i] - b.box.lo_W[i], to_hi = b.box.hi_W[i] - p[i];
-          if (to_lo < depth) depth = to_lo, axis = i, sign = -1.0;
-          if (to_hi < depth) depth = to_hi, axis = i, sign = 1.0;
+          for (const double s : {-1.0, 1.0}) {  // the face at lo (outward -e_i) or hi (+e_i)
+            const double to_face = s < 0.0 ? p[i] - b.box.lo_W[i] : b.box.hi_W[i] - p[i];
+            if (to_face < depth) {
+              depth = to_face;
+              axis = i;
+              sign = s;
+            }
+          }
         }
         n = sign * Eigen::Vector3d::Unit(axis);
         along = -depth;

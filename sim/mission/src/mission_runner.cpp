@@ -89,10 +89,13 @@ class Observer : public rt::Component {
  public:
   Observer(const World* world, std::vector<std::string> agents, bool trace_first)
       : world_(world), agents_(std::move(agents)), trace_first_(trace_first),
-        status_(agents_.size()), modes_(agents_.size()), sq_error_(agents_.size(), 0.0),
+        status_(agents_.size()), modes_(agents_.size()), last_team_note_(agents_.size()),
+        sq_error_(agents_.size(), 0.0),
         samples_(agents_.size(), 0) {}
   const magpie_msgs::msg::MissionStatus& status(size_t i) const { return status_[i]; }
   const std::vector<std::pair<double, std::string>>& modes(size_t i) const { return modes_[i]; }
+  // "t s: agent: team: ... lost; taking over ..." notes of the region takeover, in order.
+  const std::vector<std::string>& takeovers() const { return takeovers_; }
   const std::vector<TraceSample>& trace() const { return trace_; }
   double rmse(size_t i) const {
     return samples_[i] ? std::sqrt(sq_error_[i] / static_cast<double>(samples_[i])) : 0.0;
@@ -106,6 +109,12 @@ class Observer : public rt::Component {
           [this, i](const magpie_msgs::msg::MissionStatus& m) {
             if (modes_[i].empty() || modes_[i].back().second != m.state()) {
               modes_[i].emplace_back(rt::NsToS(StampNs(m.header().stamp())), m.state());
+            }
+            const std::string& why = m.transition_reason();
+            if (why.rfind("team: ", 0) == 0 && why != last_team_note_[i]) {
+              last_team_note_[i] = why;
+              takeovers_.push_back(std::to_string(rt::NsToS(StampNs(m.header().stamp()))) +
+                                   " s: " + agents_[i] + ": " + why);
             }
             status_[i] = m;
           }));
@@ -166,6 +175,8 @@ class Observer : public rt::Component {
   bool trace_first_;
   std::vector<magpie_msgs::msg::MissionStatus> status_;
   std::vector<std::vector<std::pair<double, std::string>>> modes_;
+  std::vector<std::string> takeovers_;
+  std::vector<std::string> last_team_note_;
   std::vector<TraceSample> trace_;
   double last_track_error_m_ = std::numeric_limits<double>::quiet_NaN();
   int64_t last_tracks_ns_ = std::numeric_limits<int64_t>::min() / 2;
@@ -233,6 +244,13 @@ std::vector<Override> AgentOverrides(const Scenario& scenario, int i, int n,
   o.push_back({"mission", "arena_boundary_m", List(Flat(scenario.boundary), origin)});
   if (!scenario.regions.empty()) {
     o.push_back({"mission", "region_m", List(Flat(scenario.regions[i]), origin)});
+    std::vector<double> team;  // every agent's region, for the takeover: n, x0, y0, ...
+    for (const auto& r : scenario.regions) {
+      team.push_back(static_cast<double>(r.size()));
+      const std::vector<double> flat = Flat(r);
+      team.insert(team.end(), flat.begin(), flat.end());
+    }
+    o.push_back({"mission", "team_regions_m", List(team, origin)});
   }
   o.push_back({"mission", "drop_zone_m",
                List({scenario.drop_zone.center.x(), scenario.drop_zone.center.y(),
@@ -649,6 +667,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     agents[i].modes = observer.modes(i);
   }
   r.agents = agents;
+  r.takeovers = observer.takeovers();
   for (const auto& o : world.objects()) {
     ObjectReport obj;
     obj.id = o.id;
@@ -685,6 +704,9 @@ std::string MissionReport::ToJson() const {
   s << "  \"min_separation_m\": " << (min_separation_m > 1e8 ? -1.0 : min_separation_m) << ",\n";
   s << "  \"incidents\": [";
   for (size_t i = 0; i < incidents.size(); ++i) s << (i ? ", " : "") << "\"" << incidents[i] << "\"";
+  s << "],\n";
+  s << "  \"takeovers\": [";
+  for (size_t i = 0; i < takeovers.size(); ++i) s << (i ? ", " : "") << "\"" << takeovers[i] << "\"";
   s << "],\n";
   s << "  \"agents\": [\n";
   for (size_t i = 0; i < agents.size(); ++i) {

@@ -47,6 +47,14 @@ CallbackReturn MissionComponent::OnConfigure() {
       {"arena polygon, counter-clockwise, ENU: x0, y0, x1, y1, ...", "m", -1e5, 1e5, {}});
   const auto region = DeclareParameter<std::vector<double>>(
       "region_m", {}, {"this agent's own convex region (empty: automatic equal-area split)", "m", -1e5, 1e5, {}});
+  const auto team_regions = DeclareParameter<std::vector<double>>(
+      "team_regions_m", {},
+      {"every agent's manual region, for region takeover: per agent its vertex count n, then x0, y0 .. x(n-1), y(n-1) (empty: the automatic split)", "m", -1e5, 1e5, {}});
+  o.takeover.enabled = DeclareParameter<bool>(
+      "takeover", o.takeover.enabled, {"sweep the unswept regions of lost team members", "", {}, {}, {}});
+  o.takeover.lost_timeout_s = DeclareParameter<double>(
+      "takeover_lost_timeout_s", o.takeover.lost_timeout_s,
+      {"a team member silent this long is lost", "s", 0.1, 600.0, {}});
   const auto drop = DeclareParameter<std::vector<double>>(
       "drop_zone_m", {45.0, -4.0, 0.5}, {"drop box centre x, y and top z, ENU", "m", -1e5, 1e5, {}});
   const double altitude = DeclareParameter<double>(
@@ -91,17 +99,44 @@ CallbackReturn MissionComponent::OnConfigure() {
   }
   if (const std::string e = o.Validate(); !e.empty()) throw runtime::ParameterError(e);
 
-  // This agent's region: its own manual region, or its part of the automatic split.
+  // Every member's region (the takeover needs them all): the manual ones, or the automatic
+  // split every agent computes alike. This agent's is the one at agent_index.
   const planning::Polygon2 arena = ToPolygon(boundary, "arena_boundary_m");
-  planning::Region own;
-  if (!region.empty()) {
-    own.cells = {ToPolygon(region, "region_m")};
-    own.area_m2 = std::abs(planning::SignedArea(own.cells.front()));
+  std::vector<planning::Region> team;
+  if (!team_regions.empty()) {
+    for (size_t k = 0; k < team_regions.size();) {
+      const double nv = team_regions[k];
+      if (!(nv >= 3 && nv == std::floor(nv) && k + 1 + 2 * static_cast<size_t>(nv) <= team_regions.size())) {
+        throw runtime::ParameterError("team_regions_m: at element " + std::to_string(k) +
+                                      ": expected a vertex count >= 3 followed by that many x, y pairs");
+      }
+      const auto first = team_regions.begin() + static_cast<long>(k + 1);
+      planning::Region r;
+      r.cells = {ToPolygon(std::vector<double>(first, first + 2 * static_cast<long>(nv)), "team_regions_m")};
+      r.area_m2 = std::abs(planning::SignedArea(r.cells.front()));
+      team.push_back(r);
+      k += 1 + 2 * static_cast<size_t>(nv);
+    }
+    if (static_cast<int64_t>(team.size()) != num_agents) {
+      throw runtime::ParameterError("team_regions_m: expected " + std::to_string(num_agents) +
+                                    " regions (num_agents), got " + std::to_string(team.size()));
+    }
+    if (!region.empty() && ToPolygon(region, "region_m") != team[agent_index].cells.front()) {
+      throw runtime::ParameterError("region_m: differs from team_regions_m's region " +
+                                    std::to_string(agent_index) + " (give one of them)");
+    }
+  } else if (!region.empty()) {
+    planning::Region r;
+    r.cells = {ToPolygon(region, "region_m")};
+    r.area_m2 = std::abs(planning::SignedArea(r.cells.front()));
+    team.assign(static_cast<size_t>(num_agents), planning::Region());
+    team[static_cast<size_t>(agent_index)] = r;  // the others unknown: no takeover
   } else {
     planning::RegionSplitResult split = planning::SplitArena(arena, static_cast<int>(num_agents), {});
     if (!split.ok) throw runtime::ParameterError("arena_boundary_m: " + split.error);
-    own = split.regions[static_cast<size_t>(agent_index)];
+    team = split.regions;
   }
+  const planning::Region own = team[static_cast<size_t>(agent_index)];
   if (!octomap_file.empty()) {
     planning::ObstacleMapOptions mo;
     mo.clearance_m = clearance;
@@ -116,14 +151,32 @@ CallbackReturn MissionComponent::OnConfigure() {
     map_ = planning::ObstacleMap::FromFile(octomap_file, mo, &error);
     if (!map_) throw runtime::ParameterError("octomap_file: " + error);
   }
-  // The sweep starts near where the agent will be: its region's point nearest the drop zone is
-  // a good proxy before the first odometry (agents start beside the landing zone).
-  plan_ = planning::PlanSweep(own, o.drop_box_W.head<2>(), so);
-  if (!plan_.ok) throw runtime::ParameterError("sweep plan: " + plan_.error);
-  if (map_) map_->RouteAroundObstacles({o.drop_box_W.x(), o.drop_box_W.y(), altitude}, &plan_);
+  // The sweeps start near where the agents will be: a region's point nearest the drop zone is a
+  // good proxy before the first odometry (agents start beside the landing zone). Every agent
+  // plans every member's sweep alike (same parameters), which is what the takeover relies on.
+  std::vector<planning::SweepPlan> plans(team.size());
+  bool team_known = true;
+  for (size_t j = 0; j < team.size(); ++j) {
+    if (team[j].cells.empty()) {
+      team_known = false;
+      continue;
+    }
+    plans[j] = planning::PlanSweep(team[j], o.drop_box_W.head<2>(), so);
+    if (!plans[j].ok) {
+      if (j == static_cast<size_t>(agent_index)) throw runtime::ParameterError("sweep plan: " + plans[j].error);
+      team_known = false;
+      continue;
+    }
+    if (map_) map_->RouteAroundObstacles({o.drop_box_W.x(), o.drop_box_W.y(), altitude}, &plans[j]);
+  }
+  plan_ = plans[static_cast<size_t>(agent_index)];
   std::string error;
   logic_ = MissionLogic::Create(o, plan_, map_.get(), &error);
   if (!logic_) throw runtime::ParameterError(error);
+  if (team_known && team.size() > 1 && !logic_->SetTeam(plans, static_cast<int>(agent_index), &error)) {
+    throw runtime::ParameterError(error);
+  }
+  agent_index_ = static_cast<int>(agent_index);
   if (!octomap_file.empty()) {
     std::vector<common::Aabb> boxes;
     if (!planning::LoadOccupiedBoxes(octomap_file, &boxes, &error)) {
@@ -213,6 +266,10 @@ CallbackReturn MissionComponent::OnConfigure() {
         p.claim.color = m.claim_color();
         p.claim.priority = m.claim_priority();
         p.claim.carrying = m.claim_carrying();
+        p.team_index = m.team_index();
+        p.sweep_next_index = m.sweep_next_index();
+        p.sweep_waypoints = m.sweep_waypoints();
+        p.on_ground = m.mode() == magpie_msgs::msg::AgentState_Constants::MODE_LANDED;
         peers_[p.agent_id] = p;
       });
   start_ns_ = NowNs() + runtime::SToNs(start_delay_s);
@@ -317,6 +374,9 @@ void MissionComponent::PublishAgentState() {
   s.claim_priority(last_.claim.priority);
   s.claim_carrying(last_.claim.carrying);
   s.priority(priority_);
+  s.team_index(agent_index_);
+  s.sweep_next_index(static_cast<uint32_t>(last_.status.sweep_next_index));
+  s.sweep_waypoints(static_cast<uint32_t>(last_.status.sweep_waypoints));
   agent_state_pub_->Publish(s);
 }
 

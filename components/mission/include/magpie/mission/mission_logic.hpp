@@ -16,6 +16,7 @@
 #include "magpie/mission/claims.hpp"
 #include "magpie/mission/object_memory.hpp"
 #include "magpie/mission/servoing.hpp"
+#include "magpie/mission/takeover.hpp"
 #include "magpie/mission/types.hpp"
 #include "magpie/planning/obstacle_map.hpp"
 #include "magpie/planning/sweep_planner.hpp"
@@ -94,6 +95,7 @@ struct MissionOptions {
   ServoOptions servo;
   ClaimOptions claims;
   ObjectMemoryOptions memory;           // memory.max_failures: blacklist after N failed attempts
+  TakeoverOptions takeover;             // sweeping lost members' regions (SetTeam)
 
   std::string Validate() const;
   bool IsValid() const { return Validate().empty(); }
@@ -116,10 +118,16 @@ class MissionLogic {
   const ObjectMemory& memory() const { return memory_; }
   const MissionStatus& status() const { return status_; }
   const MissionOptions& options() const { return options_; }
+  // The team: every member's sweep plan (plans[own_index] is this agent's own, the one given to
+  // Create), for taking over the unswept part of a lost member's region (takeover.hpp). Without
+  // it there is no takeover. false and *error when own_index is out of range.
+  bool SetTeam(std::vector<planning::SweepPlan> plans, int own_index, std::string* error);
+  // Pieces of lost members' regions this agent sweeps after its own (empty: none).
+  const std::vector<TakeoverPiece>& takeover_pieces() const { return pieces_; }
   // The surveyed obstacles as boxes in W (planning::LoadOccupiedBoxes); replaces the previous.
   void SetStaticObstacles(std::vector<common::Aabb> boxes) { static_boxes_ = std::move(boxes); }
   // Smallest distance from the vehicle centre's descent column above the object at p_WO (grasp
-  // height .. transit_altitude_m) to a mapped box; +inf without boxes.
+  // height .. transit_altitude_m) to a mapped box or a lost member's vehicle; +inf without.
   double DescentClearance(const Eigen::Vector3d& p_WO) const;
 
  private:
@@ -156,6 +164,10 @@ class MissionLogic {
   // Gives the target up (and enters `to`) when another agent's claim on it wins.
   bool YieldIfOutclaimed(const MissionInputs& in, Mode to, const char* context);
   void FailTarget();  // counts a failed attempt on the target (may blacklist it)
+  // Lost members from the peers' states; re-splits their remainder when the set changes.
+  void UpdateTakeover(const MissionInputs& in);
+  // The first piece not yet swept (nullptr: none), and its next waypoint.
+  const planning::Waypoint* TakeoverWaypoint() const;
   bool DescentBlocked(const Eigen::Vector3d& p_WO) const {
     return options_.pick_clearance_m > 0.0 && DescentClearance(p_WO) < options_.pick_clearance_m;
   }
@@ -172,6 +184,18 @@ class MissionLogic {
   planning::SweepPlan sweep_;
   const planning::ObstacleMap* map_;
   std::vector<common::Aabb> static_boxes_;
+  std::vector<planning::SweepPlan> team_plans_;
+  int own_index_ = -1;
+  std::vector<int> lost_;                 // team indices, sorted
+  // Where the lost members were last heard: their vehicles came down there (the FCU failsafe
+  // lands in place), unseen by anyone's avoidance, so descents keep clear of them like of the
+  // mapped obstacles (DescentClearance).
+  std::vector<common::Aabb> lost_vehicles_;
+  std::vector<TakeoverPiece> pieces_;     // ours, in order
+  std::vector<size_t> piece_next_;        // per piece: next waypoint to fly
+  std::vector<bool> piece_started_;       // per piece: transit to it planned
+  int64_t flight_since_ns_ = -1;          // take-off time (never-heard members)
+  int64_t awake_since_ns_ = 0;            // ticking without a gap since then
 
   Mode mode_ = Mode::kIdle;
   int64_t now_ns_ = 0;

@@ -80,6 +80,12 @@ struct PeerState {
   int64_t stamp_ns = 0;
   Eigen::Vector3d p_WB = Eigen::Vector3d::Zero();
   Claim claim;
+  // Region takeover (takeover.hpp): its team index (-1: unknown), its own sweep's progress and
+  // whether it is on the ground (landed / idle).
+  int team_index = -1;
+  uint32_t sweep_next_index = 0;
+  uint32_t sweep_waypoints = 0;
+  bool on_ground = false;
 };
 
 enum class Command : uint8_t {

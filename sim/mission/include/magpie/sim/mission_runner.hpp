@@ -77,6 +77,7 @@ struct MissionReport {
   int collisions = 0;
   int crashes = 0;
   std::vector<std::string> incidents;     // "t s: agent: what" for each collision and crash
+  std::vector<std::string> takeovers;     // "t s: agent: team: ... lost; taking over ..." notes
   double min_separation_m = 0.0;          // between airborne vehicles' centres, over the run
   std::vector<AgentReport> agents;
   std::vector<ObjectReport> objects;

@@ -58,6 +58,7 @@ class MissionComponent : public runtime::Component {
   bool started_ = false;
   bool auto_start_ = true;
   int32_t priority_ = 0;
+  int agent_index_ = -1;  // team index (AgentState.team_index)
   int64_t agent_state_period_ns_ = 0, next_agent_state_ns_ = 0;
   int64_t next_status_ns_ = 0;
   uint64_t tracks_rejected_ = 0;

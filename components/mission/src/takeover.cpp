@@ -1,0 +1,89 @@
+#include "magpie/mission/takeover.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace magpie::mission {
+
+std::string TakeoverOptions::Validate() const {
+  std::ostringstream err;
+  if (!(std::isfinite(lost_timeout_s) && lost_timeout_s > 0.0 && lost_timeout_s <= 600.0)) {
+    err << "lost_timeout_s = " << lost_timeout_s << ", expected (0, 600] s";
+  } else if (!(std::isfinite(never_heard_timeout_s) && never_heard_timeout_s > 0.0 &&
+               never_heard_timeout_s <= 3600.0)) {
+    err << "never_heard_timeout_s = " << never_heard_timeout_s << ", expected (0, 3600] s";
+  } else if (!(std::isfinite(lost_vehicle_radius_m) && lost_vehicle_radius_m > 0.0 &&
+               lost_vehicle_radius_m <= 20.0)) {
+    err << "lost_vehicle_radius_m = " << lost_vehicle_radius_m << ", expected (0, 20] m";
+  }
+  return err.str();
+}
+
+std::vector<int> LostMembers(const std::vector<MemberState>& members, int own_index,
+                             int64_t now_ns, double flight_s, const TakeoverOptions& options) {
+  std::vector<int> lost;
+  if (!options.enabled) return lost;
+  const auto timeout_ns = static_cast<int64_t>(options.lost_timeout_s * 1e9);
+  for (int i = 0; i < static_cast<int>(members.size()); ++i) {
+    if (i == own_index) continue;
+    const MemberState& m = members[i];
+    const bool heard = m.last_heard_ns >= 0;
+    const bool silent = heard && now_ns - m.last_heard_ns > timeout_ns;
+    const bool grounded_with_work = heard && !silent && m.on_ground &&
+                                    m.sweep_next_index < m.sweep_waypoints;
+    const bool never_heard = !heard && flight_s > options.never_heard_timeout_s;
+    if (silent || grounded_with_work || never_heard) lost.push_back(i);
+  }
+  return lost;
+}
+
+std::vector<TakeoverPiece> SplitRemainder(const std::vector<planning::SweepPlan>& plans,
+                                          const std::vector<int>& lost,
+                                          const std::vector<size_t>& next, int own_index) {
+  std::vector<TakeoverPiece> mine;
+  const int n = static_cast<int>(plans.size());
+  if (own_index < 0 || own_index >= n) return mine;
+  std::vector<int> alive;
+  for (int i = 0; i < n; ++i) {
+    if (std::find(lost.begin(), lost.end(), i) == lost.end()) alive.push_back(i);
+  }
+  const auto rank = std::find(alive.begin(), alive.end(), own_index);
+  if (rank == alive.end()) return mine;  // we are "lost" ourselves: nothing to take
+  const size_t me = static_cast<size_t>(rank - alive.begin());
+  std::vector<int> sorted_lost = lost;
+  std::sort(sorted_lost.begin(), sorted_lost.end());
+  for (int j : sorted_lost) {
+    if (j < 0 || j >= n) continue;
+    const auto& w = plans[j].waypoints;
+    size_t begin = std::min(j < static_cast<int>(next.size()) ? next[j] : 0, w.size());
+    if (begin >= w.size()) continue;
+    // The leg it was on is swept again from its start (it broke off somewhere along it).
+    while (begin > 0 && (w[begin].kind == planning::WaypointKind::kLegEnd ||
+                         w[begin].kind == planning::WaypointKind::kDetour)) {
+      --begin;
+    }
+    // Cumulative horizontal path length from the first remaining waypoint.
+    std::vector<double> s(w.size() - begin, 0.0);
+    for (size_t k = begin + 1; k < w.size(); ++k) {
+      s[k - begin] = s[k - begin - 1] + (w[k].p_W - w[k - 1].p_W).head<2>().norm();
+    }
+    const double total = s.back();
+    // Piece p covers [cut(p), cut(p+1)); cuts fall on leg starts where possible, so a leg is
+    // never split between two agents.
+    auto cut = [&](size_t p) -> size_t {
+      if (p == 0) return begin;
+      if (p >= alive.size()) return w.size();
+      const double target = total * static_cast<double>(p) / static_cast<double>(alive.size());
+      size_t k = begin;
+      while (k < w.size() && s[k - begin] < target) ++k;
+      while (k < w.size() && k > begin && w[k].kind != planning::WaypointKind::kLegStart) ++k;
+      return k;
+    };
+    const TakeoverPiece piece{j, cut(me), cut(me + 1)};
+    if (piece.begin < piece.end) mine.push_back(piece);
+  }
+  return mine;
+}
+
+}  // namespace magpie::mission
