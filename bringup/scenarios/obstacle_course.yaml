@@ -26,7 +26,7 @@ objects:
      heading_rad: -1.5708}                                                  # along its west wall
   - {kind: moving, color: yellow, diameter_m: 0.2, position: [24.0, 35.8], speed_mps: 1.39,
      heading_rad: 0.0}                                                      # along its south wall
-  - {kind: moving, color: orange, diameter_m: 0.2, position: [60.0, 15.0], speed_mps: 0.28}   # 1 km/h, in the open
+  - {kind: moving, color: yellow, diameter_m: 0.2, position: [60.0, 15.0], speed_mps: 0.28}   # 1 km/h, in the open
 moving_objects: {turn_rate_std_radps: 0.2, turn_rate_tau_s: 5.0, boundary_margin_m: 1.0}
 obstacles:
   - {box: {center: [21.0, 40.0, 5.0], size: [6.0, 6.0, 10.0]}}       # the block, x 18..24, y 37..43

@@ -5,3 +5,6 @@ magpie_add_gtest(magpie_test_mission_runner
   LABELS scenario)
 get_property(magpie_plugins GLOBAL PROPERTY MAGPIE_PLUGINS)
 add_dependencies(magpie_test_mission_runner ${magpie_plugins})
+if(TARGET magpie_mission)
+  add_dependencies(magpie_test_mission_runner magpie_mission)  # the SIGINT test runs it
+endif()

@@ -8,9 +8,13 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/TopicDescription.hpp>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <fstream>
+#include <sstream>
 
 #include "magpie/runtime/container.hpp"
 #include "magpie/runtime/executor.hpp"
@@ -84,6 +88,90 @@ TEST(MissionRunner, SameSeedSameOutcome) {
     EXPECT_EQ(a.agents[i].distance_m, b.agents[i].distance_m) << a.agents[i].id;
     EXPECT_EQ(a.agents[i].final_mode, b.agents[i].final_mode) << a.agents[i].id;
   }
+}
+
+// two_agents_small with `events_yaml` appended to its events, as a scenario file of its own.
+std::string SmallWith(const std::string& name, const std::string& events_yaml) {
+  std::ifstream in(Scenario("two_agents_small"));
+  std::stringstream text;
+  text << in.rdbuf() << events_yaml;
+  const std::string path = std::string(MAGPIE_BINARY_DIR) + "/tmp_" + name + "_" +
+                           std::to_string(getpid()) + ".yaml";
+  std::ofstream(path) << text.str();
+  return path;
+}
+
+// mav2's stack killed at 44 s (the components stopped; in --processes mode a SIGKILL): its FCU
+// lands it, mav1 takes over the rest of its region, and every object is still delivered.
+TEST(MissionRunner, AKilledAgentIsLandedByItsFcuAndItsRegionTakenOver) {
+  MissionRunOptions o = SmallMission();
+  o.scenario_file = SmallWith("kill", "  - {t_s: 44, agent: mav2, kill: true}\n");
+  MissionReport r;
+  std::string error;
+  ASSERT_TRUE(RunMission(o, &r, &error)) << error;
+  EXPECT_EQ(r.outcome, "all_delivered");
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_EQ(r.crashes, 0);
+  ASSERT_EQ(r.agents.size(), 2u);
+  EXPECT_EQ(r.agents[1].final_mode, "lost");
+  ASSERT_FALSE(r.takeovers.empty());
+  EXPECT_NE(r.takeovers.front().find("mav1: team: mav2 lost; taking over mav2's waypoints"),
+            std::string::npos)
+      << r.takeovers.front();
+}
+
+// mav2's stack frozen for 10 s (SIGSTOP / SIGCONT in --processes mode): no ground impact, the FCU
+// holds and lands it, and the mission still completes.
+TEST(MissionRunner, AFrozenStacksVehicleIsLandedWithoutACrash) {
+  MissionRunOptions o = SmallMission();
+  o.scenario_file = SmallWith("freeze", "  - {t_s: 40, agent: mav2, freeze_s: 10}\n");
+  MissionReport r;
+  std::string error;
+  ASSERT_TRUE(RunMission(o, &r, &error)) << error;
+  EXPECT_EQ(r.crashes, 0);
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_EQ(r.outcome, "all_delivered");
+}
+
+// SIGINT to magpie_mission: the run stops, the report is written (outcome interrupted), exit 130.
+TEST(MissionRunner, SigintStopsTheRunAndStillWritesTheReport) {
+  const std::string report =
+      std::string(MAGPIE_BINARY_DIR) + "/tmp_interrupted_" + std::to_string(getpid()) + ".json";
+  std::remove(report.c_str());
+  int out[2];
+  ASSERT_EQ(::pipe(out), 0);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::dup2(out[1], STDOUT_FILENO);
+    ::close(out[0]);
+    const std::string exe = std::string(MAGPIE_BINARY_DIR) + "/bin/magpie_mission";
+    const std::string scenario = Scenario("two_agents_small");
+    ::execl(exe.c_str(), exe.c_str(), "--scenario", scenario.c_str(), "--report", report.c_str(),
+            "--log-level", "warn", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(out[1]);
+  // Interrupt once the mission is under way (its first progress line, at 10 s simulated).
+  FILE* f = ::fdopen(out[0], "r");
+  char line[512];
+  bool flying = false;
+  while (!flying && std::fgets(line, sizeof line, f) != nullptr) {
+    flying = std::string(line).find("[   10.0 s]") != std::string::npos;
+  }
+  ASSERT_TRUE(flying);
+  ::kill(pid, SIGINT);
+  while (std::fgets(line, sizeof line, f) != nullptr) {
+  }
+  std::fclose(f);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  std::ifstream in(report);
+  std::stringstream json;
+  json << in.rdbuf();
+  EXPECT_NE(json.str().find("\"outcome\": \"interrupted\""), std::string::npos) << json.str();
 }
 
 TEST(MissionRunner, BadScenarioIsAnErrorNamingTheFile) {

@@ -112,57 +112,57 @@ TEST(Plugin, RefusesMissingFilesAndLibrariesWithoutDescriptor) {
       << error;
 }
 
-TEST(Container, TwoComponentsExchangeATopicInProcess) {
+// A container with a 20 Hz talker and a listener, on a simulated clock.
+struct TalkerListener {
   TempDir dir;
-  const std::string path =
-      dir.Write("c.yaml", Config(testing::UniqueDomain(3),
-                                 "  talker:\n    plugin: magpie_example_talker\n"
-                                 "    parameters: {rate_hz: 20}\n"
-                                 "  listener:\n    plugin: magpie_example_listener\n"));
-  ContainerConfig config;
-  std::string error;
-  ASSERT_TRUE(LoadContainerConfig(path, &config, &error)) << error;
   SimClock clock;
-  Executor executor(clock);
-  auto container = Container::Create(config, executor, &error);
-  ASSERT_TRUE(container) << error;
-  ASSERT_EQ(container->size(), 2u);
-  executor.SpinLockstep(clock, SToNs(2.0));
-  auto* listener =
-      dynamic_cast<examples::HeartbeatListener*>(container->component("listener"));
-  ASSERT_NE(listener, nullptr);
-  EXPECT_EQ(listener->received(), 40u);  // 20 Hz for 2 s of simulated time, none lost
-  container->Shutdown();
+  Executor executor{clock};
+  std::unique_ptr<Container> container;
+  examples::HeartbeatListener* listener = nullptr;
+
+  explicit TalkerListener(int domain_offset) {
+    const std::string path =
+        dir.Write("c.yaml", Config(testing::UniqueDomain(domain_offset),
+                                   "  talker:\n    plugin: magpie_example_talker\n"
+                                   "    parameters: {rate_hz: 20}\n"
+                                   "  listener:\n    plugin: magpie_example_listener\n"));
+    ContainerConfig config;
+    std::string error;
+    EXPECT_TRUE(LoadContainerConfig(path, &config, &error)) << error;
+    container = Container::Create(config, executor, &error);
+    EXPECT_TRUE(container) << error;
+    if (container) {
+      listener = dynamic_cast<examples::HeartbeatListener*>(container->component("listener"));
+    }
+  }
+};
+
+TEST(Container, TwoComponentsExchangeATopicInProcess) {
+  TalkerListener t(3);
+  ASSERT_TRUE(t.container);
+  ASSERT_EQ(t.container->size(), 2u);
+  ASSERT_NE(t.listener, nullptr);
+  t.executor.SpinLockstep(t.clock, SToNs(2.0));
+  EXPECT_EQ(t.listener->received(), 40u);  // 20 Hz for 2 s of simulated time, none lost
+  t.container->Shutdown();
 }
 
 // Pause is a frozen process: no callbacks, nothing received; Resume carries on with the state
 // kept (the listener's count continues).
 TEST(Container, PauseStopsEveryCallbackAndResumeCarriesOn) {
-  TempDir dir;
-  const std::string path =
-      dir.Write("c.yaml", Config(testing::UniqueDomain(4),
-                                 "  talker:\n    plugin: magpie_example_talker\n"
-                                 "    parameters: {rate_hz: 20}\n"
-                                 "  listener:\n    plugin: magpie_example_listener\n"));
-  ContainerConfig config;
+  TalkerListener t(4);
+  ASSERT_TRUE(t.container);
+  ASSERT_NE(t.listener, nullptr);
   std::string error;
-  ASSERT_TRUE(LoadContainerConfig(path, &config, &error)) << error;
-  SimClock clock;
-  Executor executor(clock);
-  auto container = Container::Create(config, executor, &error);
-  ASSERT_TRUE(container) << error;
-  auto* listener =
-      dynamic_cast<examples::HeartbeatListener*>(container->component("listener"));
-  ASSERT_NE(listener, nullptr);
-  executor.SpinLockstep(clock, SToNs(1.0));
-  EXPECT_EQ(listener->received(), 20u);
-  ASSERT_TRUE(container->Pause(&error)) << error;
-  executor.SpinLockstep(clock, SToNs(3.0));
-  EXPECT_EQ(listener->received(), 20u);
-  ASSERT_TRUE(container->Resume(&error)) << error;
-  executor.SpinLockstep(clock, SToNs(4.0));
-  EXPECT_EQ(listener->received(), 40u);
-  container->Shutdown();
+  t.executor.SpinLockstep(t.clock, SToNs(1.0));
+  EXPECT_EQ(t.listener->received(), 20u);
+  ASSERT_TRUE(t.container->Pause(&error)) << error;
+  t.executor.SpinLockstep(t.clock, SToNs(3.0));
+  EXPECT_EQ(t.listener->received(), 20u);
+  ASSERT_TRUE(t.container->Resume(&error)) << error;
+  t.executor.SpinLockstep(t.clock, SToNs(4.0));
+  EXPECT_EQ(t.listener->received(), 40u);
+  t.container->Shutdown();
 }
 
 TEST(Container, UnknownOrWrongTypedParameterFailsStartUp) {

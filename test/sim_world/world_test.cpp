@@ -4,6 +4,7 @@
 #include "magpie/sim/report.hpp"
 
 #include <cstdio>
+#include <functional>
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
@@ -180,19 +181,28 @@ TEST(World, HallSensorsSeeTheDisc) {
   }
 }
 
+// Five moving discs at 0.5 .. 2.5 m/s, disc i starting at start(i) with heading heading(i).
+std::vector<ObjectState> MovingDiscs(const std::function<Eigen::Vector2d(int)>& start,
+                                     const std::function<double(int)>& heading) {
+  std::vector<ObjectState> objects(5);
+  for (int i = 0; i < 5; ++i) {
+    objects[i].spec.kind = ObjectKind::kMoving;
+    objects[i].spec.speed_mps = 0.5 + 0.5 * i;
+    objects[i].p_W << start(i), 0.01;
+    objects[i].heading_rad = heading(i);
+  }
+  return objects;
+}
+
 TEST(World, MovingObjectsStayInsideTheArena) {
   // An L-shaped (non-convex) arena and fast, twitchy objects for an hour.
   const Polygon2d arena{{0, 0}, {30, 0}, {30, 10}, {10, 10}, {10, 30}, {0, 30}};
   MovingObjectOptions opt;
   opt.turn_rate_std_radps = 0.8;
   common::Rng rng(3);
-  std::vector<ObjectState> objects(5);
-  for (size_t i = 0; i < objects.size(); ++i) {
-    objects[i].spec.kind = ObjectKind::kMoving;
-    objects[i].spec.speed_mps = 0.5 + 0.5 * i;
-    objects[i].p_W = Eigen::Vector3d(5.0, 5.0 + 4.0 * i, 0.01);
-    objects[i].heading_rad = i;
-  }
+  std::vector<ObjectState> objects =
+      MovingDiscs([](int i) { return Eigen::Vector2d(5.0, 5.0 + 4.0 * i); },
+                  [](int i) { return static_cast<double>(i); });
   double travelled = 0.0;
   for (int k = 0; k < 3600 * 100; ++k) {
     for (auto& o : objects) {
@@ -222,13 +232,9 @@ TEST(World, MovingDiscsNeverPassThroughObstacles) {
   MovingObjectOptions opt;
   opt.turn_rate_std_radps = 0.8;
   common::Rng rng(5);
-  std::vector<ObjectState> objects(5);
-  for (size_t i = 0; i < objects.size(); ++i) {
-    objects[i].spec.kind = ObjectKind::kMoving;
-    objects[i].spec.speed_mps = 0.5 + 0.5 * i;
-    objects[i].p_W = Eigen::Vector3d(4.0 + 5.0 * i, 4.0, 0.01);
-    objects[i].heading_rad = 1.0 + 0.2 * i;
-  }
+  std::vector<ObjectState> objects =
+      MovingDiscs([](int i) { return Eigen::Vector2d(4.0 + 5.0 * i, 4.0); },
+                  [](int i) { return 1.0 + 0.2 * i; });
   double travelled = 0.0, closest = 1e9;
   for (int k = 0; k < 3600 * 100; ++k) {
     for (auto& o : objects) {
