@@ -702,12 +702,13 @@ std::string MissionReport::ToJson() const {
   s << "  \"objects_total\": " << objects_total << ",\n  \"objects_delivered\": " << objects_delivered << ",\n";
   s << "  \"collisions\": " << collisions << ",\n  \"crashes\": " << crashes << ",\n";
   s << "  \"min_separation_m\": " << (min_separation_m > 1e8 ? -1.0 : min_separation_m) << ",\n";
-  s << "  \"incidents\": [";
-  for (size_t i = 0; i < incidents.size(); ++i) s << (i ? ", " : "") << "\"" << incidents[i] << "\"";
-  s << "],\n";
-  s << "  \"takeovers\": [";
-  for (size_t i = 0; i < takeovers.size(); ++i) s << (i ? ", " : "") << "\"" << takeovers[i] << "\"";
-  s << "],\n";
+  auto strings = [&s](const char* key, const std::vector<std::string>& list) {
+    s << "  \"" << key << "\": [";
+    for (size_t i = 0; i < list.size(); ++i) s << (i ? ", " : "") << "\"" << list[i] << "\"";
+    s << "],\n";
+  };
+  strings("incidents", incidents);
+  strings("takeovers", takeovers);
   s << "  \"agents\": [\n";
   for (size_t i = 0; i < agents.size(); ++i) {
     const AgentReport& a = agents[i];
