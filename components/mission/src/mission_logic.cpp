@@ -471,13 +471,16 @@ void MissionLogic::UpdateTakeover(const MissionInputs& in) {
   Enter(mode_, note);
 }
 
-const planning::Waypoint* MissionLogic::TakeoverWaypoint() const {
+int MissionLogic::OpenPiece() const {
   for (size_t k = 0; k < pieces_.size(); ++k) {
-    if (piece_next_[k] < pieces_[k].end) {
-      return &team_plans_[pieces_[k].region].waypoints[piece_next_[k]];
-    }
+    if (piece_next_[k] < pieces_[k].end) return static_cast<int>(k);
   }
-  return nullptr;
+  return -1;
+}
+
+const planning::Waypoint* MissionLogic::TakeoverWaypoint() const {
+  const int k = OpenPiece();
+  return k < 0 ? nullptr : &team_plans_[pieces_[k].region].waypoints[piece_next_[k]];
 }
 
 bool MissionLogic::ExploreTarget(Eigen::Vector3d* target, double* yaw) const {
@@ -521,13 +524,8 @@ void MissionLogic::AdvanceExplore() {
     progress_.has_resume_point = false;
   } else if (progress_.next_index < sweep_.waypoints.size()) {
     ++progress_.next_index;
-  } else {
-    for (size_t k = 0; k < pieces_.size(); ++k) {
-      if (piece_next_[k] < pieces_[k].end) {
-        ++piece_next_[k];
-        break;
-      }
-    }
+  } else if (const int k = OpenPiece(); k >= 0) {
+    ++piece_next_[k];
   }
 }
 
@@ -738,17 +736,12 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
     return;
   }
   // Starting a piece of a lost member's region: a transit to it around the obstacles first.
-  if (progress_.Done(sweep_) && !progress_.has_resume_point && route_index_ >= route_.size()) {
-    for (size_t k = 0; k < pieces_.size(); ++k) {
-      if (piece_next_[k] >= pieces_[k].end) continue;
-      if (!piece_started_[k]) {
-        piece_started_[k] = true;
-        route_ = Transit(vehicle_.p_WB, team_plans_[pieces_[k].region].waypoints[piece_next_[k]].p_W);
-        route_index_ = 0;
-        segment_start_ = vehicle_.p_WB;
-      }
-      break;
-    }
+  if (const int k = OpenPiece(); k >= 0 && !piece_started_[k] && progress_.Done(sweep_) &&
+                                 !progress_.has_resume_point && route_index_ >= route_.size()) {
+    piece_started_[k] = true;
+    route_ = Transit(vehicle_.p_WB, TakeoverWaypoint()->p_W);
+    route_index_ = 0;
+    segment_start_ = vehicle_.p_WB;
   }
   Eigen::Vector3d target;
   double yaw;

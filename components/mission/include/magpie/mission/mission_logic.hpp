@@ -166,7 +166,8 @@ class MissionLogic {
   void FailTarget();  // counts a failed attempt on the target (may blacklist it)
   // Lost members from the peers' states; re-splits their remainder when the set changes.
   void UpdateTakeover(const MissionInputs& in);
-  // The first piece not yet swept (nullptr: none), and its next waypoint.
+  // The first piece not yet swept (-1: none), and its next waypoint (nullptr: none).
+  int OpenPiece() const;
   const planning::Waypoint* TakeoverWaypoint() const;
   bool DescentBlocked(const Eigen::Vector3d& p_WO) const {
     return options_.pick_clearance_m > 0.0 && DescentClearance(p_WO) < options_.pick_clearance_m;
