@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Flies one scenario over a range of seeds and prints the docs/results.md table (one row per
 # seed, then the totals): the "seeds 1-20" figure of the full mission.
-#   bash bringup/run_seeds.sh [FIRST [LAST [SCENARIO [OUT_DIR]]]]
+#   bash bringup/run_seeds.sh [FIRST [LAST [SCENARIO [OUT_DIR [MISSION_ARGS...]]]]]
+# MISSION_ARGS go to every magpie_mission run (e.g. --link-loss 0.3 --link-latency-ms 100).
 # defaults: seeds 1-20, bringup/scenarios/mbzirc2017.yaml, $BUILD/seeds/. Each seed's report
 # JSON and log are kept in OUT_DIR. Runs one mission at a time (each uses the whole machine);
 # about 20 x 75 s on 2 cores. Exit 0 when every run delivered everything without a collision.
@@ -12,6 +13,7 @@ FIRST="${1:-1}"
 LAST="${2:-20}"
 SCENARIO="${3:-$ROOT/bringup/scenarios/mbzirc2017.yaml}"
 OUT="${4:-$BUILD/seeds}"
+EXTRA=("${@:5}")
 mkdir -p "$OUT"
 
 field() {  # field FILE KEY -> the first scalar value of "KEY" in the report JSON
@@ -25,7 +27,7 @@ for seed in $(seq "$FIRST" "$LAST"); do
   report="$OUT/seed_$seed.json"
   rm -f "$report"
   "$BUILD/bin/magpie_mission" --scenario "$SCENARIO" --seed "$seed" --report "$report" --quiet \
-    > "$OUT/seed_$seed.log" 2>&1 || true
+    "${EXTRA[@]}" > "$OUT/seed_$seed.log" 2>&1 || true
   if [[ ! -s "$report" ]]; then
     echo "| $seed | no report (see $OUT/seed_$seed.log) | | | | | | | |"
     runs=$((runs + 1))

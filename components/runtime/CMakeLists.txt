@@ -11,7 +11,8 @@ add_library(magpie_runtime SHARED
   src/component.cpp
   src/plugin.cpp
   src/container.cpp
-  src/domain.cpp)
+  src/domain.cpp
+  src/link_emulation.cpp)
 target_include_directories(magpie_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(magpie_runtime PUBLIC magpie_msgs fastrtps fastcdr Threads::Threads Eigen3::Eigen
                                      PRIVATE yaml-cpp ${CMAKE_DL_LIBS})

@@ -133,6 +133,54 @@ TEST(MissionRunner, AFrozenStacksVehicleIsLandedWithoutACrash) {
   EXPECT_EQ(r.outcome, "all_delivered");
 }
 
+// The same kill in --processes mode: mav2's container gets a real SIGKILL; the runner flies on,
+// mav2's FCU lands it and mav1 takes over its region.
+TEST(MissionRunner, AKilledContainerInProcessesModeCostsTimeNotObjects) {
+  MissionRunOptions o = SmallMission();
+  o.scenario_file = SmallWith("kill_processes", "  - {t_s: 44, agent: mav2, kill: true}\n");
+  o.processes = true;
+  o.speed = 4.0;
+  MissionReport r;
+  std::string error;
+  ASSERT_TRUE(RunMission(o, &r, &error)) << error;
+  std::fprintf(stderr, "%s", r.ToJson().c_str());
+  EXPECT_EQ(r.outcome, "all_delivered");
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_EQ(r.crashes, 0);
+  ASSERT_EQ(r.agents.size(), 2u);
+  EXPECT_EQ(r.agents[1].final_mode, "lost");
+  bool sigkill = false;
+  for (const auto& i : r.incidents) sigkill |= i.find("mav2: stack killed (scenario event, SIGKILL)") != std::string::npos;
+  EXPECT_TRUE(sigkill);
+  EXPECT_FALSE(r.takeovers.empty());
+}
+
+// WiFi emulation: 30 % of the team traffic lost on every link, 100 ms latency, and mav2 cut off
+// entirely for 20 s (long enough for mav1 to judge it lost and start on its region; it is
+// included again when it is heard). Every object is still delivered, apart.
+TEST(MissionRunner, ALossyLinkAndAnOutageCostTimeNotObjects) {
+  MissionRunOptions o = SmallMission();
+  o.scenario_file = SmallWith("link", "  - {t_s: 60, agent: mav2, link_loss: 1.0, duration_s: 20}\n");
+  o.link_loss = 0.3;
+  o.link_latency_ms = 100.0;
+  MissionReport r;
+  std::string error;
+  ASSERT_TRUE(RunMission(o, &r, &error)) << error;
+  std::fprintf(stderr, "%s", r.ToJson().c_str());
+  EXPECT_EQ(r.outcome, "all_delivered");
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_EQ(r.crashes, 0);
+  EXPECT_GE(r.min_separation_m, 1.0);
+  ASSERT_TRUE(r.link.enabled && r.link.counted);
+  EXPECT_EQ(r.link.outages, 1);
+  ASSERT_GT(r.link.samples, 1000u);
+  // 30 % everywhere, plus every sample to and from mav2 for 20 s of the run.
+  const double measured = static_cast<double>(r.link.lost) / r.link.samples;
+  EXPECT_GT(measured, 0.3);
+  EXPECT_LT(measured, 0.45);
+  EXPECT_EQ(r.link.delayed, r.link.samples - r.link.lost);
+}
+
 // SIGINT to magpie_mission: the run stops, the report is written (outcome interrupted), exit 130.
 TEST(MissionRunner, SigintStopsTheRunAndStillWritesTheReport) {
   const std::string report =

@@ -251,6 +251,26 @@ TEST(ScenarioErrors, AgentFaultEventsAreValidated) {
               "events[0]", "exactly one of");
 }
 
+TEST(Scenario, LinkLossEventLoads) {
+  const auto r = Load(std::string(kBase) +
+                      "events: [{t_s: 60, agent: mav1, link_loss: 0.5, duration_s: 20}]\n");
+  ASSERT_TRUE(r.ok()) << r.ErrorText();
+  ASSERT_EQ(r.scenario->events.size(), 1u);
+  EXPECT_EQ(r.scenario->events[0].type, ScenarioEvent::Type::kLinkLoss);
+  EXPECT_DOUBLE_EQ(r.scenario->events[0].link_loss, 0.5);
+  EXPECT_DOUBLE_EQ(r.scenario->events[0].duration_s, 20.0);
+}
+
+TEST(ScenarioErrors, LinkLossEventIsValidated) {
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, agent: mav1, link_loss: 1.5, duration_s: 2}]\n"),
+              "events[0].link_loss", "[1e-06, 1]");
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, agent: mav1, link_loss: 0.3}]\n"),
+              "events[0].duration_s", "missing, expected how long the link is lossy");
+  ExpectError(Load(std::string(kBase) +
+                   "events: [{t_s: 1, agent: mav1, link_loss: 0.3, duration_s: 0}]\n"),
+              "events[0].duration_s", "got 0");
+}
+
 TEST(ScenarioErrors, RegionCountMustMatchAgents) {
   ExpectError(Load(Replace(kBase, "arena: {boundary: [[0, 0], [20, 0], [20, 20], [0, 20]]}",
                            "arena: {boundary: [[0, 0], [20, 0], [20, 20], [0, 20]], regions: "

@@ -74,6 +74,77 @@ GivenValue ToGiven(const std::string& file, const YAML::Node& node, const std::s
   return g;
 }
 
+double Number(const std::string& file, const YAML::Node& node, const std::string& key,
+              const std::string& expected, double lo, double hi) {
+  const std::string v = Scalar(file, node, key, expected);
+  char* end = nullptr;
+  const double d = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || !(d >= lo && d <= hi)) Fail(file, node, key, expected);
+  return d;
+}
+
+void CheckKeys(const std::string& file, const YAML::Node& map, const std::string& key,
+               const std::set<std::string>& allowed, const std::string& listed) {
+  if (!map.IsMap()) Fail(file, map, key, "a map of " + listed);
+  for (const auto& kv : map) {
+    if (!allowed.count(kv.first.Scalar())) {
+      throw ConfigError(Where(file, kv.first, key + "." + kv.first.Scalar()) +
+                        ": unknown key; expected one of " + listed);
+    }
+  }
+}
+
+// link_emulation: {loss, latency_ms, retry_ms, seed, topics, outages: [{agent, start_s, end_s,
+// loss}]} (docs/qos.md, "WiFi emulation"); keys given override an included file's.
+void ReadLinkEmulation(const std::string& file, const YAML::Node& n, LinkEmulationOptions* link) {
+  CheckKeys(file, n, "link_emulation", {"loss", "latency_ms", "retry_ms", "seed", "topics", "outages"},
+            "loss, latency_ms, retry_ms, seed, topics, outages");
+  if (auto v = n["loss"]) {
+    link->loss = Number(file, v, "link_emulation.loss", "a probability in [0, 1]", 0.0, 1.0);
+  }
+  if (auto v = n["latency_ms"]) {
+    link->latency_ms =
+        Number(file, v, "link_emulation.latency_ms", "a delay in [0, 60000] ms", 0.0, 60000.0);
+  }
+  if (auto v = n["retry_ms"]) {
+    link->retry_ms =
+        Number(file, v, "link_emulation.retry_ms", "a period in (0, 60000] ms", 1e-3, 60000.0);
+  }
+  if (auto v = n["seed"]) {
+    const std::string s = Scalar(file, v, "link_emulation.seed", "a non-negative integer");
+    char* end = nullptr;
+    const unsigned long long seed = std::strtoull(s.c_str(), &end, 10);
+    if (s.empty() || s[0] == '-' || *end != '\0') {
+      Fail(file, v, "link_emulation.seed", "a non-negative integer");
+    }
+    link->seed = seed;
+  }
+  if (auto v = n["topics"]) {
+    link->topics = Scalar(file, v, "link_emulation.topics", "a regular expression over topic names");
+    try {
+      std::regex check(link->topics);
+    } catch (const std::regex_error&) {
+      Fail(file, v, "link_emulation.topics", "a valid regular expression over topic names");
+    }
+  }
+  if (auto v = n["outages"]) {
+    if (!v.IsSequence()) Fail(file, v, "link_emulation.outages", "a list of outages");
+    link->outages.clear();
+    for (size_t i = 0; i < v.size(); ++i) {
+      const YAML::Node u = v[i];
+      const std::string key = "link_emulation.outages[" + std::to_string(i) + "]";
+      CheckKeys(file, u, key, {"agent", "start_s", "end_s", "loss"}, "agent, start_s, end_s, loss");
+      LinkOutage o;
+      o.agent = Scalar(file, u["agent"], key + ".agent", "an agent id");
+      o.start_s = Number(file, u["start_s"], key + ".start_s", "a time >= 0 s", 0.0, 1e9);
+      o.end_s = Number(file, u["end_s"], key + ".end_s", "a time after start_s [s]", 0.0, 1e9);
+      if (!(o.end_s > o.start_s)) Fail(file, u["end_s"], key + ".end_s", "a time after start_s [s]");
+      if (u["loss"]) o.loss = Number(file, u["loss"], key + ".loss", "a probability in [0, 1]", 0.0, 1.0);
+      link->outages.push_back(o);
+    }
+  }
+}
+
 void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::string>* visiting) {
   const std::string canonical = fs::weakly_canonical(path).string();
   if (visiting->count(canonical)) throw ConfigError(path + ": include: cycle through this file");
@@ -94,14 +165,14 @@ void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::st
   };
   static const std::set<std::string> kKeys = {
       "include", "agent_id",    "domain_id",   "qos_profiles", "participant_profile",
-      "clock",   "log_level",   "plugin_path", "components"};
+      "clock",   "log_level",   "plugin_path", "components", "link_emulation"};
   for (const auto& kv : root) {
     const std::string key = kv.first.Scalar();
     if (!kKeys.count(key)) {
       throw ConfigError(Where(path, kv.first, key) +
                         ": unknown key; expected one of include, agent_id, domain_id, "
                         "qos_profiles, participant_profile, clock, log_level, plugin_path, "
-                        "components");
+                        "components, link_emulation");
     }
   }
   if (root["include"]) {
@@ -148,6 +219,7 @@ void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::st
       config->plugin_path.push_back(resolve(Scalar(path, e, "plugin_path[]", "a directory")));
     }
   }
+  if (auto n = root["link_emulation"]) ReadLinkEmulation(path, n, &config->link_emulation);
   if (auto n = root["components"]) {
     if (!n.IsMap()) Fail(path, n, "components", "a map of component name -> settings");
     static const std::regex name_pattern("[A-Za-z][A-Za-z0-9_]*");
@@ -278,6 +350,7 @@ std::unique_ptr<Container> Container::Create(const ContainerConfig& config, Exec
   options.domain_id = config.domain_id;
   options.qos_file = config.qos_profiles;
   options.participant_profile = config.participant_profile;
+  options.link = config.link_emulation;
   std::string context_error;
   container->context_ = Context::Create(options, executor, &context_error);
   if (!container->context_) return fail(config.file + ": " + context_error);
@@ -349,6 +422,12 @@ void Container::Shutdown() {
   }
   components_.clear();
   clock_subscription_.reset();
+  if (context_ && context_->options().link.enabled()) {
+    const LinkStats& s = context_->link_stats();
+    context_->log().Info() << "link emulation: " << s.samples << " samples from other agents, "
+                           << s.lost << " lost, " << s.retried << " attempts repeated, "
+                           << s.delayed << " delayed";
+  }
   context_.reset();
 }
 

@@ -2,6 +2,7 @@
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
@@ -16,8 +17,41 @@
 namespace magpie::runtime {
 namespace dds = eprosima::fastdds::dds;
 
+namespace {
+std::string PrefixKey(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) {
+  return std::string(reinterpret_cast<const char*>(prefix.value), sizeof(prefix.value));
+}
+}  // namespace
+
+// Remembers every participant's name by GUID prefix (runs on a DDS thread): the WiFi emulation
+// tells which agent wrote a sample from its writer's GUID.
+class Context::ParticipantListener final : public dds::DomainParticipantListener {
+ public:
+  explicit ParticipantListener(Context* owner) : owner_(owner) {}
+  void on_participant_discovery(dds::DomainParticipant*,
+                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    if (info.status != eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) {
+      return;  // names are kept after a participant leaves: its last samples may still arrive
+    }
+    std::lock_guard<std::mutex> lock(owner_->names_mutex_);
+    owner_->names_[PrefixKey(info.info.m_guid.guidPrefix)] = info.info.m_participantName.to_string();
+  }
+
+ private:
+  Context* owner_;
+};
+
 Context::Context(const ContextOptions& options, Executor& executor)
-    : options_(options), executor_(executor), log_(options.agent_id + ".runtime", &executor.clock()) {}
+    : options_(options),
+      executor_(executor),
+      log_(options.agent_id + ".runtime", &executor.clock()),
+      start_ns_(executor.clock().NowNs()) {}
+
+std::string Context::ParticipantName(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) const {
+  std::lock_guard<std::mutex> lock(names_mutex_);
+  auto it = names_.find(PrefixKey(prefix));
+  return it == names_.end() ? std::string() : it->second;
+}
 
 std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor& executor,
                                          std::string* error) {
@@ -26,6 +60,9 @@ std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor
     return nullptr;
   };
   if (!LoadQosProfiles(options.qos_file, error)) return nullptr;
+  if (const std::string bad = ValidateLinkEmulation(options.link); !bad.empty()) {
+    return fail("link_emulation: " + bad);
+  }
   std::unique_ptr<Context> ctx(new Context(options, executor));
   auto* factory = dds::DomainParticipantFactory::get_instance();
   dds::DomainParticipantQos pqos;
@@ -36,7 +73,9 @@ std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor
   }
   // The participant's name is what DDS spy tools and ROS 2's graph show.
   pqos.name(options.agent_id);
-  ctx->participant_ = factory->create_participant(options.domain_id, pqos);
+  ctx->listener_ = std::make_unique<ParticipantListener>(ctx.get());
+  ctx->participant_ = factory->create_participant(options.domain_id, pqos, ctx->listener_.get(),
+                                                  dds::StatusMask::none());
   if (ctx->participant_ == nullptr) {
     return fail("cannot create a DDS participant on domain " + std::to_string(options.domain_id));
   }
@@ -58,6 +97,7 @@ Context::~Context() {
     }
   }
   participant_->delete_contained_entities();
+  participant_->set_listener(nullptr);
   dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
 }
 

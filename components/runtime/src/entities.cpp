@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "magpie/runtime/context.hpp"
+#include "magpie/runtime/link_emulation.hpp"
 
 namespace magpie::runtime {
 namespace dds = eprosima::fastdds::dds;
@@ -119,6 +120,12 @@ SubscriptionBase::SubscriptionBase(Context& context, const std::string& topic_na
     throw std::runtime_error("cannot create a reader on " + topic_name + " with profile '" +
                              qos_profile + "'");
   }
+  const LinkEmulationOptions& link = context.options().link;
+  if (LinkEmulator::Applies(link, topic_name)) {
+    link_ = std::make_unique<LinkEmulator>(
+        link, context.agent_id(), topic_name,
+        qos.reliability().kind == dds::RELIABLE_RELIABILITY_QOS, context.start_ns());
+  }
   // Samples may already be waiting (transient-local durability).
   ready.store(true);
   context.executor().AddWaitable(this);
@@ -143,7 +150,10 @@ int SubscriptionBase::matched_writers() const {
   return status.current_count;
 }
 
-SubscriptionBase::Take SubscriptionBase::TakeRaw(void* sample, MessageInfo* info) {
+int64_t SubscriptionBase::NowNs() const { return context_->clock().NowNs(); }
+
+SubscriptionBase::Take SubscriptionBase::TakeRaw(void* sample, MessageInfo* info,
+                                                 int64_t* due_ns) {
   if (reader_ == nullptr) return Take::kNone;
   dds::SampleInfo sample_info;
   if (reader_->take_next_sample(sample, &sample_info) != ReturnCode_t::RETCODE_OK) {
@@ -152,6 +162,23 @@ SubscriptionBase::Take SubscriptionBase::TakeRaw(void* sample, MessageInfo* info
   if (!sample_info.valid_data) return Take::kNoData;
   info->source_timestamp_ns = ToNs(sample_info.source_timestamp);
   info->reception_timestamp_ns = ToNs(sample_info.reception_timestamp);
+  const int64_t now = NowNs();
+  *due_ns = now;
+  if (link_) {
+    const auto& guid = sample_info.sample_identity.writer_guid();
+    uint64_t key = 14695981039346656037ull;  // FNV-1a of the writer's GUID: one queue per writer
+    for (auto b : guid.guidPrefix.value) key = (key ^ b) * 1099511628211ull;
+    for (auto b : guid.entityId.value) key = (key ^ b) * 1099511628211ull;
+    const LinkStats before = link_->stats();
+    const LinkEmulator::Verdict v =
+        link_->OnSample(now, context_->ParticipantName(guid.guidPrefix), key,
+                        sample_info.sample_identity.sequence_number().to64long());
+    const LinkStats& after = link_->stats();
+    context_->AddLinkStats({after.samples - before.samples, after.lost - before.lost,
+                            after.retried - before.retried, after.delayed - before.delayed});
+    if (!v.deliver) return Take::kLost;
+    *due_ns = v.due_ns;
+  }
   return Take::kData;
 }
 

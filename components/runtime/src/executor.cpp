@@ -65,6 +65,8 @@ bool Executor::TryDispatchInline(Waitable* w) {
   w->ready.store(false);
   while (w->TakeAndDispatch()) ++callbacks_run_;
   inline_dispatches_.fetch_add(1, std::memory_order_relaxed);
+  // A sample held back for later: the parked executor must recompute when to wake.
+  if (w->NextDueNs()) Notify();
   // A callback may have asked the executor to stop: wake it so Spin() returns.
   if (IsShutdown()) Notify();
   return true;
@@ -73,12 +75,15 @@ bool Executor::TryDispatchInline(Waitable* w) {
 bool Executor::DrainWaitables() {
   bool any = false;
   bool progress = true;
+  const int64_t now = clock_.NowNs();
   // Index loop: a callback may create or destroy subscriptions.
   while (progress) {
     progress = false;
     for (size_t i = 0; i < waitables_.size(); ++i) {
       Waitable* w = waitables_[i];
-      if (!w->ready.exchange(false)) continue;
+      const bool was_ready = w->ready.exchange(false);
+      const std::optional<int64_t> due = w->NextDueNs();
+      if (!was_ready && !(due && *due <= now)) continue;
       while (i < waitables_.size() && waitables_[i] == w && w->TakeAndDispatch()) {
         ++callbacks_run_;
         progress = true;
@@ -132,6 +137,10 @@ std::optional<int64_t> Executor::NextDeadlineNs() const {
   std::optional<int64_t> next;
   for (const auto& t : timers_) {
     if (!next || t->next_ns < *next) next = t->next_ns;
+  }
+  for (const Waitable* w : waitables_) {
+    const std::optional<int64_t> due = w->NextDueNs();
+    if (due && (!next || *due < *next)) next = due;
   }
   return next;
 }

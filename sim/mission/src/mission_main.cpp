@@ -19,6 +19,7 @@ void Usage(FILE* out) {
       "                      [--plot FILE.png] [--time-limit S] [--agent-config FILE]\n"
       "                      [--camera WxH] [--camera-rate HZ] [--domain N] [--quiet]\n"
       "                      [--log-level debug|info|warn|error] [--processes [--launcher CMD]]\n"
+      "                      [--link-loss P] [--link-latency-ms MS]\n"
       "\n"
       "Flies the scenario with the simulator and every agent's full stack (plugins loaded from the\n"
       "agent container config, default bringup/common.yaml) in one process, on a lockstep\n"
@@ -28,6 +29,8 @@ void Usage(FILE* out) {
       "  in the work directory), discovering the simulator over DDS with no master, following\n"
       "  rt/clock; time is paced (--speed F, default 1: real time). --launcher CMD prefixes each\n"
       "  container's command line, {id} replaced by the agent id (e.g. 'ip netns exec ns_{id}').\n"
+      "--link-loss P, --link-latency-ms MS: WiFi emulation between agents (team topics): each\n"
+      "  sample lost with probability P on each link, delivered MS later (docs/qos.md).\n"
       "SIGINT/SIGTERM stop the run: containers stopped, report and plot written (outcome\n"
       "  interrupted).\n"
       "Exit status: 0 all delivered, 3 otherwise, 130 interrupted, 1 configuration error, 2 usage\n"
@@ -87,6 +90,17 @@ int main(int argc, char** argv) {
       o.processes = true;
     } else if (a == "--launcher") {
       o.launcher = next();
+    } else if (a == "--link-loss" || a == "--link-latency-ms") {
+      const std::string v = next();
+      char* end = nullptr;
+      const double d = std::strtod(v.c_str(), &end);
+      const bool loss = a == "--link-loss";
+      if (v.empty() || *end != '\0' || !(d >= 0.0) || (loss && d > 1.0) || (!loss && d > 60000.0)) {
+        std::fprintf(stderr, "magpie_mission: %s: expected %s, got '%s'\n", a.c_str(),
+                     loss ? "a probability in [0, 1]" : "a latency in [0, 60000] ms", v.c_str());
+        return 2;
+      }
+      (loss ? o.link_loss : o.link_latency_ms) = d;
     } else if (a == "--log-level") {
       o.log_level = next();
     } else {

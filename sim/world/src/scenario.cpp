@@ -787,7 +787,7 @@ private:
       const YAML::Node e = n[i];
       if (!r_.Map(e, path,
                   {"t_s", "agent", "gps_mode", "gps_jump_m", "vio_outage_s", "vio_divergence_s",
-                   "kill", "freeze_s", "gripper_failure", "duration_s"},
+                   "kill", "freeze_s", "gripper_failure", "link_loss", "duration_s"},
                   {"t_s", "agent"})) {
         continue;
       }
@@ -809,12 +809,13 @@ private:
       const int kinds = (e["gps_mode"] ? 1 : 0) + (e["gps_jump_m"] ? 1 : 0) +
                         (e["vio_outage_s"] ? 1 : 0) + (e["vio_divergence_s"] ? 1 : 0) +
                         (e["kill"] ? 1 : 0) + (e["freeze_s"] ? 1 : 0) +
-                        (e["gripper_failure"] ? 1 : 0);
+                        (e["gripper_failure"] ? 1 : 0) + (e["link_loss"] ? 1 : 0);
       if (kinds != 1) {
         r_.Error(e, path,
                  "has " + std::to_string(kinds) +
                      " fault keys, expected exactly one of: gps_mode, gps_jump_m, "
-                     "vio_outage_s, vio_divergence_s, kill, freeze_s, gripper_failure");
+                     "vio_outage_s, vio_divergence_s, kill, freeze_s, gripper_failure, "
+                     "link_loss");
         continue;
       }
       if (e["duration_s"]) {
@@ -847,6 +848,15 @@ private:
         if (ev.type == ScenarioEvent::Type::kKill && e["duration_s"]) {
           r_.Error(e["duration_s"], Child(path, "duration_s"),
                    "got a duration, expected none: a kill is for good (use freeze_s for a stack that comes back)");
+          ok = false;
+        }
+      } else if (e["link_loss"]) {
+        ev.type = ScenarioEvent::Type::kLinkLoss;
+        ok &= r_.Double(e["link_loss"], Child(path, "link_loss"), &ev.link_loss, 1e-6, 1.0);
+        if (!e["duration_s"] || !(ev.duration_s > 0.0)) {
+          r_.Error(e["duration_s"] ? e["duration_s"] : e, Child(path, "duration_s"),
+                   std::string(e["duration_s"] ? "got 0" : "missing") +
+                       ", expected how long the link is lossy [s] (> 0)");
           ok = false;
         }
       } else if (e["freeze_s"]) {

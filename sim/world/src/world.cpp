@@ -296,7 +296,8 @@ void World::ApplyEvents() {
         break;
       case ScenarioEvent::Type::kKill:
       case ScenarioEvent::Type::kFreeze:
-        break;  // the agent's flight stack, not the world: the mission runner applies them
+      case ScenarioEvent::Type::kLinkLoss:
+        break;  // the agent's flight stack or its link, not the world: the mission runner's
     }
   }
 }

@@ -34,6 +34,7 @@ struct ContainerConfig {
   std::string log_level = "info";        // debug | info | warn | error
   std::vector<std::string> plugin_path;  // extra directories to search for plugins
   std::vector<ComponentConfig> components;  // in load order
+  LinkEmulationOptions link_emulation;   // WiFi emulation of team traffic (off by default)
 };
 
 // Reads a container YAML (see docs/architecture.md, "Container configuration"), following

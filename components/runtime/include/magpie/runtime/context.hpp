@@ -6,8 +6,10 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 
+#include "magpie/runtime/link_emulation.hpp"
 #include "magpie/runtime/log.hpp"
 
 namespace eprosima::fastdds::dds {
@@ -17,6 +19,9 @@ class Subscriber;
 class Topic;
 class TopicDataType;
 }  // namespace eprosima::fastdds::dds
+namespace eprosima::fastrtps::rtps {
+struct GuidPrefix_t;
+}  // namespace eprosima::fastrtps::rtps
 
 namespace magpie::runtime {
 
@@ -28,6 +33,9 @@ struct ContextOptions {
   int domain_id = 0;                      // DDS domain, [0, 232]
   std::string qos_file;                   // QoS XML (profiles "sensor" "state" "command" "latched")
   std::string participant_profile = "magpie_participant";  // participant profile in qos_file
+  // WiFi emulation on the samples this participant's readers take from other agents (off by
+  // default; link_emulation.hpp).
+  LinkEmulationOptions link{};
 };
 
 class Context {
@@ -63,7 +71,16 @@ class Context {
                                               eprosima::fastdds::dds::TopicDataType* type);
   void ReleaseTopic(eprosima::fastdds::dds::Topic* topic);
 
+  // The name (agent id) of a discovered participant, "" if not (yet) discovered. Thread-safe.
+  std::string ParticipantName(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) const;
+  // The clock when the context was created: WiFi-emulation outages count from there.
+  int64_t start_ns() const { return start_ns_; }
+  // WiFi emulation counters summed over this participant's readers (executor thread).
+  const LinkStats& link_stats() const { return link_stats_; }
+  void AddLinkStats(const LinkStats& delta) { link_stats_ += delta; }
+
  private:
+  class ParticipantListener;
   Context(const ContextOptions& options, Executor& executor);
   struct TopicEntry {
     eprosima::fastdds::dds::Topic* topic = nullptr;
@@ -76,6 +93,11 @@ class Context {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, TopicEntry> topics_;
+  std::unique_ptr<ParticipantListener> listener_;
+  mutable std::mutex names_mutex_;
+  std::map<std::string, std::string> names_;  // GUID prefix bytes -> participant name
+  int64_t start_ns_ = 0;
+  LinkStats link_stats_;
 };
 
 }  // namespace magpie::runtime

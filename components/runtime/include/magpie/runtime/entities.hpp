@@ -5,8 +5,11 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 
 #include "magpie/runtime/executor.hpp"
 
@@ -26,6 +29,8 @@ struct PubSubTypeOf;
 namespace magpie::runtime {
 
 class Context;
+class LinkEmulator;
+struct LinkStats;
 
 // Metadata of a received sample.
 struct MessageInfo {
@@ -98,12 +103,16 @@ class SubscriptionBase : public EntityBase, public Waitable {
   uint64_t dropped_inactive() const { return dropped_inactive_; }
   int matched_writers() const;
   eprosima::fastdds::dds::DataReader* reader() { return reader_; }
+  // WiFi emulation of this reader (link_emulation.hpp); nullptr when its topic is not emulated.
+  const LinkEmulator* link() const { return link_.get(); }
 
  protected:
-  enum class Take { kNone, kData, kNoData };
+  enum class Take { kNone, kData, kNoData, kLost };
   // Deserialises the next sample into `sample`. kNoData: a sample without data (e.g. an instance
-  // disposed), already consumed.
-  Take TakeRaw(void* sample, MessageInfo* info);
+  // disposed), already consumed. kLost: dropped by the WiFi emulation (counted). With kData,
+  // `due_ns` is when the sample may be handed over (later than now when the emulation delays it).
+  Take TakeRaw(void* sample, MessageInfo* info, int64_t* due_ns);
+  int64_t NowNs() const;
   bool active() const { return active_ == nullptr || active_->load(); }
   void CountDelivered() { ++received_; }
   void CountDroppedInactive() { ++dropped_inactive_; }
@@ -117,6 +126,7 @@ class SubscriptionBase : public EntityBase, public Waitable {
   std::unique_ptr<Listener> listener_;
   eprosima::fastdds::dds::Topic* topic_ = nullptr;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  std::unique_ptr<LinkEmulator> link_;
   uint64_t received_ = 0;
   uint64_t dropped_inactive_ = 0;
 };
@@ -132,27 +142,47 @@ class Subscription final : public SubscriptionBase {
         callback_(std::move(callback)) {}
 
   bool TakeAndDispatch() override {
+    // Samples the WiFi emulation delayed, once due, before anything newer.
+    if (!held_.empty() && held_.begin()->first <= NowNs()) {
+      auto node = held_.extract(held_.begin());
+      Dispatch(node.mapped().first, node.mapped().second);
+      return true;
+    }
     MessageInfo info;
-    switch (TakeRaw(&sample_, &info)) {
+    int64_t due_ns = 0;
+    switch (TakeRaw(&sample_, &info, &due_ns)) {
       case Take::kNone:
         return false;
       case Take::kNoData:
+      case Take::kLost:
         return true;
       case Take::kData:
         break;
     }
-    if (!active()) {
-      CountDroppedInactive();
+    if (due_ns > NowNs()) {
+      held_.emplace(due_ns, std::make_pair(sample_, info));  // equal times keep arrival order
       return true;
     }
-    CountDelivered();
-    callback_(sample_, info);
+    Dispatch(sample_, info);
     return true;
+  }
+  std::optional<int64_t> NextDueNs() const override {
+    if (held_.empty()) return std::nullopt;
+    return held_.begin()->first;
   }
 
  private:
+  void Dispatch(const T& sample, const MessageInfo& info) {
+    if (!active()) {
+      CountDroppedInactive();
+      return;
+    }
+    CountDelivered();
+    callback_(sample, info);
+  }
   T sample_;  // reused: large messages (images) keep their buffer between samples
   Callback callback_;
+  std::multimap<int64_t, std::pair<T, MessageInfo>> held_;  // delayed by the WiFi emulation
 };
 
 class Timer final : public EntityBase {

@@ -37,6 +37,9 @@ class Waitable {
   virtual ~Waitable() = default;
   // Takes one sample and dispatches it. Returns false when nothing was there to take.
   virtual bool TakeAndDispatch() = 0;
+  // When something held back (e.g. delayed by the WiFi emulation) becomes due; nullopt: nothing.
+  // The executor wakes for it like for a timer deadline.
+  virtual std::optional<int64_t> NextDueNs() const { return std::nullopt; }
   // Set by the DDS listener thread, cleared by the executor before it drains.
   std::atomic<bool> ready{false};
 };
@@ -100,7 +103,7 @@ class Executor {
   uint64_t SpinLockstepPaced(SimClock& clock, int64_t until_ns, double factor,
                              const std::function<bool()>& stop = {});
 
-  // Earliest pending timer deadline.
+  // Earliest pending timer deadline or due held sample.
   std::optional<int64_t> NextDeadlineNs() const;
   uint64_t callbacks_run() const { return callbacks_run_; }
 

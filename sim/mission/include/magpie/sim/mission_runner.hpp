@@ -34,6 +34,11 @@ struct MissionRunOptions {
   // --processes: command prefix for each container, "{id}" replaced by the agent id (e.g.
   // "ip netns exec magpie_{id}" to give each MAV its own network namespace). Empty: none.
   std::string launcher;
+  // WiFi emulation on every link between agents (team topics; docs/qos.md "WiFi emulation"):
+  // probability a sample is lost [0, 1] and one-way latency [ms]. The scenario's link_loss
+  // events add outages. 0 and 0 with no events: off.
+  double link_loss = 0.0;
+  double link_latency_ms = 0.0;
   // Set to true (e.g. from a SIGINT/SIGTERM handler) to end the run at the next simulated
   // instant: the report is written with outcome "interrupted" and every container stopped.
   const std::atomic<bool>* interrupt = nullptr;
@@ -78,6 +83,14 @@ struct MissionReport {
   int crashes = 0;
   std::vector<std::string> incidents;     // "t s: agent: what" for each collision and crash
   std::vector<std::string> takeovers;     // "t s: agent: team: ... lost; taking over ..." notes
+  // WiFi emulation: what was asked, and (in-process runs) what the agents' readers counted.
+  struct Link {
+    bool enabled = false;
+    double loss = 0.0, latency_ms = 0.0;
+    int outages = 0;
+    bool counted = false;  // counters known (in-process; --processes: in each container's log)
+    uint64_t samples = 0, lost = 0, retried = 0, delayed = 0;
+  } link;
   double min_separation_m = 0.0;          // between airborne vehicles' centres, over the run
   std::vector<AgentReport> agents;
   std::vector<ObjectReport> objects;

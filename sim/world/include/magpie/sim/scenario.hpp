@@ -65,14 +65,17 @@ struct DropZone {
 struct ScenarioEvent {
   // kKill and kFreeze stop the agent's flight stack (for good / for duration_s): the mission
   // runner applies them (docs/scenarios.md), the World ignores them. kGripperFailure: the
-  // agent's gripper ignores every EPM pulse (for duration_s; 0 = for good).
+  // agent's gripper ignores every EPM pulse (for duration_s; 0 = for good). kLinkLoss: the
+  // agent's team traffic (from and to it) is dropped with probability link_loss for duration_s
+  // (the runner hands it to the WiFi emulation of every container).
   enum class Type { kGpsMode, kGpsJump, kVioOutage, kVioDivergence, kKill, kFreeze,
-                    kGripperFailure };
+                    kGripperFailure, kLinkLoss };
   double t_s = 0.0;
   int agent = 0;  // index into agents
   Type type = Type::kGpsMode;
   GpsFixMode gps_mode = GpsFixMode::kFix;                // kGpsMode
   Eigen::Vector3d gps_jump_m = Eigen::Vector3d::Zero();  // kGpsJump
+  double link_loss = 1.0;                                // kLinkLoss: (0, 1]
   double duration_s = 0.0;  // kGpsMode: back to fix after this (0 = stays), others: length
 };
 
