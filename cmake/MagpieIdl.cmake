@@ -1,16 +1,28 @@
 # magpie_generate_idl(<target> ROOT <dir> IDL_FILES <pkg/msg/Type.idl> ...)
 #
-# Runs fastddsgen (-cs -typeros2 -typeobject) on each IDL file (paths relative to ROOT, laid out
-# as ROS 2 packages: <pkg>/msg/<Type>.idl) at build time into <build>/generated/<target>/<pkg>/msg/
-# (each type's once-per-message type registration made once per process: MagpieIdlPatch.cmake)
-# and builds the result as the shared library <target> (shared so that the container and every
+# Runs fastddsgen (-cs -typeros2) on each IDL file (paths relative to ROOT, laid out as ROS 2
+# packages: <pkg>/msg/<Type>.idl) at build time into <build>/generated/<target>/<pkg>/msg/ and
+# builds the result as the shared library <target> (shared so that the container and every
 # plugin see one copy of each type support). Generated code never lands in the source tree.
 #
+# No -typeobject, on purpose: Fast DDS 2.9.1 crashes any participant that has not registered a
+# type when it discovers a writer announcing that type's TypeObject with a sequence of structs
+# (Fast DDS issue 3296; ObjectTracks, ObjectDetections, PositionReference have that shape), and
+# fast-discovery-server with it. Without generated type objects nothing is announced (and
+# Context::AcquireTopic turns the auto-fill off as well); ROS 2 matches topics by type name, and
+# nothing in magpie uses dynamic types. test/interop/typeobject_crash_test.sh proves it.
 find_program(MAGPIE_FASTDDSGEN fastddsgen REQUIRED)
-set(MAGPIE_IDL_PATCH ${CMAKE_CURRENT_LIST_DIR}/MagpieIdlPatch.cmake)
 
+# TYPEOBJECT (test types only): generate with -typeobject, for the negative control of the
+# crash test.
 function(magpie_generate_idl target)
-  cmake_parse_arguments(ARG "" "ROOT" "IDL_FILES" ${ARGN})
+  cmake_parse_arguments(ARG "TYPEOBJECT" "ROOT" "IDL_FILES" ${ARGN})
+  set(typeobject_flag)
+  set(typeobject_suffixes)
+  if(ARG_TYPEOBJECT)
+    set(typeobject_flag -typeobject)
+    set(typeobject_suffixes TypeObject.h TypeObject.cxx)
+  endif()
   set(out_root ${CMAKE_BINARY_DIR}/generated/${target})
   set(all_idl)
   foreach(idl ${ARG_IDL_FILES})
@@ -22,15 +34,17 @@ function(magpie_generate_idl target)
     get_filename_component(stem ${idl} NAME_WE)
     set(out_dir ${out_root}/${rel_dir})
     set(outputs ${out_dir}/${stem}.h ${out_dir}/${stem}.cxx
-                ${out_dir}/${stem}PubSubTypes.h ${out_dir}/${stem}PubSubTypes.cxx
-                ${out_dir}/${stem}TypeObject.h ${out_dir}/${stem}TypeObject.cxx)
+                ${out_dir}/${stem}PubSubTypes.h ${out_dir}/${stem}PubSubTypes.cxx)
+    foreach(suffix ${typeobject_suffixes})
+      list(APPEND outputs ${out_dir}/${stem}${suffix})
+    endforeach()
     # Depends on every IDL: an included file's change must regenerate its includers.
     # Each file is generated in a private scratch dir (fastddsgen writes copies of included
     # types beside its output and uses temp files), then only its own outputs are copied out,
     # so parallel generation never races on a shared file.
     set(scratch ${out_root}/.scratch/${rel_dir}/${stem})
     set(copy_cmds)
-    foreach(suffix .h .cxx PubSubTypes.h PubSubTypes.cxx TypeObject.h TypeObject.cxx)
+    foreach(suffix .h .cxx PubSubTypes.h PubSubTypes.cxx ${typeobject_suffixes})
       list(APPEND copy_cmds COMMAND ${CMAKE_COMMAND} -E copy_if_different
            ${scratch}/${stem}${suffix} ${out_dir}/${stem}${suffix})
     endforeach()
@@ -38,12 +52,10 @@ function(magpie_generate_idl target)
     add_custom_command(
       OUTPUT ${outputs}
       COMMAND ${CMAKE_COMMAND} -E make_directory ${out_dir} ${scratch}/tmp
-      COMMAND ${MAGPIE_FASTDDSGEN} -cs -typeros2 -typeobject -replace -I ${ARG_ROOT}
+      COMMAND ${MAGPIE_FASTDDSGEN} -cs -typeros2 ${typeobject_flag} -replace -I ${ARG_ROOT}
               -t ${scratch}/tmp -d ${scratch} ${ARG_ROOT}/${idl} > ${scratch}/fastddsgen.log
-      COMMAND ${CMAKE_COMMAND} -DFILE=${scratch}/${stem}.cxx -DSTEM=${stem}
-              -P ${MAGPIE_IDL_PATCH}
       ${copy_cmds}
-      DEPENDS ${all_idl} ${MAGPIE_IDL_PATCH}
+      DEPENDS ${all_idl}
       COMMENT "fastddsgen ${idl}"
       VERBATIM)
     # A ROS 2-style umbrella header, e.g. <nav_msgs/msg/odometry.hpp>, that also tells the
@@ -67,8 +79,10 @@ struct PubSubTypeOf<::${cxx_ns}::${stem}> {
 };
 }  // namespace magpie::msgs
 ")
-    list(APPEND generated_sources ${out_dir}/${stem}.cxx ${out_dir}/${stem}PubSubTypes.cxx
-                ${out_dir}/${stem}TypeObject.cxx)
+    list(APPEND generated_sources ${out_dir}/${stem}.cxx ${out_dir}/${stem}PubSubTypes.cxx)
+    if(ARG_TYPEOBJECT)
+      list(APPEND generated_sources ${out_dir}/${stem}TypeObject.cxx)
+    endif()
   endforeach()
   add_library(${target} SHARED ${generated_sources})
   target_include_directories(${target} SYSTEM PUBLIC ${out_root})

@@ -131,6 +131,10 @@ dds::Topic* Context::AcquireTopic(const std::string& topic_name, dds::TopicDataT
     return it->second.topic;
   }
   if (participant_->find_type(type_name).empty()) {
+    // Never announce type objects (Fast DDS issue 3296 crashes peers that receive one of a type
+    // with a sequence of structs); the generated code has none either (cmake/MagpieIdl.cmake).
+    owned->auto_fill_type_object(false);
+    owned->auto_fill_type_information(false);
     dds::TypeSupport support(owned.release());
     if (support.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
       throw std::runtime_error("cannot register type " + type_name);
