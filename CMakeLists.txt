@@ -28,6 +28,7 @@ endif()
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(MagpieHelpers)
 include(MagpieIdl)
+include(MagpieSchemas)
 
 find_package(fastcdr REQUIRED)
 find_package(fastrtps 2.9 REQUIRED)

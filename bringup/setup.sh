@@ -13,6 +13,7 @@ PACKAGES=(
   libfastrtps-dev fastddsgen fastdds-tools
   libeigen3-dev libopencv-dev libceres-dev liboctomap-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libzstd-dev liblz4-dev zlib1g-dev
   iproute2 procps
 )
 missing=()

@@ -3,7 +3,8 @@ magpie_add_library(magpie_mission_runner
   SOURCES src/mission_runner.cpp src/mission_plot.cpp
   PUBLIC_LIBS magpie_sim_bridge magpie_coverage_planning ${OpenCV_LIBS})
 target_compile_definitions(magpie_mission_runner PRIVATE MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}")
-magpie_add_executable(magpie_mission SOURCES src/mission_main.cpp LIBS magpie_mission_runner)
+magpie_add_executable(magpie_mission SOURCES src/mission_main.cpp
+                      LIBS magpie_mission_runner magpie_recorder_lib)
 # magpie_mission dlopens every plugin of the agent config: build them with it.
 get_property(magpie_plugins GLOBAL PROPERTY MAGPIE_PLUGINS)
 if(magpie_plugins)

@@ -2,6 +2,9 @@
 // wire: CDR with its 4-byte encapsulation header) and the values they hold, for the ROS 2
 // decoder cross-check (ros2_decode.mjs: Foxglove's ROS 2 CDR reader and IDL parser, the code
 // that reads ROS 2 bags, decodes them from our .idl files alone).
+// It also writes the ros2idl schema text the recorder puts in MCAP files for every type
+// (magpie/msgs/schemas.hpp, generated from idl/), as <pkg>_<Type>.ros2idl: the decoder check
+// parses those, so what tools receive from us is what is checked.
 //   magpie_dump_cdr OUT_DIR
 #include <cstdio>
 #include <fstream>
@@ -9,6 +12,7 @@
 
 #include <fastdds/rtps/common/SerializedPayload.h>
 
+#include "magpie/msgs/schemas.hpp"
 #include "magpie_msgs/msg/agent_state.hpp"
 #include "magpie_msgs/msg/object_tracks.hpp"
 #include "nav_msgs/msg/odometry.hpp"
@@ -94,6 +98,16 @@ int main(int argc, char** argv) {
   if (!ok) {
     std::fprintf(stderr, "magpie_dump_cdr: cannot serialize or write to %s\n", dir.c_str());
     return 1;
+  }
+  for (const auto& schema : magpie::msgs::AllSchemas()) {
+    std::string file = schema.name;  // "nav_msgs/msg/Odometry" -> "nav_msgs_Odometry"
+    file.replace(file.find("/msg/"), 5, "_");
+    std::ofstream out(dir + "/" + file + ".ros2idl");
+    out << schema.ros2idl;
+    if (!out) {
+      std::fprintf(stderr, "magpie_dump_cdr: cannot write %s/%s.ros2idl\n", dir.c_str(), file.c_str());
+      return 1;
+    }
   }
   return 0;
 }

@@ -46,9 +46,21 @@ function expect(name, actual, expected) {
     failures++;
   }
 }
+// The schema text magpie itself hands out (recorder, bridge: magpie/msgs/schemas.hpp), written by
+// magpie_dump_cdr; it must equal what the parser accepts and decode the same values as the
+// text built here from idl/.
 function decode(root, file) {
+  const generated = readFileSync(join(cdrDir, root.replace("/msg/", "_") + ".ros2idl"), "utf8");
+  const fromGenerated = new MessageReader(parseRos2idl(generated)).readMessage(readFileSync(join(cdrDir, file)));
   const reader = new MessageReader(parseRos2idl(schemaFor(root)));
-  return reader.readMessage(readFileSync(join(cdrDir, file)));
+  const fromIdl = reader.readMessage(readFileSync(join(cdrDir, file)));
+  const same = JSON.stringify(fromGenerated, (k, v) => (typeof v === "bigint" ? v.toString() : v)) ===
+               JSON.stringify(fromIdl, (k, v) => (typeof v === "bigint" ? v.toString() : v));
+  if (!same) {
+    console.error(`FAIL ${root}: the generated ros2idl schema decodes differently from idl/`);
+    failures++;
+  }
+  return fromIdl;
 }
 
 const odom = decode("nav_msgs/msg/Odometry", "nav_msgs_Odometry.cdr");

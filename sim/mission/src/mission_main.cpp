@@ -6,8 +6,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <string>
 
+#include "magpie/recording/recorder.hpp"
+#include "magpie/runtime/domain.hpp"
 #include "magpie/sim/mission_runner.hpp"
 
 namespace {
@@ -19,7 +22,7 @@ void Usage(FILE* out) {
       "                      [--plot FILE.png] [--time-limit S] [--agent-config FILE]\n"
       "                      [--camera WxH] [--camera-rate HZ] [--domain N] [--quiet]\n"
       "                      [--log-level debug|info|warn|error] [--processes [--launcher CMD]]\n"
-      "                      [--link-loss P] [--link-latency-ms MS]\n"
+      "                      [--link-loss P] [--link-latency-ms MS] [--record FILE.mcap]\n"
       "\n"
       "Flies the scenario with the simulator and every agent's full stack (plugins loaded from the\n"
       "agent container config, default bringup/common.yaml) in one process, on a lockstep\n"
@@ -31,6 +34,8 @@ void Usage(FILE* out) {
       "  container's command line, {id} replaced by the agent id (e.g. 'ip netns exec ns_{id}').\n"
       "--link-loss P, --link-latency-ms MS: WiFi emulation between agents (team topics): each\n"
       "  sample lost with probability P on each link, delivered MS later (docs/qos.md).\n"
+      "--record FILE.mcap: records every topic of the run (every agent; ground truth flagged) with\n"
+      "  magpie_record's recorder (docs/recording.md); images are dropped first if it falls behind.\n"
       "SIGINT/SIGTERM stop the run: containers stopped, report and plot written (outcome\n"
       "  interrupted).\n"
       "Exit status: 0 all delivered, 3 otherwise, 130 interrupted, 1 configuration error, 2 usage\n"
@@ -40,7 +45,7 @@ void Usage(FILE* out) {
 
 int main(int argc, char** argv) {
   magpie::sim::MissionRunOptions o;
-  std::string report_path, plot_path;
+  std::string report_path, plot_path, record_path;
   bool speed_given = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -101,6 +106,8 @@ int main(int argc, char** argv) {
         return 2;
       }
       (loss ? o.link_loss : o.link_latency_ms) = d;
+    } else if (a == "--record") {
+      record_path = next();
     } else if (a == "--log-level") {
       o.log_level = next();
     } else {
@@ -127,7 +134,35 @@ int main(int argc, char** argv) {
   o.interrupt = &g_interrupted;
   magpie::sim::MissionReport r;
   std::string error;
-  if (!magpie::sim::RunMission(o, &r, &error)) {
+  std::unique_ptr<magpie::recording::Recorder> recorder;
+  if (!record_path.empty()) {
+    // The recorder needs the run's domain before the run: reserve it here.
+    if (o.domain_id < 0) o.domain_id = magpie::runtime::ReserveLocalDomain(0, &error);
+    if (o.domain_id < 0) {
+      std::fprintf(stderr, "magpie_mission: %s\n", error.c_str());
+      return 1;
+    }
+    magpie::recording::RecorderOptions ro;
+    ro.output = record_path;
+    ro.domain_id = o.domain_id;
+    recorder = magpie::recording::Recorder::Create(ro, &error);
+    if (!recorder || !recorder->Start(&error)) {
+      std::fprintf(stderr, "magpie_mission: --record: %s\n", error.c_str());
+      return 1;
+    }
+  }
+  const bool ran = magpie::sim::RunMission(o, &r, &error);
+  if (recorder) {
+    std::string record_error;
+    if (!recorder->Stop(&record_error)) {
+      std::fprintf(stderr, "magpie_mission: --record: %s\n", record_error.c_str());
+    }
+    const auto s = recorder->stats();
+    std::printf("recorded %llu samples on %zu topics to %s (%llu bytes), %llu dropped\n",
+                static_cast<unsigned long long>(s.recorded), s.topics.size(), record_path.c_str(),
+                static_cast<unsigned long long>(s.bytes), static_cast<unsigned long long>(s.dropped));
+  }
+  if (!ran) {
     std::fprintf(stderr, "magpie_mission: %s\n", error.c_str());
     return 1;
   }

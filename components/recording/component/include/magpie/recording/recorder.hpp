@@ -1,0 +1,74 @@
+// The recorder: joins a DDS domain as its own participant, subscribes to every selected topic
+// it discovers with a pass-through type (the exact CDR bytes from the wire, no deserialisation,
+// any type, ours or not), and writes them to MCAP on its own thread (docs/recording.md).
+//
+// DDS listener threads only copy the bytes into a bounded queue (RecordQueue: images dropped
+// first when it is full, every drop counted) and never wait for the disk; the writer thread
+// owns the file. Loaded into a MAV's container (RecorderComponent) it runs in the container's
+// process: samples of the container's own topics arrive by Fast DDS intra-process delivery, no
+// second network hop.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "magpie/recording/record_queue.hpp"
+#include "magpie/recording/selection.hpp"
+
+namespace magpie::recording {
+
+struct RecorderOptions {
+  std::string output = "magpie.mcap";   // file, or the stem of split files (<stem>_<n>.mcap)
+  int domain_id = 0;
+  std::string qos_file;                 // magpie's QoS XML (its participant profile), or empty
+  std::string participant_profile = "magpie_participant";
+  TopicSelection topics;
+  std::string compression = "zstd";     // zstd | lz4 | none
+  uint64_t chunk_bytes = 4 << 20;       // uncompressed bytes per chunk
+  double flush_period_s = 1.0;          // a chunk is closed at least this often: a power cut
+                                        // loses at most this much
+  uint64_t queue_bytes = 256ull << 20;  // the hand-off queue's bound
+  uint64_t split_bytes = 0;             // > 0: a new file once this many bytes are written
+  double split_duration_s = 0.0;        // > 0: a new file after this long (log time)
+};
+
+struct TopicStats {
+  std::string type;
+  uint64_t recorded = 0;
+  uint64_t dropped = 0;
+};
+
+struct RecorderStats {
+  uint64_t recorded = 0, dropped = 0, bytes = 0;
+  std::vector<std::string> files;
+  std::map<std::string, TopicStats> topics;
+};
+
+class Recorder {
+ public:
+  // Validates the options; false with `error` naming the option.
+  static std::unique_ptr<Recorder> Create(const RecorderOptions& options, std::string* error);
+  ~Recorder();  // Stop()
+  // Creates the participant and starts the threads; the first file is opened here.
+  bool Start(std::string* error);
+  // Stops discovery and the readers, drains the queue and closes the file (summary written).
+  // Returns false with `error` if the file could not be written completely.
+  bool Stop(std::string* error = nullptr);
+  RecorderStats stats() const;
+  // Topics subscribed so far (thread-safe).
+  size_t subscribed() const;
+
+ private:
+  explicit Recorder(const RecorderOptions& options);
+  class Impl;
+  RecorderOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace magpie::recording

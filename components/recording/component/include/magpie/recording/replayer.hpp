@@ -1,0 +1,66 @@
+// The replay: reads an MCAP file (streaming, McapReader) and publishes its samples back onto
+// DDS with their recorded bytes, types and QoS (docs/recording.md "Replay").
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "magpie/recording/selection.hpp"
+
+namespace magpie::recording {
+
+struct ReplayOptions {
+  std::string file;
+  int domain_id = 0;
+  std::string qos_file;                  // magpie's QoS XML (its participant profile), or empty
+  std::string participant_profile = "magpie_participant";
+  double rate = 1.0;                     // x recorded speed (log time); 0: as fast as possible
+  bool clock = false;                    // also publish rosgraph_msgs/Clock on rt/clock (log time)
+  double clock_hz = 100.0;               // its rate, in replayed time
+  TopicSelection topics;                 // over DDS names (rt/...), as the recorder's
+  std::map<std::string, std::string> remap;  // DDS topic -> DDS topic ("rt/mav1/odometry" -> ...)
+  double wait_for_readers_s = 0.0;       // > 0: before playing, wait up to this long until every
+                                         // writer has matched a reader (late joiners miss nothing)
+};
+
+// "--remap A:=B" with ROS names (/mav1/odometry) or DDS names (rt/mav1/odometry). false with
+// `error` when not of that form.
+bool ParseRemap(const std::string& arg, std::map<std::string, std::string>* remap, std::string* error);
+
+// A recorded channel's QoS (from its offered_qos_profiles metadata, first writer): reliable and
+// transient-local when the YAML says so.
+struct ReplayQos {
+  bool reliable = false;
+  bool transient_local = false;
+};
+ReplayQos ParseOfferedQos(const std::string& offered_qos_profiles_yaml);
+
+struct ReplayStats {
+  uint64_t published = 0;
+  uint64_t skipped = 0;                  // not selected, no schema (type unknown), or failed
+  std::map<std::string, uint64_t> published_by_topic;
+  bool truncated = false;                // the file ended early (a cut recording)
+};
+
+class Replayer {
+ public:
+  static std::unique_ptr<Replayer> Create(const ReplayOptions& options, std::string* error);
+  ~Replayer();
+  // Plays the whole file (or until `stop` becomes true). false with `error` on a bad file or a
+  // DDS failure.
+  bool Run(const std::atomic<bool>* stop, std::string* error);
+  const ReplayStats& stats() const { return stats_; }
+
+ private:
+  explicit Replayer(const ReplayOptions& options);
+  class Impl;
+  ReplayOptions options_;
+  std::unique_ptr<Impl> impl_;
+  ReplayStats stats_;
+};
+
+}  // namespace magpie::recording

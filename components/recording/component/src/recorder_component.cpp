@@ -1,0 +1,69 @@
+#include "magpie/recording/recorder_component.hpp"
+
+#include "magpie/runtime/context.hpp"
+
+namespace magpie::recording {
+using runtime::CallbackReturn;
+
+CallbackReturn RecorderComponent::OnConfigure() {
+  RecorderOptions o;
+  o.output = DeclareParameter<std::string>(
+      "output_path", agent_id() + ".mcap",
+      {"MCAP file (or the stem of split files <stem>_<n>.mcap), relative to the working directory", "", {}, {}, {}});
+  o.topics.include = DeclareParameter<std::vector<std::string>>(
+      "topics", {}, {"regexes over full topic names (rt/...); empty: every topic in scope", "", {}, {}, {}});
+  o.topics.exclude = DeclareParameter<std::string>("exclude", "", {"regex of topics not to record", "", {}, {}, {}});
+  o.topics.all_agents = DeclareParameter<bool>(
+      "all_agents", false, {"record every agent's topics, not only this agent's and rt/swarm/...", "", {}, {}, {}});
+  o.topics.agent = agent_id();
+  o.compression = DeclareParameter<std::string>("compression", "zstd",
+                                                {"chunk compression", "", {}, {}, {"zstd", "lz4", "none"}});
+  o.queue_bytes = static_cast<uint64_t>(
+      DeclareParameter<double>("queue_mb", 256.0, {"hand-off queue bound", "MB", 1.0, 65536.0, {}}) * 1e6);
+  o.split_bytes = static_cast<uint64_t>(
+      DeclareParameter<double>("split_size_mb", 0.0, {"new file after this many MB (0: never)", "MB", 0.0, 1e9, {}}) * 1e6);
+  o.split_duration_s = DeclareParameter<double>(
+      "split_duration_s", 0.0, {"new file after this long (0: never)", "s", 0.0, 1e9, {}});
+  o.flush_period_s = DeclareParameter<double>(
+      "flush_period_s", 1.0, {"a chunk is closed at least this often", "s", 0.01, 3600.0, {}});
+  o.domain_id = context().options().domain_id;
+  o.qos_file = context().options().qos_file;
+  o.participant_profile = context().options().participant_profile;
+  std::string error;
+  recorder_ = Recorder::Create(o, &error);
+  if (!recorder_) {
+    log().Error() << error;
+    return CallbackReturn::kFailure;
+  }
+  options_ = o;
+  return CallbackReturn::kSuccess;
+}
+
+CallbackReturn RecorderComponent::OnActivate() {
+  std::string error;
+  if (!recorder_->Start(&error)) {
+    log().Error() << error;
+    return CallbackReturn::kFailure;
+  }
+  log().Info() << "recording to " << options_.output;
+  return CallbackReturn::kSuccess;
+}
+
+CallbackReturn RecorderComponent::OnDeactivate() {
+  std::string error;
+  const bool ok = recorder_->Stop(&error);
+  const RecorderStats s = recorder_->stats();
+  log().Info() << "recorded " << s.recorded << " samples on " << s.topics.size() << " topics, "
+               << s.dropped << " dropped, " << s.bytes << " bytes in " << s.files.size() << " file(s)";
+  if (!ok) log().Error() << error;
+  // A stopped recorder cannot start again: a fresh one for a later Activate.
+  recorder_ = Recorder::Create(options_, &error);
+  return ok ? CallbackReturn::kSuccess : CallbackReturn::kFailure;
+}
+
+CallbackReturn RecorderComponent::OnCleanup() {
+  recorder_.reset();
+  return CallbackReturn::kSuccess;
+}
+
+}  // namespace magpie::recording

@@ -1,0 +1,61 @@
+// The recorder's hand-off between DDS listener threads (producers) and its writer thread
+// (consumer): bounded in bytes, never blocking a producer for longer than an O(1) critical
+// section. Drop policy when a sample does not fit: queued *bulk* samples (images, point clouds)
+// are dropped oldest first until it does; if it still does not fit, the incoming sample is
+// dropped. Every drop is counted per channel. So a slow disk costs images first and never the
+// small samples (states, commands) that explain a flight.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace magpie::recording {
+
+struct RecordedSample {
+  std::string topic;
+  uint32_t sequence = 0;         // per topic, from 1, in arrival order
+  uint64_t log_time_ns = 0;      // when the recorder received it (system clock)
+  uint64_t publish_time_ns = 0;  // the writer's source timestamp
+  std::vector<uint8_t> data;     // serialized CDR, encapsulation header included
+  bool bulk = false;             // dropped first when the queue is full
+};
+
+struct RecordQueueStats {
+  uint64_t pushed = 0;
+  uint64_t dropped = 0;
+  std::map<std::string, uint64_t> dropped_by_topic;
+  size_t high_water_bytes = 0;
+};
+
+class RecordQueue {
+ public:
+  explicit RecordQueue(size_t max_bytes) : max_bytes_(max_bytes) {}
+
+  // Queues the sample, or drops by the policy above. Returns false if `s` itself was dropped.
+  bool Push(RecordedSample&& s);
+  // Waits up to `timeout` for a sample. false: none (timed out, or closed and empty).
+  bool Pop(RecordedSample* out, std::chrono::milliseconds timeout);
+  // Producers' later pushes are dropped (counted); Pop drains what is queued, then returns false.
+  void Close();
+  RecordQueueStats stats() const;
+  size_t bytes() const;
+
+ private:
+  void DropLocked(const std::string& topic);
+  const size_t max_bytes_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<RecordedSample> queue_;
+  size_t bytes_ = 0;
+  bool closed_ = false;
+  RecordQueueStats stats_;
+};
+
+}  // namespace magpie::recording
