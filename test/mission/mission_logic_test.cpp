@@ -943,6 +943,53 @@ TEST(MissionLogic, TakesOverTheRemainderOfASilentTeamMember) {
   EXPECT_GT(sim.logic->DescentClearance(Eigen::Vector3d(10, 10, 0.1)), 5.0);
 }
 
+// mav2 falls silent while it had claimed (not yet picked) a green disc out of every lane this
+// agent flies: the disc is inherited and revisited after the sweep, seen and delivered. Negative
+// control: without the claim, nobody goes there.
+TEST(MissionLogic, ALostMembersClaimedObjectIsRevisitedAndDelivered) {
+  planning::Region east;
+  east.cells.push_back({{20, 0}, {40, 0}, {40, 20}, {20, 20}});
+  east.area_m2 = 400;
+  planning::SweepOptions so;
+  so.altitude_m = 10.0;
+  const planning::SweepPlan theirs = planning::PlanSweep(east, {0, 0}, so);
+  for (bool claimed : {true, false}) {
+    Sim sim;
+    std::string error;
+    ASSERT_TRUE(sim.logic->SetTeam({SmallPlan(), theirs}, 0, &error)) << error;
+    FakeObject disc{Eigen::Vector3d(52, 30, 0.1)};
+    disc.color = "green";
+    sim.objects = {disc};
+    PeerState peer;
+    peer.agent_id = "mav2";
+    peer.team_index = 1;
+    peer.sweep_next_index = static_cast<uint32_t>(theirs.waypoints.size());  // its sweep was done
+    peer.sweep_waypoints = static_cast<uint32_t>(theirs.waypoints.size());
+    peer.p_WB = Eigen::Vector3d(42, 22, 10);  // on its way: it comes down away from the disc
+    peer.claim.active = claimed;
+    peer.claim.p_WO = disc.p;
+    peer.claim.color = "green";
+    peer.claim.priority = 2.0;
+    sim.Step(Command::kStart);
+    bool noted = false;
+    for (int i = 0; i < static_cast<int>(900 / kTickS) && sim.mode() != Mode::kLanded; ++i) {
+      if (sim.t < 20'000'000'000) peer.stamp_ns = sim.t;  // then silent
+      sim.peers = {peer};
+      sim.Step();
+      noted = noted || sim.Last().reason.find("mav2's green object at (52.0, 30.0) to revisit") !=
+                           std::string::npos;
+    }
+    EXPECT_EQ(sim.mode(), Mode::kLanded) << claimed;
+    EXPECT_EQ(noted, claimed) << sim.Last().reason;
+    EXPECT_EQ(sim.objects[0].delivered, claimed) << "claimed: " << claimed;
+    if (sim.objects[0].delivered != claimed) {
+      for (const auto& tr : sim.logic->status().recent_transitions) {
+        std::fprintf(stderr, "  %s\n", tr.reason.c_str());
+      }
+    }
+  }
+}
+
 // ---- A whole (small) mission ---------------------------------------------------------------------
 
 TEST(MissionLogic, DeliversEveryObjectInTheRegionThenLands) {

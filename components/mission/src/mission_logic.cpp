@@ -412,6 +412,8 @@ void MissionLogic::UpdateTakeover(const MissionInputs& in) {
   std::vector<size_t> next(n, 0);
   std::vector<std::string> names(n);
   std::vector<Eigen::Vector3d> last_p(n, Eigen::Vector3d::Constant(std::nan("")));
+  std::vector<Claim> last_claim(n);
+  std::vector<int64_t> last_stamp(n, 0);
   for (int i = 0; i < n; ++i) names[i] = "team member " + std::to_string(i);
   for (const auto& p : in.peers) {
     const int j = p.team_index;
@@ -424,6 +426,8 @@ void MissionLogic::UpdateTakeover(const MissionInputs& in) {
     m.on_ground = p.on_ground;
     names[j] = p.agent_id;
     last_p[j] = p.p_WB;
+    last_claim[j] = p.claim;
+    last_stamp[j] = p.stamp_ns;
     // Its progress counts only if its plan is ours of its region (same parameters everywhere);
     // otherwise its whole region is the remainder.
     next[j] = p.sweep_waypoints == team_plans_[j].waypoints.size() ? p.sweep_next_index : 0;
@@ -453,6 +457,17 @@ void MissionLogic::UpdateTakeover(const MissionInputs& in) {
   for (size_t k = 0; k < pieces.size(); ++k) {
     note += (k ? ", " : "; taking over ") + names[pieces[k].region] + "'s waypoints " +
             std::to_string(pieces[k].begin) + "-" + std::to_string(pieces[k].end - 1);
+  }
+  // What a newly lost member had claimed but not picked is ours to find: remembered, revisited
+  // once the sweep (and the pieces taken over) is done. Every survivor does it; the claims
+  // protocol decides who picks. (A disc on a lost member's gripper stays with its vehicle.)
+  for (int j : lost) {
+    if (std::find(lost_.begin(), lost_.end(), j) != lost_.end()) continue;
+    const Claim& c = last_claim[j];
+    if (!c.active || c.carrying || !c.p_WO.allFinite()) continue;
+    memory_.Inherit(c.p_WO, c.color, last_stamp[j]);
+    note += "; " + names[j] + "'s " + c.color + " object at (" + Fmt(c.p_WO.x(), 1) + ", " +
+            Fmt(c.p_WO.y(), 1) + ") to revisit";
   }
   lost_ = lost;
   lost_vehicles_.clear();

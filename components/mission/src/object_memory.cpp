@@ -104,6 +104,7 @@ void ObjectMemory::Update(const std::vector<TrackedObject>& tracks, int64_t now_
       used.push_back(true);
       continue;
     }
+    objects_[match].inherited = false;  // seen by us now
     if (t.stamp_ns >= objects_[match].last.stamp_ns) {
       TrackedObject updated = t;
       UpdateTurnRate(&objects_[match], &updated);
@@ -117,7 +118,7 @@ void ObjectMemory::Update(const std::vector<TrackedObject>& tracks, int64_t now_
                                       o.pardoned_ns < 0
                                           ? AgeS(o, now_ns)
                                           : 1e-9 * static_cast<double>(now_ns - o.pardoned_ns);
-                                  return !o.blacklisted &&
+                                  return !o.blacklisted && !o.inherited &&
                                          std::min(AgeS(o, now_ns), pardoned_s) >
                                              options_.forget_after_s;
                                 }),
@@ -158,6 +159,25 @@ bool ObjectMemory::RecordFailure(int id) {
     return true;
   }
   return false;
+}
+
+int ObjectMemory::Inherit(const Eigen::Vector3d& p_WO, const std::string& color, int64_t stamp_ns) {
+  for (auto& o : objects_) {
+    if (o.last.color == color && (o.last.p_WO.head<2>() - p_WO.head<2>()).norm() <= options_.match_radius_m) {
+      o.inherited = true;
+      return o.id;
+    }
+  }
+  KnownObject o;
+  o.id = next_id_++;
+  o.last.stamp_ns = stamp_ns;
+  o.last.p_WO = p_WO;
+  o.last.color = color;
+  // Not seen by us: as old as the forgetting horizon, so nothing treats it as fresh.
+  o.last.time_since_update_s = options_.forget_after_s;
+  o.inherited = true;
+  objects_.push_back(o);
+  return o.id;
 }
 
 void ObjectMemory::Remove(int id) {

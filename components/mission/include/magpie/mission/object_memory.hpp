@@ -41,6 +41,9 @@ struct KnownObject {
   // Recent track velocities (stamp, v_xy) for the turn rate, oldest first, spanning about
   // turn_baseline_s.
   std::vector<std::pair<int64_t, Eigen::Vector2d>> velocity_history;
+  // Known from a lost team member's last claim, not (yet) seen by this agent: never forgotten
+  // by age (it is revisited once the sweep is done); cleared when a track is associated.
+  bool inherited = false;
 };
 
 class ObjectMemory {
@@ -60,6 +63,11 @@ class ObjectMemory {
   // Counts a failed attempt; returns true when this blacklists the object.
   bool RecordFailure(int id);
   void Remove(int id);  // delivered (or vanished)
+  // An object a lost team member had claimed but not picked (its claim's position and colour,
+  // as of `stamp_ns`): remembered as not seen by us (stale, so no pick-up starts from it) and
+  // kept until visited. An object already remembered within match_radius_m (same colour) is
+  // marked instead. Returns its id.
+  int Inherit(const Eigen::Vector3d& p_WO, const std::string& color, int64_t stamp_ns);
   // Takes every blacklisted object off the blacklist with its failures reset (another round of
   // attempts, e.g. once the sweep is done: a paint layer defeats the magnet only at times).
   // Returns how many.
