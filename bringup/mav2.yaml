@@ -7,3 +7,8 @@ components:
     parameters:
       agent_index: 1
       region_m: [30, 0, 60, 0, 60, 60, 30, 60]   # m, this MAV's third of the arena
+  # The flight log (docs/recording.md): this MAV's topics and the team's, to mav2.mcap in the
+  # working directory, on the recorder's own threads (images dropped first if the disk is slow).
+  recorder:
+    plugin: magpie_recorder
+    parameters: {output_path: mav2.mcap}

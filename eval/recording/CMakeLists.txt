@@ -1,0 +1,1 @@
+magpie_add_executable(magpie_eval_recorder SOURCES eval_recorder.cpp LIBS magpie_recorder_lib)
