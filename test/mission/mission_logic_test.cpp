@@ -1018,6 +1018,32 @@ TEST(MissionLogic, DeliversEveryObjectInTheRegionThenLands) {
 
 // ---- Obstacles ----------------------------------------------------------------------------------
 
+// Landing never comes down onto an obstacle (here a box as the wreck of a lost member would be):
+// the vehicle moves at its height to the nearest clear spot, then descends. (Seen in a killed-
+// agent run: the survivor revisited the lost member's object, found nothing, landed where it was
+// and came down on the wreck.)
+TEST(MissionLogic, LandsBesideAnObstacleNotOntoIt) {
+  Sim sim;
+  common::Aabb wreck;
+  wreck.lo_W << 9.0, 9.0, 0.0;
+  wreck.hi_W << 11.0, 11.0, 1.0;
+  sim.logic->SetStaticObstacles({wreck});
+  const Eigen::Vector3d spot = sim.logic->LandingSpot(Eigen::Vector3d(10.2, 10.1, 10.0));
+  const double need = Defaults().pick_clearance_m;
+  EXPECT_GE(sim.logic->DescentClearance(Eigen::Vector3d(spot.x(), spot.y(), 0.0)), need);
+  EXPECT_LT((spot.head<2>() - Eigen::Vector2d(10.2, 10.1)).norm(), 1.0 + need + 0.6) << "the nearest";
+  EXPECT_EQ(spot.z(), 10.0);
+  const Eigen::Vector3d open = sim.logic->LandingSpot(Eigen::Vector3d(2, 2, 10));
+  EXPECT_EQ(open, Eigen::Vector3d(2, 2, 10));
+  // In flight: over the wreck when told to land, it lands beside it.
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 60));
+  sim.p = Eigen::Vector3d(10.2, 10.1, sim.p.z());
+  sim.Step(Command::kLand);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 120));
+  EXPECT_GE(sim.logic->DescentClearance(Eigen::Vector3d(sim.p.x(), sim.p.y(), 0.0)), need - 0.2);
+}
+
 TEST(MissionLogic, DeliveryTransitKeepsClearanceFromPole) {
   // A 12 m pole right on the straight line from the pick-up (4, 8) to the drop box (10, -5).
   const Eigen::Vector2d pole(7.0, 1.5);

@@ -676,7 +676,9 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
       if (gripper_cmd_.magnet == MagnetCommand::kOn && !Delivering(from)) {
         Pulse(MagnetCommand::kOff);
       }
-      hold_W_ = p;
+      // Not onto a mapped obstacle or a lost member's vehicle: the nearest clear spot, reached at
+      // this height before the descent starts (StepLand).
+      hold_W_ = LandingSpot(p);
       z_ramp_ = p.z();
       break;
     case Mode::kIdle:
@@ -1025,8 +1027,28 @@ void MissionLogic::StepRecover(const MissionInputs& in) {
                                                        : "giving up the object");
 }
 
+Eigen::Vector3d MissionLogic::LandingSpot(const Eigen::Vector3d& p) const {
+  const double need = std::max(options_.pick_clearance_m, 0.0);
+  auto clear = [&](const Eigen::Vector2d& xy) {
+    return need <= 0.0 ||
+           DescentClearance(Eigen::Vector3d(xy.x(), xy.y(), options_.ground_z_m)) >= need;
+  };
+  if (clear(p.head<2>())) return p;
+  // Rings of candidates around p, nearest first (0.5 m steps out to 20 m, 32 directions).
+  for (double r = 0.5; r <= 20.0; r += 0.5) {
+    for (int k = 0; k < 32; ++k) {
+      const double a = 2.0 * M_PI * k / 32.0;
+      const Eigen::Vector2d xy = p.head<2>() + r * Eigen::Vector2d(std::cos(a), std::sin(a));
+      if (clear(xy)) return Eigen::Vector3d(xy.x(), xy.y(), p.z());
+    }
+  }
+  return p;  // nothing clear within 20 m: land here (the map is wrong or the arena full)
+}
+
 void MissionLogic::StepLand() {
-  z_ramp_ = std::max(options_.ground_z_m, z_ramp_ - options_.land_speed_mps * dt_s_);
+  // Over the landing spot first (it may have moved away from an obstacle), then down.
+  const bool over = (vehicle_.p_WB.head<2>() - hold_W_.head<2>()).norm() <= options_.waypoint_tolerance_m;
+  if (over) z_ramp_ = std::max(options_.ground_z_m, z_ramp_ - options_.land_speed_mps * dt_s_);
   const bool down = vehicle_.p_WB.z() - options_.ground_z_m <= options_.landed_height_m &&
                     vehicle_.v_WB_W.norm() < 0.3;
   if (down) {

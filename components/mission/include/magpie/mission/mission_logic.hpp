@@ -126,6 +126,9 @@ class MissionLogic {
   const std::vector<TakeoverPiece>& takeover_pieces() const { return pieces_; }
   // The surveyed obstacles as boxes in W (planning::LoadOccupiedBoxes); replaces the previous.
   void SetStaticObstacles(std::vector<common::Aabb> boxes) { static_boxes_ = std::move(boxes); }
+  // Where to land from p: p itself, or the nearest point whose column is clear of the mapped
+  // obstacles and lost members' vehicles by pick_clearance_m (at p's height).
+  Eigen::Vector3d LandingSpot(const Eigen::Vector3d& p) const;
   // Smallest distance from the vehicle centre's descent column above the object at p_WO (grasp
   // height .. transit_altitude_m) to a mapped box or a lost member's vehicle; +inf without.
   double DescentClearance(const Eigen::Vector3d& p_WO) const;
