@@ -23,7 +23,7 @@
 #include "magpie/msgs/type_registry.hpp"
 #include "magpie/recording/mcap_writer.hpp"
 #include "magpie/runtime/qos.hpp"
-#include "raw_type.hpp"
+#include "magpie/recording/raw_type.hpp"
 
 namespace magpie::recording {
 namespace fdds = eprosima::fastdds::dds;

@@ -16,7 +16,7 @@
 #include "magpie/msgs/type_registry.hpp"
 #include "magpie/recording/mcap_reader.hpp"
 #include "magpie/runtime/qos.hpp"
-#include "raw_type.hpp"
+#include "magpie/recording/raw_type.hpp"
 #include "rosgraph_msgs/msg/clock.hpp"
 
 namespace magpie::recording {

@@ -1,5 +1,5 @@
-// The pass-through DDS type of the recorder and the replay: a sample is its serialized bytes
-// (CDR, encapsulation header included), copied in and out without knowing the layout.
+// The pass-through DDS type of the recorder, the replay and the spy: a sample is its serialized
+// bytes (CDR, encapsulation header included), copied in and out without knowing the layout.
 #pragma once
 
 #include <fastdds/dds/topic/TopicDataType.hpp>
@@ -15,6 +15,7 @@ namespace magpie::recording {
 
 struct RawSample {
   std::vector<uint8_t> data;
+  size_t size = 0;  // of the last payload deserialised (also when the bytes are not kept)
 };
 
 // Registered under the discovered (or recorded) type's name, and keyed like it, or readers and
@@ -24,9 +25,11 @@ struct RawSample {
 // at once, as the recorder's; writers send the key hash with each sample).
 class RawType final : public eprosima::fastdds::dds::TopicDataType {
  public:
+  // keep = false: deserialising records only the size (rate and bandwidth tools: no copy of a
+  // 9 MB image just to count it).
   RawType(const std::string& name, bool keyed,
-          std::unique_ptr<eprosima::fastdds::dds::TopicDataType> key_type = nullptr)
-      : key_type_(std::move(key_type)) {
+          std::unique_ptr<eprosima::fastdds::dds::TopicDataType> key_type = nullptr, bool keep = true)
+      : key_type_(std::move(key_type)), keep_(keep) {
     setName(name.c_str());
     m_typeSize = 1u << 16;  // nominal: endpoints use dynamically sized payloads
     m_isGetKeyDefined = keyed;
@@ -41,7 +44,9 @@ class RawType final : public eprosima::fastdds::dds::TopicDataType {
     return true;
   }
   bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
-    static_cast<RawSample*>(data)->data.assign(payload->data, payload->data + payload->length);
+    auto* s = static_cast<RawSample*>(data);
+    s->size = payload->length;
+    if (keep_) s->data.assign(payload->data, payload->data + payload->length);
     return true;
   }
   std::function<uint32_t()> getSerializedSizeProvider(void* data) override {
@@ -70,6 +75,7 @@ class RawType final : public eprosima::fastdds::dds::TopicDataType {
 
  private:
   std::unique_ptr<eprosima::fastdds::dds::TopicDataType> key_type_;
+  bool keep_;
 };
 
 }  // namespace magpie::recording
