@@ -56,7 +56,13 @@ PIDS+=("$BARE")
 status=0
 ROS_DISCOVERY_SERVER="127.0.0.1:$PORT" "$BUILD/bin/magpie_mission" --scenario "$SRC/bringup/scenarios/crossing.yaml" --processes \
   --speed 4 --quiet --domain "$DOMAIN" --log-level warn --report "$WORK/report.json" \
-  > "$WORK/mission.log" 2>&1 || status=$?
+  > "$WORK/mission.log" 2>&1 &
+MISSION=$!
+PIDS+=("$MISSION")
+# The spy on the discovery-server setup: a super client of the server sees the team.
+"$BUILD/bin/magpie_spy" agents --once --domain "$DOMAIN" --server "127.0.0.1:$PORT" --wait 20 \
+  > "$WORK/spy.log" 2>&1 || true
+wait "$MISSION" || status=$?
 bare_status=0
 wait "$BARE" || bare_status=$?
 cat "$WORK/bare.log"
@@ -77,6 +83,11 @@ if ! kill -0 "$SERVER" 2> /dev/null; then
 fi
 grep -q "rt/mav1/position_reference" "$WORK/bare.log" || {
   echo "typeobject_crash_test: the bare participant never discovered rt/mav1/position_reference"
+  fail=1
+}
+cat "$WORK/spy.log"
+grep -Eq "^mav1 " "$WORK/spy.log" || {
+  echo "typeobject_crash_test: magpie_spy --server did not see mav1 through the discovery server"
   fail=1
 }
 kill "$SERVER" 2> /dev/null || true

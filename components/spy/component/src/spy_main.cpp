@@ -15,6 +15,8 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastrtps/utils/IPLocator.h>
 #include <signal.h>
 
 #include <atomic>
@@ -141,6 +143,7 @@ using magpie::recording::RawType;
 struct Options {
   int domain = 42;
   std::string qos_file, profile = "magpie_participant";
+  std::string server;  // IP:PORT of a discovery server (id 0): the spy is its super client
   double wait_s = 2.0;
   bool verbose = false, once = false;
   std::string field;
@@ -161,6 +164,24 @@ class Spy {
       }
     }
     q.name("magpie_spy");
+    if (!o.server.empty()) {
+      // A super client hears every endpoint the server knows (a plain client only the ones
+      // matching its own), as ros2 CLI tools do on a discovery server.
+      const auto colon = o.server.rfind(':');
+      if (colon == std::string::npos) {
+        *error = "--server: expected IP:PORT, got '" + o.server + "'";
+        return false;
+      }
+      rtps::RemoteServerAttributes remote;
+      rtps::get_server_client_default_guidPrefix(0, remote.guidPrefix);
+      rtps::Locator_t locator;
+      rtps::IPLocator::setIPv4(locator, o.server.substr(0, colon));
+      locator.port = static_cast<uint32_t>(std::atoi(o.server.c_str() + colon + 1));
+      remote.metatrafficUnicastLocatorList.push_back(locator);
+      auto& discovery = q.wire_protocol().builtin.discovery_config;
+      discovery.discoveryProtocol = rtps::DiscoveryProtocol::SUPER_CLIENT;
+      discovery.m_DiscoveryServers.push_back(remote);
+    }
     participant_ = f->create_participant(o.domain, q, &graph_, fdds::StatusMask::none());
     if (participant_ == nullptr) {
       *error = "cannot create a DDS participant on domain " + std::to_string(o.domain);
@@ -453,7 +474,8 @@ void Usage(FILE* out) {
       "       magpie_spy hz TOPIC             rate (as ros2 topic hz)\n"
       "       magpie_spy bw TOPIC             bandwidth\n"
       "       magpie_spy agents [--once]      the team: every AgentState (mode, battery, health, age)\n"
-      "options: --domain N (default 42), --qos FILE.xml [--profile NAME], --wait S (discovery, default 2)\n"
+      "options: --domain N (default 42), --qos FILE.xml [--profile NAME], --wait S (discovery, default 2),\n"
+      "         --server IP:PORT (super client of a discovery server with id 0)\n"
       "Topics are DDS names (rt/mav1/odometry); ROS names (/mav1/odometry) are accepted too.\n");
 }
 
@@ -481,6 +503,8 @@ int main(int argc, char** argv) {
       o.qos_file = next();
     } else if (a == "--profile") {
       o.profile = next();
+    } else if (a == "--server") {
+      o.server = next();
     } else if (a == "--wait") {
       o.wait_s = std::atof(next().c_str());
     } else if (a == "-v" || a == "--verbose") {
