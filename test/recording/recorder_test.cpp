@@ -27,7 +27,10 @@
 #include "magpie/msgs/schemas.hpp"
 #include "magpie/recording/mcap_writer.hpp"
 #include "magpie/recording/record_queue.hpp"
+#include "magpie/recording/recorder_component.hpp"
 #include "magpie/recording/replayer.hpp"
+#include "magpie/runtime/context.hpp"
+#include "magpie/runtime/executor.hpp"
 #include "magpie_msgs/msg/agent_state.hpp"
 #include "nav_msgs/msg/odometry.hpp"
 #include "rosgraph_msgs/msg/clock.hpp"
@@ -188,6 +191,42 @@ TEST(Recorder, RecordsASimulatedMissionItOnlyDiscovers) {
   EXPECT_NE(bytes.find("offered_qos_profiles"), std::string::npos);
   EXPECT_NE(bytes.find("IDL: magpie_msgs/msg/AgentState"), std::string::npos);
   std::remove(file.c_str());
+}
+
+// The component in a container's place: each activation records to its own file (a pause and
+// resume never overwrites the first log), and both files are complete.
+TEST(RecorderComponent, EachActivationWritesItsOwnCompleteFile) {
+  std::string error;
+  const int domain = runtime::ReserveLocalDomain(9, &error);
+  ASSERT_GE(domain, 0) << error;
+  runtime::SimClock clock;
+  runtime::Executor executor(clock);
+  auto ctx = runtime::Context::Create(
+      {"mav1", domain, std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml"}, executor, &error);
+  ASSERT_TRUE(ctx) << error;
+  const std::string stem = std::string(MAGPIE_BINARY_DIR) + "/tmp_recorder_component_" + std::to_string(getpid());
+  runtime::GivenParameters params;
+  runtime::GivenValue out;
+  out.scalar = stem + ".mcap";
+  out.origin = "test: output_path";
+  params["output_path"] = out;
+  RecorderComponent c;
+  c.Bind(*ctx, "recorder", params);
+  ASSERT_TRUE(c.Configure(&error)) << error;
+  ASSERT_TRUE(c.Activate(&error)) << error;
+  ASSERT_TRUE(c.Deactivate(&error)) << error;
+  ASSERT_TRUE(c.Activate(&error)) << error;
+  ASSERT_TRUE(c.Deactivate(&error)) << error;
+  const std::string magic("\x89MCAP0\r\n", 8);
+  for (const std::string& f : {stem + ".mcap", stem + "_1.mcap"}) {
+    std::ifstream in(f, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_GE(bytes.size(), 16u) << f;
+    EXPECT_EQ(bytes.substr(0, 8), magic) << f;
+    EXPECT_EQ(bytes.substr(bytes.size() - 8), magic) << f << ": closed with its summary";
+    std::remove(f.c_str());
+  }
+  c.Shutdown();
 }
 
 template <class T>

@@ -1,5 +1,7 @@
 #include "magpie/recording/recorder_component.hpp"
 
+#include <filesystem>
+
 #include "magpie/runtime/context.hpp"
 
 namespace magpie::recording {
@@ -41,11 +43,24 @@ CallbackReturn RecorderComponent::OnConfigure() {
 
 CallbackReturn RecorderComponent::OnActivate() {
   std::string error;
+  if (activations_ > 0) {
+    // Activated again (e.g. after a pause): a new file next to the first, never over it.
+    RecorderOptions o = options_;
+    const std::filesystem::path p(options_.output);
+    o.output = ((p.parent_path() / p.stem()).string() + "_" + std::to_string(activations_) +
+                (p.has_extension() ? p.extension().string() : std::string(".mcap")));
+    recorder_ = Recorder::Create(o, &error);
+    if (!recorder_) {
+      log().Error() << error;
+      return CallbackReturn::kFailure;
+    }
+  }
+  ++activations_;
   if (!recorder_->Start(&error)) {
     log().Error() << error;
     return CallbackReturn::kFailure;
   }
-  log().Info() << "recording to " << options_.output;
+  log().Info() << "recording to " << recorder_->stats().files.back();
   return CallbackReturn::kSuccess;
 }
 
@@ -56,8 +71,6 @@ CallbackReturn RecorderComponent::OnDeactivate() {
   log().Info() << "recorded " << s.recorded << " samples on " << s.topics.size() << " topics, "
                << s.dropped << " dropped, " << s.bytes << " bytes in " << s.files.size() << " file(s)";
   if (!ok) log().Error() << error;
-  // A stopped recorder cannot start again: a fresh one for a later Activate.
-  recorder_ = Recorder::Create(options_, &error);
   return ok ? CallbackReturn::kSuccess : CallbackReturn::kFailure;
 }
 

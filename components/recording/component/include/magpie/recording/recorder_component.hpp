@@ -24,6 +24,7 @@ class RecorderComponent : public runtime::Component {
  private:
   RecorderOptions options_;
   std::unique_ptr<Recorder> recorder_;
+  int activations_ = 0;  // a later activation records to <stem>_<n>.mcap
 };
 
 }  // namespace magpie::recording
