@@ -4,7 +4,8 @@
 // component runs in a container) for each compression. Prints per run the process CPU time as a
 // share of one core, the recorder's share (run minus baseline), samples recorded and dropped, and
 // the bytes written. Figures in docs/results.md ("Flight logs").
-//   magpie_eval_recorder [--seconds S] [--camera WxH] [--rate HZ] [--compression LIST] [--out DIR]
+//   magpie_eval_recorder [--seconds S] [--camera WxH] [--rate HZ] [--encoding rgb8|mono8]
+//                        [--compression LIST] [--out DIR]
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -46,7 +47,8 @@ double ProcessCpuS() {
 // its own thread at a fixed period, as the drivers and the estimator publish them.
 class Producer {
  public:
-  Producer(int domain, int width, int height, double rate) : width_(width), height_(height), rate_(rate) {
+  Producer(int domain, int width, int height, int channels, double rate)
+      : width_(width), height_(height), channels_(channels), rate_(rate) {
     auto* f = fdds::DomainParticipantFactory::get_instance();
     participant_ = f->create_participant(domain, fdds::PARTICIPANT_QOS_DEFAULT);
     pub_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
@@ -57,17 +59,19 @@ class Producer {
     // like white noise), the same every run.
     frame_.width(width);
     frame_.height(height);
-    frame_.encoding("rgb8");
-    frame_.step(width * 3);
-    frame_.data().resize(static_cast<size_t>(width) * height * 3);
+    frame_.encoding(channels == 1 ? "mono8" : "rgb8");
+    frame_.step(width * channels);
+    frame_.data().resize(static_cast<size_t>(width) * height * channels);
     std::mt19937 rng(7);
     std::uniform_int_distribution<int> noise(-6, 6);
     for (int y = 0; y < height; ++y) {
       for (int x = 0; x < width; ++x) {
-        uint8_t* p = &frame_.data()[(static_cast<size_t>(y) * width + x) * 3];
+        uint8_t* p = &frame_.data()[(static_cast<size_t>(y) * width + x) * channels];
         p[0] = static_cast<uint8_t>(std::clamp(90 + x * 60 / width + noise(rng), 0, 255));
-        p[1] = static_cast<uint8_t>(std::clamp(110 + y * 50 / height + noise(rng), 0, 255));
-        p[2] = static_cast<uint8_t>(std::clamp(70 + noise(rng), 0, 255));
+        if (channels == 3) {
+          p[1] = static_cast<uint8_t>(std::clamp(110 + y * 50 / height + noise(rng), 0, 255));
+          p[2] = static_cast<uint8_t>(std::clamp(70 + noise(rng), 0, 255));
+        }
       }
     }
   }
@@ -101,7 +105,7 @@ class Producer {
     odom_thread.join();
     return sent.load();
   }
-  double raw_mb_per_s() const { return 1e-6 * width_ * height_ * 3 * rate_; }
+  double raw_mb_per_s() const { return 1e-6 * width_ * height_ * channels_ * rate_; }
 
  private:
   fdds::DataWriter* Writer(const std::string& topic, fdds::TopicDataType* type) {
@@ -115,7 +119,7 @@ class Producer {
     q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
     return pub_->create_datawriter(t, q);
   }
-  int width_, height_;
+  int width_, height_, channels_;
   double rate_;
   fdds::DomainParticipant* participant_ = nullptr;
   fdds::Publisher* pub_ = nullptr;
@@ -129,6 +133,7 @@ int main(int argc, char** argv) {
   double seconds = 10.0, rate = 20.0;
   int width = 2048, height = 1536;
   std::string compressions = "none,lz4,zstd";
+  std::string encoding = "rgb8";
   std::string out = std::filesystem::temp_directory_path().string();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -144,14 +149,16 @@ int main(int argc, char** argv) {
     else if (a == "--camera") {
       if (std::sscanf(next().c_str(), "%dx%d", &width, &height) != 2) return 2;
     } else if (a == "--compression") compressions = next();
+    else if (a == "--encoding") encoding = next();
     else if (a == "--out") out = next();
     else {
       std::fprintf(stderr, "usage: magpie_eval_recorder [--seconds S] [--camera WxH] [--rate HZ] "
-                           "[--compression none,lz4,zstd] [--out DIR]\n");
+                           "[--encoding rgb8|mono8] [--compression none,lz4,zstd,none-nocrc,...] [--out DIR]\n");
       return 2;
     }
   }
-  if (!(seconds > 0) || !(rate > 0) || width <= 0 || height <= 0) {
+  if (!(seconds > 0) || !(rate > 0) || width <= 0 || height <= 0 ||
+      (encoding != "rgb8" && encoding != "mono8")) {
     std::fprintf(stderr, "magpie_eval_recorder: expected positive --seconds, --rate and --camera\n");
     return 2;
   }
@@ -161,9 +168,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "magpie_eval_recorder: %s\n", error.c_str());
     return 1;
   }
-  Producer producer(domain, width, height, rate);
-  std::printf("one MAV: %dx%d rgb8 at %.0f Hz (%.1f MB/s raw) + IMU 200 Hz + odometry 100 Hz, "
-              "%.0f s per run, %u cores\n", width, height, rate, producer.raw_mb_per_s(), seconds,
+  Producer producer(domain, width, height, encoding == "mono8" ? 1 : 3, rate);
+  std::printf("one MAV: %dx%d %s at %.0f Hz (%.1f MB/s raw) + IMU 200 Hz + odometry 100 Hz, "
+              "%.0f s per run, %u cores\n", width, height, encoding.c_str(), rate, producer.raw_mb_per_s(), seconds,
               std::thread::hardware_concurrency());
   std::printf("%-10s %12s %14s %10s %9s %10s %8s\n", "run", "cpu_%_core", "recorder_%", "recorded",
               "dropped", "MB_written", "ratio");
@@ -184,7 +191,10 @@ int main(int argc, char** argv) {
     magpie::recording::RecorderOptions o;
     o.output = out + "/magpie_eval_recorder_" + std::to_string(getpid()) + "_" + c + ".mcap";
     o.domain_id = domain;
-    o.compression = c;
+    // "<compression>-nocrc": the same without chunk CRCs (what the CRC costs).
+    const bool nocrc = c.size() > 6 && c.compare(c.size() - 6, 6, "-nocrc") == 0;
+    o.compression = nocrc ? c.substr(0, c.size() - 6) : c;
+    o.crc = !nocrc;
     auto recorder = magpie::recording::Recorder::Create(o, &error);
     if (!recorder || !recorder->Start(&error)) {
       std::fprintf(stderr, "magpie_eval_recorder: %s\n", error.c_str());

@@ -24,7 +24,7 @@ void Usage(FILE* out) {
       "       magpie_record [-o FILE.mcap] [--topics REGEX ...] [--exclude REGEX]\n"
       "                     [--agent ID [--all-agents]] [--domain N] [--qos FILE.xml [--profile NAME]]\n"
       "                     [--compression zstd|lz4|none] [--split-size MB] [--split-duration S]\n"
-      "                     [--queue-mb MB] [--duration S]\n"
+      "                     [--queue-mb MB] [--duration S] [--no-crc]\n"
       "\n"
       "Joins DDS domain N (default 42, as bringup/common.yaml) and records every topic it\n"
       "discovers (with --agent: that agent's rt/<ID>/... and rt/swarm/... only, unless\n"
@@ -135,6 +135,8 @@ int main(int argc, char** argv) {
       o.participant_profile = next();
     } else if (a == "--compression") {
       o.compression = next();
+    } else if (a == "--no-crc") {
+      o.crc = false;
     } else if (a == "--split-size") {
       o.split_bytes = static_cast<uint64_t>(Number(a, next(), 0) * 1e6);
     } else if (a == "--split-duration") {

@@ -180,6 +180,7 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
                     : options.compression == "none" ? McapWriterOptions::Compression::kNone
                                                     : McapWriterOptions::Compression::kZstd;
     w.chunk_size = options.chunk_bytes;
+    w.crc = options.crc;
     writer = std::make_unique<McapWriter>();
     if (!writer->Open(path, w, error)) return false;
     {

@@ -30,6 +30,7 @@ struct RecorderOptions {
   std::string participant_profile = "magpie_participant";
   TopicSelection topics;
   std::string compression = "zstd";     // zstd | lz4 | none
+  bool crc = true;                      // CRC-32 of every chunk (about 1 GB/s of one core)
   uint64_t chunk_bytes = 4 << 20;       // uncompressed bytes per chunk
   double flush_period_s = 1.0;          // a chunk is closed at least this often: a power cut
                                         // loses at most this much
