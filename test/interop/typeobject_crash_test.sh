@@ -21,14 +21,8 @@ if [[ -z "$SERVER_BIN" ]]; then
   echo "typeobject_crash_test: fast-discovery-server not found (apt-get install fastdds-tools); skipped"
   exit 77
 fi
-# A DDS domain no other test holds: the runtime's lock files (magpie/runtime/domain.hpp).
-DOMAIN=""
-for d in $(seq 100 232); do
-  exec {lock}> "${TMPDIR:-/tmp}/magpie_dds_domain_$d.lock"
-  if flock -n "$lock"; then DOMAIN=$d; break; fi
-  exec {lock}>&-
-done
-[[ -n "$DOMAIN" ]] || { echo "typeobject_crash_test: no free DDS domain"; exit 1; }
+# A DDS domain no other test holds.
+source "$SRC/test/lib/reserve_domain.sh"
 WORK="$(mktemp -d)"
 PIDS=()
 cleanup() {

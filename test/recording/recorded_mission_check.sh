@@ -28,14 +28,8 @@ if [[ $installed == 0 ]]; then
     exit 77
   fi
 fi
-# A DDS domain no other test holds (the runtime's lock files, magpie/runtime/domain.hpp).
-DOMAIN=""
-for d in $(seq 100 232); do
-  exec {lock}> "${TMPDIR:-/tmp}/magpie_dds_domain_$d.lock"
-  if flock -n "$lock"; then DOMAIN=$d; break; fi
-  exec {lock}>&-
-done
-[[ -n "$DOMAIN" ]] || { echo "recorded_mission_check: no free DDS domain"; exit 1; }
+# A DDS domain no other test holds.
+source "$SRC/test/lib/reserve_domain.sh"
 OUT="$(mktemp -d)"
 REC=""
 cleanup() {

@@ -6,13 +6,8 @@
 set -euo pipefail
 BUILD="$(cd "$1" && pwd)"
 SRC="$(cd "$2" && pwd)"
-DOMAIN=""
-for d in $(seq 100 232); do
-  exec {lock}> "${TMPDIR:-/tmp}/magpie_dds_domain_$d.lock"
-  if flock -n "$lock"; then DOMAIN=$d; break; fi
-  exec {lock}>&-
-done
-[[ -n "$DOMAIN" ]] || { echo "spy_check: no free DDS domain"; exit 1; }
+# A DDS domain no other test holds.
+source "$SRC/test/lib/reserve_domain.sh"
 OUT="$(mktemp -d)"
 MISSION=""
 cleanup() {
