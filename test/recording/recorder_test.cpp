@@ -12,6 +12,7 @@
 #include <iterator>
 #include <thread>
 
+#include <fastdds/dds/core/status/PublicationMatchedStatus.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -25,7 +26,12 @@
 #include <set>
 
 #include "magpie/msgs/schemas.hpp"
+#include "magpie/recording/mcap_reader.hpp"
 #include "magpie/recording/mcap_writer.hpp"
+#include "sensor_msgs/msg/image.hpp"
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include "magpie/recording/record_queue.hpp"
 #include "magpie/recording/recorder_component.hpp"
 #include "magpie/recording/replayer.hpp"
@@ -227,6 +233,70 @@ TEST(RecorderComponent, EachActivationWritesItsOwnCompleteFile) {
     std::remove(f.c_str());
   }
   c.Shutdown();
+}
+
+// --split-size: files rotate once they pass the size, each one complete, nothing lost between.
+TEST(Recorder, SplitsBySizeIntoCompleteFilesWithoutLosingSamples) {
+  namespace fdds = eprosima::fastdds::dds;
+  std::string error;
+  const int domain = runtime::ReserveLocalDomain(10, &error);
+  ASSERT_GE(domain, 0) << error;
+  const std::string stem = std::string(MAGPIE_BINARY_DIR) + "/tmp_split_" + std::to_string(getpid());
+  RecorderOptions o;
+  o.output = stem + ".mcap";
+  o.domain_id = domain;
+  o.compression = "none";
+  o.chunk_bytes = 256 * 1024;
+  o.split_bytes = 1000000;
+  auto recorder = Recorder::Create(o, &error);
+  ASSERT_TRUE(recorder) << error;
+  ASSERT_TRUE(recorder->Start(&error)) << error;
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipant* p = factory->create_participant(domain, fdds::PARTICIPANT_QOS_DEFAULT);
+  fdds::TypeSupport type(new sensor_msgs::msg::ImagePubSubType());
+  type.register_type(p);
+  fdds::Topic* topic = p->create_topic("rt/mav1/camera/image_raw", type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  fdds::DataWriterQos q = fdds::DATAWRITER_QOS_DEFAULT;
+  q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+  q.publish_mode().kind = fdds::SYNCHRONOUS_PUBLISH_MODE;
+  q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  fdds::DataWriter* w = p->create_publisher(fdds::PUBLISHER_QOS_DEFAULT)->create_datawriter(topic, q);
+  ASSERT_NE(w, nullptr);
+  for (int i = 0; i < 500 && recorder->subscribed() < 1; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  fdds::PublicationMatchedStatus matched;
+  for (int i = 0; i < 500 && (w->get_publication_matched_status(matched), matched.current_count < 1); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(matched.current_count, 1);
+  sensor_msgs::msg::Image img;
+  img.width(100);
+  img.height(100);
+  img.encoding("mono8");
+  img.data().assign(10000 * 10, 7);  // 100 kB
+  for (int i = 0; i < 50; ++i) {
+    img.header().stamp().sec(i);
+    ASSERT_TRUE(w->write(&img));
+  }
+  w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+  p->delete_contained_entities();
+  factory->delete_participant(p);
+  ASSERT_TRUE(recorder->Stop(&error)) << error;
+  const RecorderStats s = recorder->stats();
+  EXPECT_EQ(s.recorded, 50u);
+  EXPECT_EQ(s.dropped, 0u);
+  ASSERT_GE(s.files.size(), 4u);  // 5 MB in files of about 1 MB
+  uint64_t messages = 0;
+  for (const auto& f : s.files) {
+    McapReader reader;
+    ASSERT_TRUE(reader.Open(f, &error)) << error;
+    McapMessage m;
+    while (reader.Next(&m)) ++messages;
+    EXPECT_TRUE(reader.error().empty()) << reader.error();
+    EXPECT_FALSE(reader.truncated()) << f << ": closed with its summary";
+    std::remove(f.c_str());
+  }
+  EXPECT_EQ(messages, 50u);
 }
 
 template <class T>
