@@ -46,10 +46,15 @@ function(magpie_add_executable name)
   magpie_warnings(${name})
 endfunction()
 
-# magpie_add_gtest(<name> SOURCES ... [LIBS ...] [TIMEOUT s] [LABELS ...])
-# One gtest binary in <build>/bin, each TEST registered with ctest at test time.
+# magpie_add_gtest(<name> SOURCES ... [LIBS ...] [TIMEOUT s] [LABELS ...] [RUN_SERIAL])
+# One gtest binary in <build>/bin, each TEST registered with ctest at test time. RUN_SERIAL:
+# ctest runs its tests with nothing else in parallel (wall-clock-paced multi-process runs).
 function(magpie_add_gtest name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "RUN_SERIAL" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  set(serial FALSE)
+  if(ARG_RUN_SERIAL)
+    set(serial TRUE)
+  endif()
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 120)
   endif()
@@ -59,7 +64,7 @@ function(magpie_add_gtest name)
                                              MAGPIE_BINARY_DIR="${CMAKE_BINARY_DIR}")
   magpie_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
-                       PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
+                       PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}" RUN_SERIAL ${serial})
 endfunction()
 
 # magpie_add_benchmark(<name> SOURCES ... [LIBS ...]) -> <build>/bin/<name>

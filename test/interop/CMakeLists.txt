@@ -17,4 +17,4 @@ add_test(NAME Interop.BareParticipantAndDiscoveryServerSurviveAMission
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/typeobject_crash_test.sh ${CMAKE_BINARY_DIR}
           ${MAGPIE_SOURCE_DIR})
 set_tests_properties(Interop.BareParticipantAndDiscoveryServerSurviveAMission PROPERTIES
-  SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS interop)
+  SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS interop RUN_SERIAL TRUE)  # --processes, wall-paced

@@ -8,3 +8,15 @@ add_dependencies(magpie_test_mission_runner ${magpie_plugins})
 if(TARGET magpie_mission)
   add_dependencies(magpie_test_mission_runner magpie_mission)  # the SIGINT test runs it
 endif()
+
+# --processes mode (paced in wall time, one process per agent): alone on the machine.
+magpie_add_gtest(magpie_test_mission_processes
+  SOURCES mission_runner_processes_test.cpp
+  LIBS magpie_mission_runner
+  TIMEOUT 600
+  LABELS scenario
+  RUN_SERIAL)
+add_dependencies(magpie_test_mission_processes ${magpie_plugins})
+if(TARGET magpie_container)
+  add_dependencies(magpie_test_mission_processes magpie_container)
+endif()

@@ -18,21 +18,13 @@
 
 #include "magpie/runtime/container.hpp"
 #include "magpie/runtime/executor.hpp"
+#include "mission_test_util.hpp"
 
 namespace magpie::sim {
 namespace {
-
-std::string Scenario(const std::string& name) {
-  return std::string(MAGPIE_SOURCE_DIR) + "/bringup/scenarios/" + name + ".yaml";
-}
-
-MissionRunOptions SmallMission() {
-  MissionRunOptions o;
-  o.scenario_file = Scenario("two_agents_small");
-  o.progress_period_s = 0.0;
-  o.work_dir = std::string(MAGPIE_BINARY_DIR) + "/tmp_mission_runner_" + std::to_string(getpid());
-  return o;
-}
+using testing::Scenario;
+using testing::SmallMission;
+using testing::SmallWith;
 
 TEST(MissionRunner, TwoAgentsCompleteASmallMissionWithoutCollision) {
   MissionReport r;
@@ -90,17 +82,6 @@ TEST(MissionRunner, SameSeedSameOutcome) {
   }
 }
 
-// two_agents_small with `events_yaml` appended to its events, as a scenario file of its own.
-std::string SmallWith(const std::string& name, const std::string& events_yaml) {
-  std::ifstream in(Scenario("two_agents_small"));
-  std::stringstream text;
-  text << in.rdbuf() << events_yaml;
-  const std::string path = std::string(MAGPIE_BINARY_DIR) + "/tmp_" + name + "_" +
-                           std::to_string(getpid()) + ".yaml";
-  std::ofstream(path) << text.str();
-  return path;
-}
-
 // mav2's stack killed at 44 s (the components stopped; in --processes mode a SIGKILL): its FCU
 // lands it, mav1 takes over the rest of its region, and every object is still delivered.
 TEST(MissionRunner, AKilledAgentIsLandedByItsFcuAndItsRegionTakenOver) {
@@ -131,28 +112,6 @@ TEST(MissionRunner, AFrozenStacksVehicleIsLandedWithoutACrash) {
   EXPECT_EQ(r.crashes, 0);
   EXPECT_EQ(r.collisions, 0);
   EXPECT_EQ(r.outcome, "all_delivered");
-}
-
-// The same kill in --processes mode: mav2's container gets a real SIGKILL; the runner flies on,
-// mav2's FCU lands it and mav1 takes over its region.
-TEST(MissionRunner, AKilledContainerInProcessesModeCostsTimeNotObjects) {
-  MissionRunOptions o = SmallMission();
-  o.scenario_file = SmallWith("kill_processes", "  - {t_s: 44, agent: mav2, kill: true}\n");
-  o.processes = true;
-  o.speed = 4.0;
-  MissionReport r;
-  std::string error;
-  ASSERT_TRUE(RunMission(o, &r, &error)) << error;
-  std::fprintf(stderr, "%s", r.ToJson().c_str());
-  EXPECT_EQ(r.outcome, "all_delivered");
-  EXPECT_EQ(r.collisions, 0);
-  EXPECT_EQ(r.crashes, 0);
-  ASSERT_EQ(r.agents.size(), 2u);
-  EXPECT_EQ(r.agents[1].final_mode, "lost");
-  bool sigkill = false;
-  for (const auto& i : r.incidents) sigkill |= i.find("mav2: stack killed (scenario event, SIGKILL)") != std::string::npos;
-  EXPECT_TRUE(sigkill);
-  EXPECT_FALSE(r.takeovers.empty());
 }
 
 // WiFi emulation: 30 % of the team traffic lost on every link, 100 ms latency, and mav2 cut off
