@@ -28,4 +28,4 @@ add_test(NAME Recording.RecordedMissionReadByFoxgloveReaders
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/recorded_mission_check.sh ${CMAKE_BINARY_DIR}
           ${MAGPIE_SOURCE_DIR})
 set_tests_properties(Recording.RecordedMissionReadByFoxgloveReaders PROPERTIES
-  SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS interop)
+  SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS interop RUN_SERIAL TRUE)  # a live mission, wall-paced

@@ -445,14 +445,15 @@ int Agents(Spy& spy, const Options& o) {
     std::fflush(stdout);
   };
   if (o.once) {
-    // Up to --wait for the first state, then one more second for the rest of the team.
+    // Up to --wait for the first state, then 3 s more for the rest of the team (each agent's
+    // writer is discovered on its own: the first state says nothing about the others).
     const int64_t start = NowNs();
     int64_t first = -1;
     while (!g_stop.load()) {
       SleepUntilStop(0.1);
       take();
       if (first < 0 && !latest.empty()) first = NowNs();
-      if (first >= 0 && NowNs() - first > 1'000'000'000) break;
+      if (first >= 0 && NowNs() - first > 3'000'000'000) break;
       if (NowNs() - start > static_cast<int64_t>(o.wait_s * 1e9) && first < 0) break;
     }
     print();
