@@ -205,12 +205,14 @@ class TwoAgents : public ::testing::Test {
           received_.push_back({h.count(), clock_.NowNs()});
         });
     // Discovery (participants and endpoints) runs on DDS threads: wait for the match.
-    for (int i = 0; i < 500 && (sub_->matched_writers() == 0 ||
+    // Both sides: a writer delivers only to readers it has matched itself.
+    for (int i = 0; i < 500 && (sub_->matched_writers() == 0 || pub_->matched_readers() == 0 ||
                                 reader_ctx_->ParticipantName(GuidPrefixOfWriter()).empty());
          ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     ASSERT_EQ(sub_->matched_writers(), 1);
+    ASSERT_EQ(pub_->matched_readers(), 1);
   }
   eprosima::fastrtps::rtps::GuidPrefix_t GuidPrefixOfWriter() {
     return writer_ctx_->participant()->guid().guidPrefix;
