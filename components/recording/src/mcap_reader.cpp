@@ -1,4 +1,5 @@
 #include "magpie/recording/mcap_reader.hpp"
+#include "mcap_format.hpp"
 
 #include <lz4frame.h>
 #include <sys/stat.h>
@@ -17,18 +18,8 @@ namespace magpie::recording {
 namespace {
 
 using Bytes = std::vector<uint8_t>;
+using namespace mcap;  // opcodes, magic, record prefix, Crc32 (mcap_format.hpp)
 
-// Record opcodes (MCAP specification, "Records"); the reader needs only these.
-constexpr uint8_t kOpHeader = 0x01;
-constexpr uint8_t kOpFooter = 0x02;
-constexpr uint8_t kOpSchema = 0x03;
-constexpr uint8_t kOpChannel = 0x04;
-constexpr uint8_t kOpMessage = 0x05;
-constexpr uint8_t kOpChunk = 0x06;
-constexpr uint8_t kOpDataEnd = 0x0F;
-
-constexpr uint8_t kMagic[8] = {0x89, 'M', 'C', 'A', 'P', 0x30, '\r', '\n'};
-constexpr size_t kRecordPrefix = 1 + 8;  // opcode + uint64 content length
 constexpr uint64_t kMessageFixed = 2 + 4 + 8 + 8;  // Message fields before data
 
 uint64_t GetLe(const uint8_t* p, int n) {
@@ -550,7 +541,7 @@ struct McapReader::Impl {
     chunk_pos = 0;
     if (uncompressed_crc != 0) {
       const uint32_t crc =
-          size == 0 ? 0u : static_cast<uint32_t>(crc32_z(0, chunk, size));
+          Crc32(0, chunk, size);
       if (crc != uncompressed_crc) {
         return Fail(what + "CRC mismatch (the chunk says " + Hex32(uncompressed_crc) +
                     ", its records have " + Hex32(crc) + "): the file is corrupt");

@@ -1,4 +1,5 @@
 #include "magpie/recording/mcap_writer.hpp"
+#include "mcap_format.hpp"
 
 #include <unistd.h>
 
@@ -19,22 +20,8 @@ namespace magpie::recording {
 namespace {
 
 using Bytes = std::vector<uint8_t>;
+using namespace mcap;  // opcodes, magic, record prefix, Crc32 (mcap_format.hpp)
 
-// Record opcodes (MCAP specification, "Records").
-constexpr uint8_t kOpHeader = 0x01;
-constexpr uint8_t kOpFooter = 0x02;
-constexpr uint8_t kOpSchema = 0x03;
-constexpr uint8_t kOpChannel = 0x04;
-constexpr uint8_t kOpMessage = 0x05;
-constexpr uint8_t kOpChunk = 0x06;
-constexpr uint8_t kOpMessageIndex = 0x07;
-constexpr uint8_t kOpChunkIndex = 0x08;
-constexpr uint8_t kOpStatistics = 0x0B;
-constexpr uint8_t kOpSummaryOffset = 0x0E;
-constexpr uint8_t kOpDataEnd = 0x0F;
-
-constexpr uint8_t kMagic[8] = {0x89, 'M', 'C', 'A', 'P', 0x30, '\r', '\n'};
-constexpr size_t kRecordPrefix = 1 + 8;  // opcode + uint64 content length
 
 // Little-endian serialisation into a growing byte buffer.
 void PutLe(Bytes& b, uint64_t v, int n) {
@@ -79,12 +66,6 @@ size_t BeginArray(Bytes& b) {
   return pos;
 }
 void EndArray(Bytes& b, size_t pos) { PatchLe(b, pos, b.size() - pos - 4, 4); }
-
-// Continues `crc` over data[0, size) (zlib's crc32_z returns 0 for a null buffer, so an empty
-// std::vector's data() must not reach it).
-uint32_t Crc32(uint32_t crc, const uint8_t* data, size_t size) {
-  return size == 0 ? crc : static_cast<uint32_t>(crc32_z(crc, data, size));
-}
 
 struct SchemaInfo {
   std::string name;
