@@ -8,6 +8,8 @@
     command  reliable, keep-last 10, volatile,        references, commands
              heartbeat 100 ms
     latched  reliable, transient-local, keep-last 1   configuration, mission status
+    mission_command  reliable, transient-local,       operators' commands to the team
+             keep-last 32, heartbeat 100 ms
   Participant profiles (container key participant_profile):
     magpie_participant            multicast SPDP discovery (default)
     magpie_participant_unicast    unicast initial peers (networks that drop multicast)
@@ -212,6 +214,35 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
+    </data_reader>
+
+    <!-- mission_command: operators' commands. Reliable and repaired within ~100 ms like
+         "command"; transient-local with 32 kept, so an agent that (re)joins late acts on the
+         commands it missed, in order (the agents drop repeats by issuer/sequence/stamp). -->
+    <data_writer profile_name="mission_command">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos></topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>10000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+        <nackResponseDelay><sec>0</sec><nanosec>5000000</nanosec></nackResponseDelay>
+      </times>
+    </data_writer>
+    <data_reader profile_name="mission_command">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <times>
+        <heartbeatResponseDelay><sec>0</sec><nanosec>5000000</nanosec></heartbeatResponseDelay>
+      </times>
     </data_reader>
   </profiles>
 </dds>

@@ -3,6 +3,7 @@
 // "tracker" reports every object within the camera's view, and the Hall sensors report contact
 // when the gripper presses on an object.
 #include "magpie/mission/mission_logic.hpp"
+#include "magpie/mission/command_filter.hpp"
 
 #include <algorithm>
 #include <gtest/gtest.h>
@@ -1242,6 +1243,239 @@ TEST(MissionLogic, DeterministicForTheSameInputs) {
   }
   ASSERT_EQ(ref_a.size(), ref_b.size());
   for (size_t i = 0; i < ref_a.size(); ++i) EXPECT_EQ(ref_a[i], ref_b[i]);
+}
+
+// ---- Operator commands (MissionCommand) ---------------------------------------------------------
+
+uint32_t g_sequence = 0;
+
+// One tick with an operator's command.
+const MissionOutput& Operate(Sim& sim, Command c) {
+  sim.in.operator_commands = {OperatorCommand{c, "operator", ++g_sequence}};
+  sim.Step();
+  sim.in.operator_commands.clear();
+  return sim.out;
+}
+
+TEST(MissionCommands, PauseOnTheGroundAndResumeUnpausedAreReportedNoOps) {
+  Sim sim;
+  Operate(sim, Command::kPause);
+  EXPECT_EQ(sim.mode(), Mode::kIdle);
+  EXPECT_EQ(sim.logic->status().last_command.command, Command::kPause);
+  EXPECT_EQ(sim.logic->status().last_command.issuer, "operator");
+  EXPECT_EQ(sim.logic->status().last_command.sequence, g_sequence);
+  EXPECT_EQ(sim.logic->status().last_command_result, "ignored: on the ground");
+  EXPECT_TRUE(sim.out.transitioned);  // published, so the operator sees the answer
+  EXPECT_NE(sim.Last().reason.find("operator #"), std::string::npos) << sim.Last().reason;
+  Operate(sim, Command::kStart);
+  EXPECT_EQ(sim.mode(), Mode::kTakeOff);
+  EXPECT_EQ(sim.logic->status().last_command_result, "accepted: idle -> take_off");
+  Operate(sim, Command::kResume);
+  EXPECT_EQ(sim.mode(), Mode::kTakeOff);
+  EXPECT_EQ(sim.logic->status().last_command_result, "ignored: not paused");
+  EXPECT_EQ(sim.logic->status().operator_commands, 3);
+  EXPECT_EQ(sim.logic->status().ignored_commands, 2);
+}
+
+// The transition a command caused on the last tick (the same tick may step the state on).
+const Transition& CommandTransition(const Sim& sim) {
+  const auto& log = sim.logic->status().recent_transitions;
+  for (auto it = log.rbegin(); it != log.rend(); ++it) {
+    if (it->reason.find("operator #") != std::string::npos) return *it;
+  }
+  return log.back();
+}
+
+TEST(MissionCommands, PauseHoversAndResumeContinuesTheSweep) {
+  Sim sim;
+  sim.Reach(Mode::kExplore);
+  sim.visible = false;  // nothing to pick up: only the sweep
+  sim.Run(5.0);
+  const size_t before = sim.logic->progress().next_index;
+  Operate(sim, Command::kPause);
+  ASSERT_EQ(sim.mode(), Mode::kPaused);
+  EXPECT_EQ(AgentStateModeCode(Mode::kPaused), 10);
+  const Eigen::Vector3d at_pause = sim.p;
+  sim.Run(60.0);  // longer than any state's timeout but explore's
+  EXPECT_EQ(sim.mode(), Mode::kPaused);
+  EXPECT_LT((sim.p - at_pause).norm(), 2.0);  // braked from cruise speed and held there
+  EXPECT_LT(sim.v.norm(), 0.05);
+  EXPECT_EQ(sim.logic->progress().next_index, before);
+  Operate(sim, Command::kResume);
+  EXPECT_EQ(sim.mode(), Mode::kExplore);
+  EXPECT_EQ(sim.Last().from, Mode::kPaused);
+  sim.Run(30.0);
+  EXPECT_GT(sim.logic->progress().next_index, before);
+}
+
+// Every flying state: paused, held longer than its timeout, resumed into the same state, and
+// the mission still delivers the object.
+TEST(MissionCommands, EveryFlyingStateResumesWhereItWasAndStillDelivers) {
+  for (Mode m : {Mode::kTakeOff, Mode::kExplore, Mode::kServo, Mode::kGrasp, Mode::kVerifyGrasp,
+                 Mode::kDeliver, Mode::kRelease}) {
+    SCOPED_TRACE(ModeName(m));
+    Sim sim;
+    sim.Reach(m);
+    Operate(sim, Command::kPause);
+    ASSERT_EQ(sim.mode(), Mode::kPaused);
+    const MagnetCommand magnet = sim.out.gripper.magnet;
+    sim.Run(45.0);  // > servo_s, grasp_s, verify_s, release_s, takeoff_s
+    EXPECT_EQ(sim.mode(), Mode::kPaused);
+    EXPECT_EQ(sim.out.gripper.magnet, magnet);  // an object in hand stays in hand
+    Operate(sim, Command::kResume);
+    EXPECT_EQ(CommandTransition(sim).from, Mode::kPaused);
+    EXPECT_EQ(CommandTransition(sim).to, m);
+    for (int i = 0; i < static_cast<int>(240 / kTickS) &&
+                    sim.logic->status().objects_delivered == 0; ++i) {
+      sim.Step();
+    }
+    EXPECT_EQ(sim.logic->status().objects_delivered, 1);
+  }
+}
+
+TEST(MissionCommands, ReturnAndLandFliesHomeAndLandsThere) {
+  Sim sim;
+  sim.p = Eigen::Vector3d(2, 3, 0);  // home
+  sim.Reach(Mode::kExplore);
+  sim.visible = false;
+  sim.Run(8.0);
+  ASSERT_EQ(sim.mode(), Mode::kExplore);
+  ASSERT_GT((sim.p.head<2>() - Eigen::Vector2d(2, 3)).norm(), 3.0);
+  Operate(sim, Command::kReturnAndLand);
+  ASSERT_EQ(sim.mode(), Mode::kReturn) << sim.Last().reason;
+  EXPECT_EQ(AgentStateModeCode(Mode::kReturn), 11);
+  EXPECT_FALSE(sim.out.claim.active);
+  Operate(sim, Command::kReturnAndLand);
+  EXPECT_EQ(sim.logic->status().last_command_result, "ignored: already returning");
+  ASSERT_TRUE(sim.RunUntil(Mode::kLand, 60));
+  EXPECT_EQ(sim.Last().reason, "home reached");
+  ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 60));
+  EXPECT_LT((sim.p.head<2>() - Eigen::Vector2d(2, 3)).norm(), 1.0);
+}
+
+TEST(MissionCommands, ReturnWhileCarryingDeliversFirst) {
+  Sim sim;
+  sim.Reach(Mode::kDeliver);
+  Operate(sim, Command::kReturnAndLand);
+  EXPECT_EQ(sim.mode(), Mode::kDeliver);
+  EXPECT_TRUE(sim.out.status.return_pending);
+  EXPECT_EQ(sim.logic->status().last_command_result,
+            "accepted: return after the delivery in hand");
+  ASSERT_TRUE(sim.RunUntil(Mode::kReturn, 60));
+  EXPECT_EQ(sim.logic->status().objects_delivered, 1);
+  EXPECT_FALSE(sim.out.status.return_pending);
+  ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 120));
+  EXPECT_LT(sim.p.head<2>().norm(), 1.0);  // home: the origin
+}
+
+TEST(MissionCommands, ReturnWhileGraspingAbortsTheGraspAndReleasesTheMagnet) {
+  Sim sim;
+  sim.Reach(Mode::kGrasp);
+  ASSERT_EQ(sim.out.gripper.magnet, MagnetCommand::kOn);
+  Operate(sim, Command::kReturnAndLand);
+  EXPECT_EQ(sim.mode(), Mode::kReturn);
+  EXPECT_EQ(sim.out.gripper.magnet, MagnetCommand::kOff);
+}
+
+TEST(MissionCommands, LandAndReturnWhilePaused) {
+  {
+    Sim sim;
+    sim.Reach(Mode::kExplore);
+    Operate(sim, Command::kPause);
+    Operate(sim, Command::kLand);
+    EXPECT_EQ(sim.mode(), Mode::kLand);
+    EXPECT_EQ(sim.logic->status().last_command_result, "accepted: paused -> land");
+    ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 60));
+  }
+  {
+    Sim sim;
+    sim.Reach(Mode::kDeliver);
+    Operate(sim, Command::kPause);
+    Operate(sim, Command::kReturnAndLand);  // resumes the delivery, then returns
+    EXPECT_EQ(sim.mode(), Mode::kDeliver);
+    EXPECT_TRUE(sim.out.status.return_pending);
+    ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 180));
+    EXPECT_EQ(sim.logic->status().objects_delivered, 1);
+  }
+}
+
+TEST(MissionCommands, SafetyExitsStillApplyWhilePaused) {
+  {
+    Sim sim;
+    sim.Reach(Mode::kExplore);
+    Operate(sim, Command::kPause);
+    sim.battery_v = 19.0;  // critical
+    sim.Step();
+    EXPECT_EQ(sim.mode(), Mode::kLand);
+  }
+  {
+    Sim sim;
+    sim.Reach(Mode::kDeliver);
+    Operate(sim, Command::kPause);
+    sim.battery_v = 20.5;  // low: a paused delivery still counts as delivering
+    sim.Step();
+    EXPECT_EQ(sim.mode(), Mode::kPaused);
+  }
+  {
+    Sim sim;
+    sim.Reach(Mode::kExplore);
+    Operate(sim, Command::kPause);
+    sim.odometry = false;
+    sim.Run(1.0);
+    EXPECT_EQ(sim.mode(), Mode::kLand);
+    EXPECT_EQ(sim.Last().reason, "odometry stale");
+  }
+}
+
+TEST(MissionCommands, LandCommandLandsFromEveryFlyingStateWithinATick) {
+  for (Mode m : {Mode::kTakeOff, Mode::kExplore, Mode::kServo, Mode::kGrasp, Mode::kVerifyGrasp,
+                 Mode::kDeliver, Mode::kRelease}) {
+    SCOPED_TRACE(ModeName(m));
+    Sim sim;
+    sim.Reach(m);
+    Operate(sim, Command::kLand);
+    EXPECT_EQ(sim.mode(), Mode::kLand);
+    ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 90));
+  }
+}
+
+TEST(CommandFilter, ActsOnceOnEachCommandForThisAgent) {
+  CommandFilter f("mav2");
+  OperatorCommand c;
+  std::string why;
+  CommandSample s{"operator", 1, 2, "", 100};
+  EXPECT_TRUE(f.Accept(s, &c, &why));
+  EXPECT_EQ(c.command, Command::kPause);
+  EXPECT_EQ(c.issuer, "operator");
+  EXPECT_EQ(c.sequence, 1u);
+  EXPECT_FALSE(f.Accept(s, &c, &why));  // a repair / history replay
+  EXPECT_TRUE(why.empty());
+  s.target = "mav1";
+  s.sequence = 2;
+  EXPECT_FALSE(f.Accept(s, &c, &why));  // for another agent
+  s.target = "mav2";
+  s.code = 5;
+  EXPECT_TRUE(f.Accept(s, &c, &why));
+  EXPECT_EQ(c.command, Command::kLand);
+  // A restarted issuer counting from 1 again: a new stamp makes it a new command.
+  EXPECT_TRUE(f.Accept(CommandSample{"operator", 1, 3, "", 900}, &c, &why));
+  EXPECT_EQ(f.stats().accepted, 3u);
+  EXPECT_EQ(f.stats().duplicates, 1u);
+  EXPECT_EQ(f.stats().other_target, 1u);
+}
+
+TEST(CommandFilter, RejectsInvalidCommandsWithAReason) {
+  CommandFilter f("mav1");
+  OperatorCommand c;
+  std::string why;
+  EXPECT_FALSE(f.Accept(CommandSample{"", 1, 1, "", 0}, &c, &why));
+  EXPECT_NE(why.find("issuer"), std::string::npos);
+  for (uint8_t code : {0, 6, 255}) {
+    EXPECT_FALSE(f.Accept(CommandSample{"op", 1, code, "", 0}, &c, &why));
+    EXPECT_NE(why.find("expected 1 (start) .. 5 (land)"), std::string::npos) << why;
+  }
+  EXPECT_EQ(f.stats().rejected, 4u);
+  EXPECT_EQ(f.stats().accepted, 0u);
 }
 
 }  // namespace

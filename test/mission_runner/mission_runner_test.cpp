@@ -141,6 +141,51 @@ TEST(MissionRunner, ALossyLinkAndAnOutageCostTimeNotObjects) {
 }
 
 // SIGINT to magpie_mission: the run stops, the report is written (outcome interrupted), exit 130.
+// The ground station's commands (scenario events, published on rt/swarm/mission_command like the
+// operator page's): every addressed agent answers in its MissionStatus within a second of
+// simulated time, pauses and resumes, lands on its own command, and returns home on the last.
+TEST(MissionRunner, OperatorCommandsReachEveryAgentWithinASecond) {
+  MissionRunOptions o = SmallMission();
+  o.scenario_file = SmallWith("commands",
+                              "  - {t_s: 40, operator_command: pause}\n"
+                              "  - {t_s: 50, operator_command: resume}\n"
+                              "  - {t_s: 60, agent: mav2, operator_command: land}\n"
+                              "  - {t_s: 70, operator_command: return_and_land}\n");
+  MissionReport r;
+  std::string error;
+  ASSERT_TRUE(RunMission(o, &r, &error)) << error;
+  std::fprintf(stderr, "%s", r.ToJson().c_str());
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_EQ(r.crashes, 0);
+  ASSERT_EQ(r.commands.size(), 4u);
+  for (const CommandReport& c : r.commands) {
+    ASSERT_EQ(c.answers.size(), c.target.empty() ? 2u : 1u) << c.command;
+    for (const auto& a : c.answers) {
+      EXPECT_GE(a.delay_s, 0.0) << c.command << " " << a.agent << ": never answered";
+      EXPECT_LE(a.delay_s, 1.0) << c.command << " " << a.agent;
+    }
+  }
+  for (const auto& a : r.commands[0].answers) {
+    EXPECT_EQ(a.state, "paused") << a.agent << ": " << a.result;
+    EXPECT_EQ(a.result.rfind("accepted: ", 0), 0u) << a.result;
+  }
+  for (const auto& a : r.commands[1].answers) {
+    EXPECT_EQ(a.result.rfind("accepted: paused -> ", 0), 0u) << a.agent << ": " << a.result;
+  }
+  EXPECT_EQ(r.commands[2].answers[0].state, "land") << r.commands[2].answers[0].result;
+  // mav1 flies home and lands there; mav2 was already landing.
+  const CommandReport::Answer& home = r.commands[3].answers[0];
+  EXPECT_EQ(home.agent, "mav1");
+  EXPECT_TRUE(home.state == "return" ||
+              home.result == "accepted: return after the delivery in hand")
+      << home.state << ": " << home.result;
+  EXPECT_EQ(r.commands[3].answers[1].result.rfind("ignored: ", 0), 0u)
+      << r.commands[3].answers[1].result;
+  for (const auto& a : r.agents) EXPECT_EQ(a.final_mode, "landed") << a.id;
+  ASSERT_FALSE(r.agents[0].path.empty());
+  EXPECT_LT((r.agents[0].path.back() - r.agents[0].path.front()).head<2>().norm(), 2.0);
+}
+
 TEST(MissionRunner, SigintStopsTheRunAndStillWritesTheReport) {
   const std::string report =
       std::string(MAGPIE_BINARY_DIR) + "/tmp_interrupted_" + std::to_string(getpid()) + ".json";

@@ -271,6 +271,28 @@ TEST(ScenarioErrors, LinkLossEventIsValidated) {
               "events[0].duration_s", "got 0");
 }
 
+TEST(Scenario, OperatorCommandEventLoadsForOneOrEveryAgent) {
+  const auto r = Load(std::string(kBase) +
+                      "events: [{t_s: 60, operator_command: return_and_land},\n"
+                      "         {t_s: 30, agent: mav1, operator_command: pause}]\n");
+  ASSERT_TRUE(r.ok()) << r.ErrorText();
+  ASSERT_EQ(r.scenario->events.size(), 2u);
+  EXPECT_EQ(r.scenario->events[0].type, ScenarioEvent::Type::kOperatorCommand);
+  EXPECT_EQ(r.scenario->events[0].agent, 0);
+  EXPECT_EQ(r.scenario->events[0].command, 2);  // MissionCommand COMMAND_PAUSE
+  EXPECT_EQ(r.scenario->events[1].agent, -1);   // every agent
+  EXPECT_EQ(r.scenario->events[1].command, 4);  // COMMAND_RETURN_AND_LAND
+}
+
+TEST(ScenarioErrors, OperatorCommandEventIsValidated) {
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, operator_command: jump}]\n"),
+              "events[0].operator_command", "expected one of: start, pause, resume, return_and_land, land");
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, operator_command: land, duration_s: 3}]\n"),
+              "events[0].duration_s", "a command is an instant");
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, kill: true}]\n"),
+              "events[0].agent", "missing, expected the id of the agent");
+}
+
 TEST(ScenarioErrors, RegionCountMustMatchAgents) {
   ExpectError(Load(Replace(kBase, "arena: {boundary: [[0, 0], [20, 0], [20, 20], [0, 20]]}",
                            "arena: {boundary: [[0, 0], [20, 0], [20, 20], [0, 20]], regions: "

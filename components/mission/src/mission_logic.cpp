@@ -46,6 +46,20 @@ const char* ModeName(Mode mode) {
     case Mode::kRecover: return "recover";
     case Mode::kLand: return "land";
     case Mode::kLanded: return "landed";
+    case Mode::kPaused: return "paused";
+    case Mode::kReturn: return "return";
+  }
+  return "unknown";
+}
+
+const char* CommandName(Command command) {
+  switch (command) {
+    case Command::kNone: return "none";
+    case Command::kStart: return "start";
+    case Command::kPause: return "pause";
+    case Command::kResume: return "resume";
+    case Command::kReturnAndLand: return "return_and_land";
+    case Command::kLand: return "land";
   }
   return "unknown";
 }
@@ -63,6 +77,8 @@ uint8_t AgentStateModeCode(Mode mode) {
     case Mode::kRecover: return 3;
     case Mode::kLand: return 7;
     case Mode::kLanded: return 8;
+    case Mode::kPaused: return 10;
+    case Mode::kReturn: return 11;
   }
   return 0;
 }
@@ -154,7 +170,7 @@ std::string MissionOptions::Validate() const {
         {"timeouts.servo_s", timeouts.servo_s},     {"timeouts.grasp_s", timeouts.grasp_s},
         {"timeouts.verify_s", timeouts.verify_s},   {"timeouts.deliver_s", timeouts.deliver_s},
         {"timeouts.release_s", timeouts.release_s}, {"timeouts.recover_s", timeouts.recover_s},
-        {"timeouts.land_s", timeouts.land_s}};
+        {"timeouts.land_s", timeouts.land_s},       {"timeouts.return_s", timeouts.return_s}};
     for (const auto& [name, v] : entries) {
       if (!open_lo(v, 0.0, 1e5)) {
         bad(name, v, "(0, 1e5] s");
@@ -245,31 +261,130 @@ void MissionLogic::ReadInputs(const MissionInputs& in) {
   memory_.Update(tracks, now_ns_);
 }
 
-void MissionLogic::HandleCommand(Command command) {
+void MissionLogic::HandleCommand(Command command, const OperatorCommand* op) {
+  if (command == Command::kNone) return;
+  const std::string by =
+      op != nullptr ? " (" + op->issuer + " #" + std::to_string(op->sequence) + ")" : "";
+  std::string result;
+  // A no-op: counted; an operator's is logged too, so that its MissionStatus says why.
+  auto ignore = [&](const std::string& why) {
+    ++status_.ignored_commands;
+    result = "ignored: " + why;
+    if (op != nullptr) Enter(mode_, std::string(CommandName(command)) + " command" + by + " " + result);
+  };
+  auto accept = [&](Mode to, const std::string& reason) {
+    const Mode from = mode_;
+    if (to == Mode::kPaused) {
+      Pause(reason + by);
+    } else if (from == Mode::kPaused && to == paused_from_) {
+      Resume(reason + by);
+    } else {
+      Enter(to, reason + by);
+    }
+    result = std::string("accepted: ") + ModeName(from) + " -> " + ModeName(mode_);
+  };
   switch (command) {
     case Command::kNone:
       return;
     case Command::kStart:
       if (InFlight(mode_)) {
         ++status_.ignored_commands;  // already flying: a no-op, not an error
+        result = "ignored: in flight";
       } else if (!vehicle_fresh_) {
         ++status_.ignored_commands;
-        Enter(mode_, "start refused: no fresh vehicle state");
+        result = "refused: no fresh vehicle state";
+        Enter(mode_, "start refused: no fresh vehicle state" + by);
       } else if (battery_low_) {
         ++status_.ignored_commands;
-        Enter(mode_, "start refused: battery low (" + Fmt(battery_v_) + " V)");
+        result = "refused: battery low (" + Fmt(battery_v_) + " V)";
+        Enter(mode_, "start refused: battery low (" + Fmt(battery_v_) + " V)" + by);
       } else {
-        Enter(Mode::kTakeOff, "start command");
+        accept(Mode::kTakeOff, "start command");
       }
-      return;
+      break;
     case Command::kLand:
-      if (!InFlight(mode_) || mode_ == Mode::kLand) {
-        ++status_.ignored_commands;
+      if (!InFlight(mode_)) {
+        ignore("on the ground");
+      } else if (mode_ == Mode::kLand) {
+        ignore("already landing");
       } else {
-        Enter(Mode::kLand, "land command");
+        accept(Mode::kLand, "land command");
       }
-      return;
+      break;
+    case Command::kPause:
+      if (!InFlight(mode_)) {
+        ignore("on the ground");
+      } else if (mode_ == Mode::kPaused) {
+        ignore("already paused");
+      } else {
+        accept(Mode::kPaused, "pause command");
+      }
+      break;
+    case Command::kResume:
+      if (mode_ != Mode::kPaused) {
+        ignore("not paused");
+      } else {
+        accept(paused_from_, "resume command");
+      }
+      break;
+    case Command::kReturnAndLand: {
+      if (!InFlight(mode_)) {
+        ignore("on the ground");
+        break;
+      }
+      if (mode_ == Mode::kPaused) Resume("resume for the return command" + by);
+      if (mode_ == Mode::kLand) {
+        ignore("already landing");
+      } else if (mode_ == Mode::kReturn) {
+        ignore("already returning");
+      } else if (Delivering(mode_)) {
+        // The object in hand goes into the box first: not dropped from the air, not landed on.
+        return_pending_ = true;
+        result = "accepted: return after the delivery in hand";
+        Enter(mode_, "return command" + by + ": after the delivery in hand");
+      } else {
+        accept(Mode::kReturn, "return command");
+      }
+      break;
+    }
   }
+  if (op != nullptr) {
+    status_.last_command = *op;
+    status_.last_command_result = result;
+    ++status_.operator_commands;
+  }
+}
+
+void MissionLogic::LogTransition(Mode to, const std::string& reason) {
+  status_.recent_transitions.push_back(Transition{mode_, to, reason, now_ns_});
+  while (static_cast<int>(status_.recent_transitions.size()) > options_.transition_log_size) {
+    status_.recent_transitions.erase(status_.recent_transitions.begin());
+  }
+  ++status_.transitions_total;
+  last_output_.transitioned = true;  // published (MissionStatus) whether or not the mode changes
+}
+
+void MissionLogic::Pause(const std::string& reason) {
+  LogTransition(Mode::kPaused, reason);
+  paused_from_ = mode_;
+  paused_elapsed_ns_ = now_ns_ - mode_since_ns_;
+  mode_ = Mode::kPaused;
+  mode_since_ns_ = now_ns_;
+  pause_hold_W_ = vehicle_.p_WB;
+  pause_yaw_ = vehicle_.yaw_rad;
+}
+
+void MissionLogic::Resume(const std::string& reason) {
+  LogTransition(paused_from_, reason);
+  mode_ = paused_from_;
+  // The state's timeout does not run while paused; its dwell conditions (centred, holding,
+  // waiting for contact) start again, and path following continues from where the vehicle is.
+  mode_since_ns_ = now_ns_ - paused_elapsed_ns_;
+  centred_since_ns_ = -1;
+  hold_since_ns_ = -1;
+  bottom_since_ns_ = -1;
+  contact_lost_since_ns_ = -1;
+  segment_start_ = vehicle_.p_WB;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -291,8 +406,10 @@ double MissionLogic::Timeout(Mode m) const {
     case Mode::kRelease: return t.release_s;
     case Mode::kRecover: return t.recover_s;
     case Mode::kLand: return t.land_s;
+    case Mode::kReturn: return t.return_s;
     case Mode::kIdle:
-    case Mode::kLanded: return std::numeric_limits<double>::infinity();
+    case Mode::kLanded:
+    case Mode::kPaused: return std::numeric_limits<double>::infinity();  // wait for an operator
   }
   return std::numeric_limits<double>::infinity();
 }
@@ -585,15 +702,12 @@ PositionReference MissionLogic::Hold(const Eigen::Vector3d& p, double yaw) const
 // Transitions
 
 void MissionLogic::Enter(Mode to, const std::string& reason) {
-  Transition t{mode_, to, reason, now_ns_};
-  status_.recent_transitions.push_back(t);
-  while (static_cast<int>(status_.recent_transitions.size()) > options_.transition_log_size) {
-    status_.recent_transitions.erase(status_.recent_transitions.begin());
-  }
-  ++status_.transitions_total;
-  last_output_.transitioned = true;  // published (MissionStatus) whether or not the mode changes
+  LogTransition(to, reason);
   if (to == mode_) return;  // a logged event without a mode change (e.g. a refused command)
   const Mode from = mode_;
+  // Leaving a pause for another state (land, return): what the vehicle was doing before it.
+  const Mode was = from == Mode::kPaused ? paused_from_ : from;
+  if (to == Mode::kReturn || to == Mode::kLand || !InFlight(to)) return_pending_ = false;
   if (from == Mode::kExplore) explore_time_s_ += Elapsed();
   mode_ = to;
   mode_since_ns_ = now_ns_;
@@ -601,6 +715,7 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
   switch (to) {
     case Mode::kTakeOff:
       if (flight_since_ns_ < 0) flight_since_ns_ = now_ns_;
+      if (!InFlight(from)) home_W_ = p;  // return-and-land comes back here
       hold_W_ = p;
       z_ramp_ = p.z();
       yaw_hold_ = vehicle_.yaw_rad;
@@ -673,7 +788,7 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
       claim_ = Claim();
       // Holding an object: land with it rather than dropping it from the air; it is released
       // on the ground.
-      if (gripper_cmd_.magnet == MagnetCommand::kOn && !Delivering(from)) {
+      if (gripper_cmd_.magnet == MagnetCommand::kOn && !Delivering(was)) {
         Pulse(MagnetCommand::kOff);
       }
       // Not onto a mapped obstacle or a lost member's vehicle: the nearest clear spot, reached at
@@ -681,12 +796,31 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
       hold_W_ = LandingSpot(p);
       z_ramp_ = p.z();
       break;
+    case Mode::kReturn: {
+      claim_ = Claim();
+      target_id_ = -1;
+      if (gripper_cmd_.magnet == MagnetCommand::kOn) Pulse(MagnetCommand::kOff);
+      yaw_hold_ = vehicle_.yaw_rad;
+      // Up to transit altitude where it is, then home around obstacles; StepReturn lands there.
+      const Eigen::Vector3d climb(p.x(), p.y(), std::max(p.z(), options_.transit_altitude_m));
+      const Eigen::Vector3d above_home(home_W_.x(), home_W_.y(), options_.transit_altitude_m);
+      route_ = {climb};
+      const auto leg = Transit(climb, above_home);
+      route_.insert(route_.end(), leg.begin(), leg.end());
+      if (leg.empty()) route_.clear();  // no path: StepReturn lands where it is
+      route_index_ = 0;
+      segment_start_ = p;
+      break;
+    }
+    case Mode::kPaused:  // entered through Pause() only
+      break;
     case Mode::kIdle:
     case Mode::kLanded:
       claim_ = Claim();
       if (gripper_cmd_.magnet == MagnetCommand::kOn) Pulse(MagnetCommand::kOff);
       break;
   }
+  (void)was;
 }
 
 void MissionLogic::Step(const MissionInputs& in) {
@@ -696,15 +830,24 @@ void MissionLogic::Step(const MissionInputs& in) {
     return;
   }
   // Battery: land unless delivering; land even when delivering below the critical voltage.
+  // Also while paused (judged by the paused state).
+  const Mode active = mode_ == Mode::kPaused ? paused_from_ : mode_;
   if (InFlight(mode_) && mode_ != Mode::kLand) {
     if (battery_critical_) {
       Enter(Mode::kLand, "battery critical (" + Fmt(battery_v_) + " V)");
       return;
     }
-    if (battery_low_ && !Delivering(mode_)) {
+    if (battery_low_ && !Delivering(active)) {
       Enter(Mode::kLand, "battery low (" + Fmt(battery_v_) + " V)");
       return;
     }
+  }
+  // A return-and-land that waited for the delivery in hand: the delivery is over (released,
+  // dropped or given up).
+  if (return_pending_ && InFlight(mode_) && !Delivering(mode_) && mode_ != Mode::kPaused &&
+      mode_ != Mode::kLand && mode_ != Mode::kReturn) {
+    Enter(Mode::kReturn, "return command: delivery over");
+    return;
   }
   switch (mode_) {
     case Mode::kIdle:
@@ -718,6 +861,8 @@ void MissionLogic::Step(const MissionInputs& in) {
     case Mode::kRelease: StepRelease(); break;
     case Mode::kRecover: StepRecover(in); break;
     case Mode::kLand: StepLand(); break;
+    case Mode::kPaused: break;  // hover until resume, land or return (no timeout)
+    case Mode::kReturn: StepReturn(); break;
   }
 }
 
@@ -979,6 +1124,8 @@ void MissionLogic::StepRelease() {
       claim_ = Claim();
       if (battery_low_) {
         Enter(Mode::kLand, "released; battery low (" + Fmt(battery_v_) + " V)");
+      } else if (return_pending_) {
+        Enter(Mode::kReturn, "released; returning home (return command)");
       } else {
         Enter(Mode::kExplore, "released into the drop box");
       }
@@ -1043,6 +1190,22 @@ Eigen::Vector3d MissionLogic::LandingSpot(const Eigen::Vector3d& p) const {
     }
   }
   return p;  // nothing clear within 20 m: land here (the map is wrong or the arena full)
+}
+
+void MissionLogic::StepReturn() {
+  if (route_.empty()) {
+    Enter(Mode::kLand, "no free path home: landing here");
+    return;
+  }
+  if (Elapsed() > Timeout(mode_)) {
+    Enter(Mode::kLand, "return timeout");
+    return;
+  }
+  while (route_index_ < route_.size() && Reached(route_[route_index_])) {
+    segment_start_ = route_[route_index_];
+    ++route_index_;
+  }
+  if (route_index_ >= route_.size()) Enter(Mode::kLand, "home reached");
 }
 
 void MissionLogic::StepLand() {
@@ -1133,6 +1296,16 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
     case Mode::kRelease:
       out.reference = Hold(hold_W_, yaw_hold_);
       break;
+    case Mode::kReturn:
+      if (route_index_ < route_.size()) {
+        out.reference = Carrot(segment_start_, route_[route_index_], yaw_hold_);
+      } else {
+        out.reference = Hold(vehicle_.p_WB, yaw_hold_);
+      }
+      break;
+    case Mode::kPaused:
+      out.reference = Hold(pause_hold_W_, pause_yaw_);
+      break;
     case Mode::kLand: {
       out.reference = Hold(Eigen::Vector3d(hold_W_.x(), hold_W_.y(), z_ramp_), yaw_hold_);
       if (z_ramp_ > options_.ground_z_m) out.reference.v_W.z() = -options_.land_speed_mps;
@@ -1152,6 +1325,7 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
                               static_cast<double>(sweep_.waypoints.size()));
   status_.objects_known = memory_.CountActive();
   status_.objects_blacklisted = memory_.CountBlacklisted();
+  status_.return_pending = return_pending_;
   out.status = status_;
   return out;
 }
@@ -1175,7 +1349,8 @@ MissionOutput MissionLogic::Tick(const MissionInputs& in) {
   gripper_cmd_.action = GripperAction::kNone;
   ReadInputs(in);
   UpdateTakeover(in);
-  HandleCommand(in.command);
+  HandleCommand(in.command, nullptr);
+  for (const OperatorCommand& c : in.operator_commands) HandleCommand(c.command, &c);
   Step(in);
   last_output_ = Output(in);
   return last_output_;

@@ -9,7 +9,8 @@
 namespace magpie::runtime {
 
 const std::vector<std::string>& StandardQosProfiles() {
-  static const std::vector<std::string> names = {"sensor", "state", "command", "latched"};
+  static const std::vector<std::string> names = {"sensor", "state", "command", "latched",
+                                                      "mission_command"};
   return names;
 }
 

@@ -35,6 +35,7 @@
 #include "magpie/runtime/domain.hpp"
 #include "magpie/runtime/executor.hpp"
 #include "magpie/sim/sim_bridge.hpp"
+#include "magpie_msgs/msg/mission_command.hpp"
 #include "magpie_msgs/msg/mission_status.hpp"
 #include "magpie_msgs/msg/object_tracks.hpp"
 #include "nav_msgs/msg/odometry.hpp"
@@ -97,6 +98,28 @@ class Observer : public rt::Component {
   // "t s: agent: team: ... lost; taking over ..." notes of the region takeover, in order.
   const std::vector<std::string>& takeovers() const { return takeovers_; }
   const std::vector<TraceSample>& trace() const { return trace_; }
+  // The ground station's command (issuer "ground"): published now, each addressed agent's
+  // answer collected from its MissionStatus.
+  void SendCommand(uint8_t code, int target, int64_t now_ns) {
+    static const char* names[] = {"none", "start", "pause", "resume", "return_and_land", "land"};
+    CommandReport c;
+    c.t_s = rt::NsToS(now_ns);
+    c.command = code < 6 ? names[code] : "unknown";
+    c.target = target >= 0 ? agents_[static_cast<size_t>(target)] : "";
+    c.sequence = static_cast<uint32_t>(commands_.size() + 1);
+    for (size_t i = 0; i < agents_.size(); ++i) {
+      if (target < 0 || static_cast<size_t>(target) == i) c.answers.push_back({agents_[i], -1.0, "", ""});
+    }
+    magpie_msgs::msg::MissionCommand m;
+    rt::SetStampNs(m.header().stamp(), now_ns);
+    m.issuer("ground");
+    m.sequence_number(c.sequence);
+    m.command(code);
+    m.target(c.target);
+    commands_.push_back(c);
+    command_pub_->Publish(m);
+  }
+  const std::vector<CommandReport>& commands() const { return commands_; }
   double rmse(size_t i) const {
     return samples_[i] ? std::sqrt(sq_error_[i] / static_cast<double>(samples_[i])) : 0.0;
   }
@@ -107,6 +130,16 @@ class Observer : public rt::Component {
       subs_status_.push_back(CreateSubscription<magpie_msgs::msg::MissionStatus>(
           "rt/" + agents_[i] + "/mission_status", "latched",
           [this, i](const magpie_msgs::msg::MissionStatus& m) {
+            if (m.command_issuer() == "ground" && m.command_sequence() >= 1 &&
+                m.command_sequence() <= commands_.size()) {
+              CommandReport& c = commands_[m.command_sequence() - 1];
+              for (auto& a : c.answers) {
+                if (a.agent != agents_[i] || a.delay_s >= 0.0) continue;
+                a.delay_s = rt::NsToS(StampNs(m.header().stamp())) - c.t_s;
+                a.result = m.command_result();
+                a.state = m.state();
+              }
+            }
             if (modes_[i].empty() || modes_[i].back().second != m.state()) {
               modes_[i].emplace_back(rt::NsToS(StampNs(m.header().stamp())), m.state());
             }
@@ -122,6 +155,8 @@ class Observer : public rt::Component {
           "rt/" + agents_[i] + "/odometry", "sensor",
           [this, i](const nav_msgs::msg::Odometry& m) { OnOdometry(i, m); }));
     }
+    command_pub_ = CreatePublisher<magpie_msgs::msg::MissionCommand>("rt/swarm/mission_command",
+                                                                     "mission_command");
     if (trace_first_ && !agents_.empty()) {
       sub_tracks_ = CreateSubscription<magpie_msgs::msg::ObjectTracks>(
           "rt/" + agents_[0] + "/object_tracks", "sensor",
@@ -176,6 +211,8 @@ class Observer : public rt::Component {
   std::vector<magpie_msgs::msg::MissionStatus> status_;
   std::vector<std::vector<std::pair<double, std::string>>> modes_;
   std::vector<std::string> takeovers_;
+  std::vector<CommandReport> commands_;
+  std::shared_ptr<rt::Publisher<magpie_msgs::msg::MissionCommand>> command_pub_;
   std::vector<std::string> last_team_note_;
   std::vector<TraceSample> trace_;
   double last_track_error_m_ = std::numeric_limits<double>::quiet_NaN();
@@ -567,8 +604,12 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     const auto& events = scenario.events;
     for (; next_fault < events.size() && rt::SToNs(events[next_fault].t_s) <= now; ++next_fault) {
       const ScenarioEvent& ev = events[next_fault];
+      if (ev.type == ScenarioEvent::Type::kOperatorCommand) {
+        observer.SendCommand(ev.command, ev.agent, now);
+        continue;
+      }
       const int k = ev.agent;
-      if (lost[k]) continue;
+      if (k < 0 || k >= n || lost[k]) continue;
       std::string err;
       if (ev.type == ScenarioEvent::Type::kKill) {
         lost[k] = true;
@@ -698,6 +739,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   }
   r.agents = agents;
   r.takeovers = observer.takeovers();
+  r.commands = observer.commands();
   r.link = link_counted;
   r.link.enabled = !link_yaml.str().empty();
   r.link.loss = options.link_loss;
@@ -752,6 +794,28 @@ std::string MissionReport::ToJson() const {
   };
   strings("incidents", incidents);
   strings("takeovers", takeovers);
+  auto quoted = [](const std::string& text) {
+    std::string q = "\"";
+    for (char c : text) {
+      if (c == '"' || c == '\\') q += '\\';
+      q += c;
+    }
+    return q + "\"";
+  };
+  s << "  \"commands\": [";
+  for (size_t i = 0; i < commands.size(); ++i) {
+    const CommandReport& c = commands[i];
+    s << (i ? "," : "") << "\n    {\"t_s\": " << c.t_s << ", \"command\": " << quoted(c.command)
+      << ", \"target\": " << quoted(c.target) << ", \"sequence\": " << c.sequence
+      << ", \"answers\": [";
+    for (size_t k = 0; k < c.answers.size(); ++k) {
+      const auto& a = c.answers[k];
+      s << (k ? ", " : "") << "{\"agent\": " << quoted(a.agent) << ", \"delay_s\": " << a.delay_s
+        << ", \"result\": " << quoted(a.result) << ", \"state\": " << quoted(a.state) << "}";
+    }
+    s << "]}";
+  }
+  s << (commands.empty() ? "],\n" : "\n  ],\n");
   if (link.enabled) {
     s << "  \"link_emulation\": {\"loss\": " << link.loss << ", \"latency_ms\": " << link.latency_ms
       << ", \"outages\": " << link.outages;

@@ -787,14 +787,20 @@ private:
       const YAML::Node e = n[i];
       if (!r_.Map(e, path,
                   {"t_s", "agent", "gps_mode", "gps_jump_m", "vio_outage_s", "vio_divergence_s",
-                   "kill", "freeze_s", "gripper_failure", "link_loss", "duration_s"},
-                  {"t_s", "agent"})) {
+                   "kill", "freeze_s", "gripper_failure", "link_loss", "duration_s",
+                   "operator_command"},
+                  {"t_s"})) {
         continue;
       }
       ScenarioEvent ev;
       bool ok = r_.Double(e["t_s"], Child(path, "t_s"), &ev.t_s, 0.0, 1e6);
       std::string agent;
-      if (r_.String(e["agent"], Child(path, "agent"), &agent)) {
+      if (!e["agent"] && e["operator_command"]) {
+        ev.agent = -1;  // every agent
+      } else if (!e["agent"]) {
+        r_.Error(e, Child(path, "agent"), "missing, expected the id of the agent it happens to");
+        ok = false;
+      } else if (r_.String(e["agent"], Child(path, "agent"), &agent)) {
         ev.agent = s->AgentIndex(agent);
         if (ev.agent < 0) {
           std::vector<std::string> ids;
@@ -809,13 +815,14 @@ private:
       const int kinds = (e["gps_mode"] ? 1 : 0) + (e["gps_jump_m"] ? 1 : 0) +
                         (e["vio_outage_s"] ? 1 : 0) + (e["vio_divergence_s"] ? 1 : 0) +
                         (e["kill"] ? 1 : 0) + (e["freeze_s"] ? 1 : 0) +
-                        (e["gripper_failure"] ? 1 : 0) + (e["link_loss"] ? 1 : 0);
+                        (e["gripper_failure"] ? 1 : 0) + (e["link_loss"] ? 1 : 0) +
+                        (e["operator_command"] ? 1 : 0);
       if (kinds != 1) {
         r_.Error(e, path,
                  "has " + std::to_string(kinds) +
                      " fault keys, expected exactly one of: gps_mode, gps_jump_m, "
                      "vio_outage_s, vio_divergence_s, kill, freeze_s, gripper_failure, "
-                     "link_loss");
+                     "link_loss, operator_command");
         continue;
       }
       if (e["duration_s"]) {
@@ -857,6 +864,23 @@ private:
           r_.Error(e["duration_s"] ? e["duration_s"] : e, Child(path, "duration_s"),
                    std::string(e["duration_s"] ? "got 0" : "missing") +
                        ", expected how long the link is lossy [s] (> 0)");
+          ok = false;
+        }
+      } else if (e["operator_command"]) {
+        ev.type = ScenarioEvent::Type::kOperatorCommand;
+        std::string name;
+        static const char* names[] = {"start", "pause", "resume", "return_and_land", "land"};
+        if (r_.Choice(e["operator_command"], Child(path, "operator_command"),
+                      {names[0], names[1], names[2], names[3], names[4]}, &name)) {
+          for (uint8_t k = 0; k < 5; ++k) {
+            if (name == names[k]) ev.command = static_cast<uint8_t>(k + 1);
+          }
+        } else {
+          ok = false;
+        }
+        if (e["duration_s"]) {
+          r_.Error(e["duration_s"], Child(path, "duration_s"),
+                   "got a duration, expected none: a command is an instant");
           ok = false;
         }
       } else if (e["freeze_s"]) {

@@ -297,6 +297,7 @@ void World::ApplyEvents() {
       case ScenarioEvent::Type::kKill:
       case ScenarioEvent::Type::kFreeze:
       case ScenarioEvent::Type::kLinkLoss:
+      case ScenarioEvent::Type::kOperatorCommand:
         break;  // the agent's flight stack or its link, not the world: the mission runner's
     }
   }

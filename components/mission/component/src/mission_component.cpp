@@ -272,6 +272,24 @@ CallbackReturn MissionComponent::OnConfigure() {
         p.on_ground = m.mode() == magpie_msgs::msg::AgentState_Constants::MODE_LANDED;
         peers_[p.agent_id] = p;
       });
+  command_filter_ = std::make_unique<CommandFilter>(agent_id());
+  command_sub_ = CreateSubscription<magpie_msgs::msg::MissionCommand>(
+      SwarmTopic("mission_command"), "mission_command",
+      [this](const magpie_msgs::msg::MissionCommand& m) {
+        CommandSample s;
+        s.issuer = m.issuer();
+        s.sequence = m.sequence_number();
+        s.code = m.command();
+        s.target = m.target();
+        s.stamp_ns = StampNs(m.header().stamp());
+        OperatorCommand c;
+        std::string why;
+        if (command_filter_->Accept(s, &c, &why)) {
+          pending_commands_.push_back(c);
+        } else if (!why.empty()) {
+          log().Warn() << "mission command rejected: " << why;
+        }
+      });
   start_ns_ = NowNs() + runtime::SToNs(start_delay_s);
   agent_state_period_ns_ = runtime::SToNs(1.0 / agent_state_rate_hz);
   next_agent_state_ns_ = next_status_ns_ = 0;
@@ -287,6 +305,9 @@ CallbackReturn MissionComponent::OnCleanup() {
   battery_sub_.reset();
   agents_sub_.reset();
   estimator_status_sub_.reset();
+  command_sub_.reset();
+  command_filter_.reset();
+  pending_commands_.clear();
   reference_pub_.reset();
   gripper_pub_.reset();
   agent_state_pub_.reset();
@@ -307,6 +328,8 @@ void MissionComponent::Tick() {
     in_.command = Command::kStart;
     started_ = true;
   }
+  in_.operator_commands.swap(pending_commands_);
+  pending_commands_.clear();
   const MissionOutput out = logic_->Tick(in_);
   if (out.reference.valid) {
     magpie_msgs::msg::PositionReference r;
@@ -394,6 +417,11 @@ void MissionComponent::PublishStatus(const MissionOutput& out) {
   m.objects_delivered(static_cast<uint32_t>(out.status.objects_delivered));
   m.failed_grasps(static_cast<uint32_t>(out.status.grasp_failures));
   m.sweep_progress(static_cast<float>(out.status.sweep_progress));
+  m.battery_percentage(battery_percentage_);
+  m.command_issuer(out.status.last_command.issuer);
+  m.command_sequence(out.status.last_command.sequence);
+  m.command(static_cast<uint8_t>(out.status.last_command.command));
+  m.command_result(out.status.last_command_result);
   status_pub_->Publish(m);
 }
 

@@ -34,6 +34,7 @@ struct MissionTimeouts {
   double release_s = 6.0;
   double recover_s = 20.0;
   double land_s = 90.0;
+  double return_s = 300.0;  // the flight home (then land)
 };
 
 struct MissionOptions {
@@ -138,7 +139,13 @@ class MissionLogic {
                const planning::ObstacleMap* map);
 
   void ReadInputs(const MissionInputs& in);
-  void HandleCommand(Command command);
+  // `op`: the operator's command (status, log), nullptr for the component's own (auto start).
+  void HandleCommand(Command command, const OperatorCommand* op);
+  void LogTransition(Mode to, const std::string& reason);  // the log entry of Enter
+  // Pause keeps the paused state's variables untouched; Resume restores it (timeouts do not run
+  // while paused).
+  void Pause(const std::string& reason);
+  void Resume(const std::string& reason);
   void Step(const MissionInputs& in);
   void Enter(Mode to, const std::string& reason);
   MissionOutput Output(const MissionInputs& in);
@@ -153,6 +160,7 @@ class MissionLogic {
   void StepRelease();
   void StepRecover(const MissionInputs& in);
   void StepLand();
+  void StepReturn();
 
   double Elapsed() const;   // s in the current mode
   double Timeout(Mode m) const;
@@ -202,6 +210,12 @@ class MissionLogic {
   int64_t awake_since_ns_ = 0;            // ticking without a gap since then
 
   Mode mode_ = Mode::kIdle;
+  Mode paused_from_ = Mode::kIdle;     // the state a pause interrupted
+  int64_t paused_elapsed_ns_ = 0;      // time spent in it before the pause
+  Eigen::Vector3d pause_hold_W_ = Eigen::Vector3d::Zero();
+  double pause_yaw_ = 0.0;
+  Eigen::Vector3d home_W_ = Eigen::Vector3d::Zero();  // where the last take-off started
+  bool return_pending_ = false;        // return-and-land after the delivery in hand
   int64_t now_ns_ = 0;
   int64_t mode_since_ns_ = 0;
   bool have_tick_ = false;

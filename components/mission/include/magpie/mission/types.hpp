@@ -21,12 +21,14 @@ enum class Mode : uint8_t {
   kRecover,      // after an aborted/failed grasp: magnet off, climb back to the sweep altitude
   kLand,         // descending to the ground
   kLanded,       // on the ground after the mission (start again with a start command)
+  kPaused,       // hovering on an operator's pause; resume continues the paused state
+  kReturn,       // flying home (the take-off point) at transit altitude, then land
 };
 const char* ModeName(Mode mode);
 
 // The AgentState/MissionStatus mode code (magpie_msgs AgentState_Constants MODE_*): idle 0,
 // take_off 1, explore 2, servo 3, grasp 4, deliver 5, release 6, land 7, landed 8. The wire enum has
-// no verify/recover: verify_grasp maps to grasp (4), recover to servo (3).
+// no verify/recover: verify_grasp maps to grasp (4), recover to servo (3); paused 10, return 11.
 uint8_t AgentStateModeCode(Mode mode);
 
 // The own vehicle's state estimate (e.g. from state_estimation's Odometry).
@@ -88,10 +90,24 @@ struct PeerState {
   bool on_ground = false;
 };
 
+// Commands, from the component's start logic or an operator (MissionCommand). The values match
+// magpie_msgs MissionCommand_Constants COMMAND_*. What each does in every state: docs/mission.md
+// "Operator commands"; a command that does not apply is a counted, logged no-op.
 enum class Command : uint8_t {
   kNone = 0,
-  kStart,  // take off and run the mission; a no-op while flying
-  kLand,   // land now (overrides delivering); a no-op while landing or on the ground
+  kStart = 1,          // take off and run the mission; a no-op while flying
+  kPause = 2,          // hover where it is (keeps the magnet and the claim); a no-op on the ground
+  kResume = 3,         // continue the paused state where it stopped; a no-op unless paused
+  kReturnAndLand = 4,  // finish a delivery in hand, fly home at transit altitude, land there
+  kLand = 5,           // land now (overrides delivering); a no-op while landing or on the ground
+};
+const char* CommandName(Command command);
+
+// An operator's command as the logic sees it (after CommandFilter): who sent it, for the status.
+struct OperatorCommand {
+  Command command = Command::kNone;
+  std::string issuer;
+  uint32_t sequence = 0;
 };
 
 struct MissionInputs {
@@ -104,7 +120,8 @@ struct MissionInputs {
   bool has_battery = false;
   BatteryState battery;
   std::vector<PeerState> peers;  // latest AgentState of each other agent
-  Command command = Command::kNone;
+  Command command = Command::kNone;       // handled first (e.g. the automatic start)
+  std::vector<OperatorCommand> operator_commands;  // then these, in order
 };
 
 struct ReferencePoint {
@@ -166,6 +183,11 @@ struct MissionStatus {
   int rejected_inputs = 0;      // non-finite or out-of-range inputs dropped
   int64_t transitions_total = 0;
   std::vector<Transition> recent_transitions;  // oldest first, at most transition_log_size
+  // The last operator command and what it did ("accepted: ..." or "ignored: ...").
+  OperatorCommand last_command;
+  std::string last_command_result;
+  int operator_commands = 0;    // operator commands handled (accepted or ignored)
+  bool return_pending = false;  // return-and-land waits for the delivery in hand
 };
 
 struct MissionOutput {

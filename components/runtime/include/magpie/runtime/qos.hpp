@@ -1,5 +1,6 @@
 // Named QoS profiles, loaded from bringup/qos_profiles.xml. Components never build QoS inline:
-// they ask for "sensor", "state", "command" or "latched" (see docs/qos.md for each intent).
+// they ask for "sensor", "state", "command", "latched" or "mission_command" (see docs/qos.md
+// for each intent).
 #pragma once
 
 #include <string>

@@ -71,6 +71,22 @@ struct ObjectReport {
   bool delivered = false;
 };
 
+// An operator command of the scenario (events: operator_command) and each addressed agent's
+// answer: its first MissionStatus that carries the command.
+struct CommandReport {
+  double t_s = 0.0;            // sent (simulated time)
+  std::string command;         // start | pause | resume | return_and_land | land
+  std::string target;          // empty: every agent
+  uint32_t sequence = 0;       // MissionCommand.sequence_number (issuer "ground")
+  struct Answer {
+    std::string agent;
+    double delay_s = -1.0;     // from sending to the answer (simulated), < 0: never answered
+    std::string result;        // MissionStatus.command_result
+    std::string state;         // the agent's state in that MissionStatus
+  };
+  std::vector<Answer> answers;
+};
+
 struct MissionReport {
   std::string scenario;
   uint64_t seed = 0;
@@ -83,6 +99,7 @@ struct MissionReport {
   int crashes = 0;
   std::vector<std::string> incidents;     // "t s: agent: what" for each collision and crash
   std::vector<std::string> takeovers;     // "t s: agent: team: ... lost; taking over ..." notes
+  std::vector<CommandReport> commands;    // the scenario's operator commands
   // WiFi emulation: what was asked, and (in-process runs) what the agents' readers counted.
   struct Link {
     bool enabled = false;

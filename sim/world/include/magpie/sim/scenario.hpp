@@ -68,10 +68,13 @@ struct ScenarioEvent {
   // agent's gripper ignores every EPM pulse (for duration_s; 0 = for good). kLinkLoss: the
   // agent's team traffic (from and to it) is dropped with probability link_loss for duration_s
   // (the runner hands it to the WiFi emulation of every container).
+  // kOperatorCommand: the ground station (the mission runner) publishes a MissionCommand
+  // (command: MissionCommand_Constants COMMAND_*) for `agent`, or for every agent (agent -1).
   enum class Type { kGpsMode, kGpsJump, kVioOutage, kVioDivergence, kKill, kFreeze,
-                    kGripperFailure, kLinkLoss };
+                    kGripperFailure, kLinkLoss, kOperatorCommand };
   double t_s = 0.0;
-  int agent = 0;  // index into agents
+  int agent = 0;  // index into agents; -1: every agent (kOperatorCommand only)
+  uint8_t command = 0;                                   // kOperatorCommand
   Type type = Type::kGpsMode;
   GpsFixMode gps_mode = GpsFixMode::kFix;                // kGpsMode
   Eigen::Vector3d gps_jump_m = Eigen::Vector3d::Zero();  // kGpsJump

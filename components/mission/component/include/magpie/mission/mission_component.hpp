@@ -4,7 +4,9 @@
 //   in:  rt/<a>/odometry (nav_msgs/Odometry, sensor), rt/<a>/object_tracks (ObjectTracks,
 //        sensor), rt/<a>/gripper/state (GripperState, sensor), rt/<a>/battery (BatteryState,
 //        sensor), rt/swarm/agent_state (AgentState, state: the other agents' claims),
-//        rt/<a>/estimator/status (EstimatorStatus, latched: health relayed in AgentState)
+//        rt/<a>/estimator/status (EstimatorStatus, latched: health relayed in AgentState),
+//        rt/swarm/mission_command (MissionCommand, mission_command: operators' commands,
+//        filtered by CommandFilter, handled by the logic in every state)
 //   out: rt/<a>/position_reference (PositionReference, command) each tick,
 //        rt/<a>/gripper_command (GripperCommand, command) per requested pulse,
 //        rt/swarm/agent_state (AgentState, state) at `agent_state_rate_hz`,
@@ -17,6 +19,7 @@
 #include <memory>
 #include <string>
 
+#include "magpie/mission/command_filter.hpp"
 #include "magpie/mission/mission_logic.hpp"
 #include "magpie/planning/obstacle_map.hpp"
 #include "magpie/runtime/component.hpp"
@@ -24,6 +27,7 @@
 #include "magpie_msgs/msg/estimator_status.hpp"
 #include "magpie_msgs/msg/gripper_command.hpp"
 #include "magpie_msgs/msg/gripper_state.hpp"
+#include "magpie_msgs/msg/mission_command.hpp"
 #include "magpie_msgs/msg/mission_status.hpp"
 #include "magpie_msgs/msg/object_tracks.hpp"
 #include "magpie_msgs/msg/position_reference.hpp"
@@ -54,6 +58,8 @@ class MissionComponent : public runtime::Component {
   MissionOutput last_;
   int64_t logged_transitions_ = 0;  // MissionStatus.transitions_total already logged
   std::map<std::string, PeerState> peers_;
+  std::unique_ptr<CommandFilter> command_filter_;
+  std::vector<OperatorCommand> pending_commands_;  // accepted since the last tick, in order
   int64_t start_ns_ = 0;
   bool started_ = false;
   bool auto_start_ = true;
@@ -78,6 +84,7 @@ class MissionComponent : public runtime::Component {
   std::shared_ptr<runtime::Subscription<sensor_msgs::msg::BatteryState>> battery_sub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::AgentState>> agents_sub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::EstimatorStatus>> estimator_status_sub_;
+  std::shared_ptr<runtime::Subscription<magpie_msgs::msg::MissionCommand>> command_sub_;
   std::shared_ptr<runtime::Timer> timer_;
 };
 
