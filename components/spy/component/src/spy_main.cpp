@@ -402,8 +402,8 @@ int Rate(Spy& spy, const Options& o, bool bandwidth) {
 
 const char* ModeName(int m) {
   static const char* names[] = {"idle", "take_off", "explore", "servo", "grasp", "deliver",
-                                "release", "land", "landed", "failsafe"};
-  return m >= 0 && m < 10 ? names[m] : "?";
+                                "release", "land", "landed", "failsafe", "paused", "return"};
+  return m >= 0 && m < 12 ? names[m] : "?";
 }
 const char* HealthName(int h) {
   static const char* names[] = {"not_initialised", "nominal", "gnss_lost", "vio_lost", "degraded"};
