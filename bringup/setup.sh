@@ -14,7 +14,9 @@ PACKAGES=(
   libeigen3-dev libopencv-dev libceres-dev liboctomap-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libzstd-dev liblz4-dev zlib1g-dev
+  libwebsocketpp-dev libasio-dev nlohmann-json3-dev
   iproute2 procps
+  chromium
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

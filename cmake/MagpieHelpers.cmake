@@ -63,8 +63,14 @@ function(magpie_add_gtest name)
   target_compile_definitions(${name} PRIVATE MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}"
                                              MAGPIE_BINARY_DIR="${CMAKE_BINARY_DIR}")
   magpie_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
-                       PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}" RUN_SERIAL ${serial})
+  # Without labels, no LABELS key: an empty value would vanish and shift RUN_SERIAL into its place.
+  if(ARG_LABELS)
+    gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
+                         PROPERTIES TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${serial} LABELS "${ARG_LABELS}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
+                         PROPERTIES TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${serial})
+  endif()
 endfunction()
 
 # magpie_add_benchmark(<name> SOURCES ... [LIBS ...]) -> <build>/bin/<name>

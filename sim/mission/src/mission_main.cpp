@@ -23,6 +23,7 @@ void Usage(FILE* out) {
       "                      [--camera WxH] [--camera-rate HZ] [--domain N] [--quiet]\n"
       "                      [--log-level debug|info|warn|error] [--processes [--launcher CMD]]\n"
       "                      [--link-loss P] [--link-latency-ms MS] [--record FILE.mcap]\n"
+      "                      [--view PORT [--view-host ADDR]]\n"
       "\n"
       "Flies the scenario with the simulator and every agent's full stack (plugins loaded from the\n"
       "agent container config, default bringup/common.yaml) in one process, on a lockstep\n"
@@ -36,6 +37,9 @@ void Usage(FILE* out) {
       "  sample lost with probability P on each link, delivered MS later (docs/qos.md).\n"
       "--record FILE.mcap: records every topic of the run (every agent; ground truth flagged) with\n"
       "  magpie_record's recorder (docs/recording.md); images are dropped first if it falls behind.\n"
+      "--view PORT: serves the run live on ADDR:PORT (default 127.0.0.1; PORT 0: any free, the URL is\n"
+      "  printed): the operator page at http://ADDR:PORT/ and a Foxglove WebSocket for Foxglove or\n"
+      "  Lichtblick (docs/operator.md). Paced at real time unless --speed is given.\n"
       "SIGINT/SIGTERM stop the run: containers stopped, report and plot written (outcome\n"
       "  interrupted).\n"
       "Exit status: 0 all delivered, 3 otherwise, 130 interrupted, 1 configuration error, 2 usage\n"
@@ -108,6 +112,17 @@ int main(int argc, char** argv) {
       (loss ? o.link_loss : o.link_latency_ms) = d;
     } else if (a == "--record") {
       record_path = next();
+    } else if (a == "--view") {
+      const std::string v = next();
+      char* end = nullptr;
+      const long port = std::strtol(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || port < 0 || port > 65535) {
+        std::fprintf(stderr, "magpie_mission: --view: expected a TCP port in [0, 65535] (0: any free), got '%s'\n", v.c_str());
+        return 2;
+      }
+      o.view_port = static_cast<int>(port);
+    } else if (a == "--view-host") {
+      o.view_host = next();
     } else if (a == "--log-level") {
       o.log_level = next();
     } else {
@@ -120,7 +135,7 @@ int main(int argc, char** argv) {
     Usage(stderr);
     return 2;
   }
-  if (o.processes && !speed_given) o.speed = 1.0;  // wall-paced: default real time
+  if ((o.processes || o.view_port >= 0) && !speed_given) o.speed = 1.0;  // wall-paced: real time
   if (!o.launcher.empty() && !o.processes) {
     std::fprintf(stderr, "magpie_mission: --launcher needs --processes\n");
     return 2;

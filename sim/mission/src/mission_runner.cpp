@@ -29,6 +29,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TopicDescription.hpp>
 
+#include "magpie/bridge/bridge.hpp"
 #include "magpie/planning/region_split.hpp"
 #include "magpie/runtime/container.hpp"
 #include "magpie/runtime/context.hpp"
@@ -565,6 +566,47 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     for (auto& c : containers) contexts.push_back(&c->context());
     if (!WaitForLocalMatching(contexts, 30.0, &e)) return fail(e);
   }
+  // --view: the ground station's bridge on the run's domain, on the simulated clock.
+  std::unique_ptr<bridge::Bridge> view;
+  if (options.view_port >= 0) {
+    bridge::BridgeOptions bo;
+    bo.domain_id = domain;
+    bo.qos_file = qos_file;
+    bo.participant_profile = options.processes ? "magpie_participant" : kInProcessProfile;
+    bo.server.host = options.view_host;
+    bo.server.port = static_cast<uint16_t>(options.view_port);
+    bo.server.name = "magpie_mission " + scenario.name;
+    bo.server.time_capability = true;
+    bo.issuer = "operator";
+    for (const auto& p : scenario.boundary) bo.arena.boundary.push_back(p);
+    for (const auto& reg : split.regions) {
+      if (!reg.cells.empty()) {
+        bo.arena.regions.emplace_back(reg.cells.front().begin(), reg.cells.front().end());
+      }
+    }
+    bo.arena.drop_center = Eigen::Vector3d(scenario.drop_zone.center.x(),
+                                           scenario.drop_zone.center.y(), scenario.drop_zone.height_m);
+    bo.arena.drop_size = scenario.drop_zone.size;
+    for (const auto& b : scenario.boxes) {  // drawn axis-aligned (their bounding box)
+      const double c = std::abs(std::cos(b.yaw_rad)), s = std::abs(std::sin(b.yaw_rad));
+      const Eigen::Vector3d half(0.5 * (c * b.size_m.x() + s * b.size_m.y()),
+                                 0.5 * (s * b.size_m.x() + c * b.size_m.y()), 0.5 * b.size_m.z());
+      bo.arena.obstacles.push_back({b.center_m - half, b.center_m + half});
+    }
+    for (const auto& cyl : scenario.cylinders) {
+      const Eigen::Vector3d half(cyl.radius_m, cyl.radius_m, 0.5 * cyl.height_m);
+      const Eigen::Vector3d centre(cyl.center_m.x(), cyl.center_m.y(),
+                                   cyl.base_z_m + 0.5 * cyl.height_m);
+      bo.arena.obstacles.push_back({centre - half, centre + half});
+    }
+    const rt::SimClock* c = &clock;
+    bo.clock = [c] { return c->NowNs(); };
+    view = bridge::Bridge::Create(bo, &e);
+    if (!view || !view->Start(&e)) return fail("--view: " + e);
+    std::printf("view: operator page http://%s:%u/ , Foxglove WebSocket ws://%s:%u/\n",
+                options.view_host.c_str(), view->port(), options.view_host.c_str(), view->port());
+    std::fflush(stdout);
+  }
   if (!sim.Activate(&e)) return fail(e);
 
   // Bookkeeping sampled once per simulated second.
@@ -735,6 +777,11 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     agents[i].failed_grasps = static_cast<int>(observer.status(i).failed_grasps());
     agents[i].estimation_rmse_m = observer.rmse(i);
     agents[i].final_mode = lost[i] ? "lost" : observer.status(i).state();
+    if (!observer.status(i).command_issuer().empty()) {
+      agents[i].last_command = observer.status(i).command_issuer() + " #" +
+                               std::to_string(observer.status(i).command_sequence());
+      agents[i].last_command_result = observer.status(i).command_result();
+    }
     agents[i].modes = observer.modes(i);
   }
   r.agents = agents;
@@ -772,6 +819,16 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   r.drop_size = scenario.drop_zone.size;
   r.trace = observer.trace();
 
+  if (view) {
+    const bridge::BridgeStats vs = view->stats();
+    std::printf("view: %zu channels, %llu samples forwarded, %llu dropped for slow clients, "
+                "%llu operator commands sent, %llu rejected\n",
+                vs.channels, static_cast<unsigned long long>(vs.forwarded),
+                static_cast<unsigned long long>(vs.server.dropped),
+                static_cast<unsigned long long>(vs.commands_sent),
+                static_cast<unsigned long long>(vs.commands_rejected));
+    view.reset();
+  }
   for (auto& c : containers) c->Shutdown();
   observer.Shutdown();
   sim.Shutdown();
@@ -833,7 +890,9 @@ std::string MissionReport::ToJson() const {
     s << "    {\"id\": \"" << a.id << "\", \"delivered\": " << a.delivered
       << ", \"failed_grasps\": " << a.failed_grasps << ", \"distance_m\": " << a.distance_m
       << ", \"estimation_rmse_m\": " << a.estimation_rmse_m << ", \"final_mode\": \""
-      << a.final_mode << "\"}" << (i + 1 < agents.size() ? "," : "") << "\n";
+      << a.final_mode << "\", \"last_command\": " << quoted(a.last_command)
+      << ", \"last_command_result\": " << quoted(a.last_command_result) << "}"
+      << (i + 1 < agents.size() ? "," : "") << "\n";
   }
   s << "  ],\n  \"objects\": [\n";
   for (size_t i = 0; i < objects.size(); ++i) {

@@ -39,6 +39,10 @@ struct MissionRunOptions {
   // events add outages. 0 and 0 with no events: off.
   double link_loss = 0.0;
   double link_latency_ms = 0.0;
+  // >= 0: serve the run live (the bridge, docs/operator.md) on this TCP port of view_host (0:
+  // any free port; the URL is printed): Foxglove WebSocket and the operator page.
+  int view_port = -1;
+  std::string view_host = "127.0.0.1";
   // Set to true (e.g. from a SIGINT/SIGTERM handler) to end the run at the next simulated
   // instant: the report is written with outcome "interrupted" and every container stopped.
   const std::atomic<bool>* interrupt = nullptr;
@@ -59,6 +63,9 @@ struct AgentReport {
   double distance_m = 0.0;
   double estimation_rmse_m = 0.0;
   std::string final_mode;
+  // The last operator command it answered (MissionStatus.command_*), e.g. "operator #3",
+  // "accepted: explore -> return"; empty: none.
+  std::string last_command, last_command_result;
   std::vector<Eigen::Vector3d> path;      // truth, sampled at 1 Hz (for the plot)
   std::vector<std::pair<double, std::string>> modes;  // (t, state) at each change of state
 };
