@@ -3,7 +3,7 @@
 # npm, test only) reads them as Foxglove would.
 find_package(ZLIB REQUIRED)
 magpie_add_gtest(magpie_test_recording
-  SOURCES mcap_writer_test.cpp mcap_reader_test.cpp
+  SOURCES mcap_writer_test.cpp mcap_reader_test.cpp record_writer_test.cpp
   LIBS magpie_recording ${MAGPIE_ZSTD_LIBRARY} ${MAGPIE_LZ4_LIBRARY} ZLIB::ZLIB)
 target_include_directories(magpie_test_recording PRIVATE ${MAGPIE_ZSTD_INCLUDE_DIR}
                                                          ${MAGPIE_LZ4_INCLUDE_DIR})
@@ -29,3 +29,14 @@ add_test(NAME Recording.RecordedMissionReadByFoxgloveReaders
           ${MAGPIE_SOURCE_DIR})
 set_tests_properties(Recording.RecordedMissionReadByFoxgloveReaders PROPERTIES
   SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS interop RUN_SERIAL TRUE)  # a live mission, wall-paced
+
+# Replay fidelity: a short simulated mission recorded by the recorder component in each
+# container, one agent's estimator inputs replayed in lockstep into the estimator alone: the
+# same odometry, bit for bit (eval/recording, docs/recording.md "Replay fidelity").
+magpie_add_gtest(magpie_test_replay_fidelity
+  SOURCES replay_fidelity_test.cpp
+  LIBS magpie_replay_fidelity
+  TIMEOUT 300
+  LABELS scenario
+  RUN_SERIAL)
+add_dependencies(magpie_test_replay_fidelity ${magpie_plugins})

@@ -2,6 +2,8 @@
 // `mcap` tooling in JS use) reads the files magpie's McapWriter wrote (magpie_mcap_write_sample):
 // indexed (summary, chunk indexes, messages in log-time order) and streamed (every record, chunk
 // CRCs validated); a copy cut in the middle of its last chunk streams up to the chunk before.
+// The recorder's magpie_recorder Metadata record is found through the summary's Metadata Index
+// and read back.
 //   node mcap_check.mjs DIR   (DIR/manifest.json names the files)
 import { readFileSync } from "node:fs";
 import { open } from "node:fs/promises";
@@ -116,7 +118,24 @@ async function checkIndexed(file, compression) {
       check(`${file} chunk ${ci.chunkStartOffset} has message indexes`,
             ci.messageIndexOffsets.size > 0 && ci.messageIndexLength > 0n);
     }
-    for (const op of [0x03, 0x04, 0x08, 0x0b]) {
+    expect(`${file} statistics.metadataCount`, stats.metadataCount, 1);
+    // The recorder's drop counts: a Metadata record the summary indexes.
+    expect(`${file} metadata indexes`, reader.metadataIndexes.length, 1);
+    expect(`${file} metadata index name`, reader.metadataIndexes[0]?.name, "magpie_recorder");
+    let metadataRecords = 0;
+    for await (const md of reader.readMetadata({ name: "magpie_recorder" })) {
+      metadataRecords++;
+      expect(`${file} metadata dropped`, md.metadata.get("dropped"), "2");
+      expect(`${file} metadata dropped per topic`,
+             md.metadata.get("dropped:/mav1/camera/image_raw"), "2");
+      expect(`${file} metadata written`, md.metadata.get("written"), String(expected.length));
+      expect(`${file} metadata written per topic`, md.metadata.get("written:/mav1/status"),
+             String(countOn(2)));
+      expect(`${file} metadata drop policy`, md.metadata.get("drop_policy"),
+             "bulk_oldest_first_then_incoming");
+    }
+    expect(`${file} magpie_recorder metadata records`, metadataRecords, 1);
+    for (const op of [0x03, 0x04, 0x08, 0x0b, 0x0d]) {
       check(`${file} summary offset for opcode ${op}`, reader.summaryOffsetsByOpcode.has(op));
     }
     expect(`${file} topic 1`, reader.channelsById.get(1)?.topic, topics[1]);
@@ -198,7 +217,9 @@ function checkStreamed(file, chunks) {
   check(`${file} MessageIndex records`, countType(records, "MessageIndex") >= chunks);
   expect(`${file} DataEnd records`, countType(records, "DataEnd"), 1);
   expect(`${file} Statistics records`, countType(records, "Statistics"), 1);
-  expect(`${file} SummaryOffset records`, countType(records, "SummaryOffset"), 4);
+  expect(`${file} SummaryOffset records`, countType(records, "SummaryOffset"), 5);
+  expect(`${file} Metadata records`, countType(records, "Metadata"), 1);
+  expect(`${file} MetadataIndex records`, countType(records, "MetadataIndex"), 1);
   expect(`${file} Schema records (data + summary)`, countType(records, "Schema"), 4);
   expect(`${file} Channel records (data + summary)`, countType(records, "Channel"), 4);
   return records.length;

@@ -641,7 +641,17 @@ TEST(McapReader, ReadsRecordsOutsideChunksAndSkipsWhatItDoesNotNeed) {
       .Add(Builder::Channel(9, 5, "/nine"))
       .Add(Builder::Message(9, 1, 100, {1, 2, 3}))
       .Add(0x80, {1, 2, 3, 4})  // a private record
-      .Add(0x0C, Bytes(30, 0))  // Metadata (content not parsed)
+      .Add(0x0C, [] {  // Metadata: name, Map<string, string>, then an unknown trailing field
+        Bytes c;
+        Builder::Str(c, "magpie_recorder");
+        Bytes map;
+        Builder::Str(map, "dropped");
+        Builder::Str(map, "3");
+        Builder::Le(c, map.size(), 4);
+        c.insert(c.end(), map.begin(), map.end());
+        c.insert(c.end(), 6, 0);
+        return c;
+      }())
       .Add(0x09, Bytes(1000, 7))  // Attachment (skipped unread)
       .Add(Builder::Channel(9, 5, "/nine"))  // an identical repeat is fine
       .Add(Builder::Chunk([] {
@@ -690,6 +700,9 @@ TEST(McapReader, ReadsRecordsOutsideChunksAndSkipsWhatItDoesNotNeed) {
   EXPECT_EQ(reader.channels().at(9).metadata,
             (std::map<std::string, std::string>{{"key", "value"}}));
   EXPECT_EQ(reader.channels().at(10).schema_id, 0);
+  ASSERT_EQ(reader.metadata().size(), 1u);
+  EXPECT_EQ(reader.metadata()[0].name, "magpie_recorder");
+  EXPECT_EQ(reader.metadata()[0].metadata, (std::map<std::string, std::string>{{"dropped", "3"}}));
   std::filesystem::remove(path);
 }
 

@@ -1,8 +1,9 @@
 // Writes the sample MCAP files mcap_check.mjs reads with the official TypeScript reader:
 //   magpie_mcap_write_sample OUT_DIR
 // OUT_DIR/{none,zstd,lz4}.mcap: 2 schemas, 2 channels, 1000 messages over several chunks, log
-// times not monotonic; OUT_DIR/<compression>_cut.mcap: a copy cut in the middle of the last
-// chunk; OUT_DIR/manifest.json: what the reader should find. Payloads follow a formula the
+// times not monotonic, and the recorder's magpie_recorder Metadata record (as the recorder
+// writes it on closing a file); OUT_DIR/<compression>_cut.mcap: a copy cut in the middle of the
+// last chunk (so without the metadata); OUT_DIR/manifest.json: what the reader should find. Payloads follow a formula the
 // script recomputes (Payload below). Exit 0 on success, 1 with a message on stderr otherwise.
 #include <cstdint>
 #include <cstdio>
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "magpie/recording/mcap_writer.hpp"
+#include "magpie/recording/record_metadata.hpp"
 
 namespace {
 
@@ -76,7 +78,20 @@ bool WriteFile(const std::string& path, McapWriterOptions::Compression compressi
       return Fail(error);
     }
   }
-  if (!w.Close(&error)) {
+  // What the recorder writes when it closes a file (record_metadata.hpp).
+  magpie::recording::RecordFileMetadata md;
+  md.closed_by = "stop";
+  md.written = kMessages;
+  md.written_by_topic = {{"/mav1/position", seq[c1]}, {"/mav1/status", seq[c2]}};
+  md.dropped = 2;
+  md.dropped_since_start = 2;
+  md.dropped_by_topic = {{"/mav1/camera/image_raw", 2}};
+  md.queue_max_bytes = 256000000;
+  md.queue_high_water_bytes = 123456;
+  md.bulk_types = "sensor_msgs::msg::dds_::Image_";
+  if (!w.WriteMetadata(magpie::recording::kRecorderMetadataName,
+                       magpie::recording::ToMetadata(md), &error) ||
+      !w.Close(&error)) {
     return Fail(error);
   }
   return true;

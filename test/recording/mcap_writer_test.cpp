@@ -20,6 +20,7 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -1196,6 +1197,119 @@ TEST(McapWriter, AWriteFailingMidFileSticksAndLeavesAReadablePrefix) {
   EXPECT_GT(res.complete_chunks, 3u);
   EXPECT_GT(res.messages.size(), 0u);
   EXPECT_LT(res.messages.size(), written);
+}
+
+}  // namespace
+}  // namespace magpie::recording
+
+namespace magpie::recording {
+namespace {
+
+constexpr uint8_t kMetadata = 0x0C;
+constexpr uint8_t kMetadataIndex = 0x0D;
+
+std::map<std::string, std::string> ParseMetadata(const Record& r, std::string* name) {
+  Fields f = r.fields();
+  *name = f.String();
+  std::map<std::string, std::string> out;
+  f.Sized([&](Fields& e) {
+    std::string k = e.String();
+    out[k] = e.String();
+  });
+  EXPECT_TRUE(f.ok() && f.at_end()) << "Metadata at " << r.offset;
+  return out;
+}
+
+// Metadata records (the recorder's drop counts): in the data section between chunks (never
+// inside one), each indexed by a Metadata Index record in the summary (offset, length, name),
+// counted in Statistics, with a Summary Offset for the group; every CRC still verifies.
+TEST(McapWriter, MetadataRecordsAreInTheDataSectionAndIndexedInTheSummary) {
+  const std::string path = TempPath("metadata.mcap");
+  McapWriter w;
+  McapWriterOptions options;
+  options.chunk_size = 4096;
+  std::string error;
+  ASSERT_TRUE(w.Open(path, options, &error)) << error;
+  const Written first = WriteSample(w, 100);
+  const uint64_t chunks_before = w.chunk_count();
+  ASSERT_TRUE(w.WriteMetadata("calibration", {{"imu", "a b c"}, {"empty", ""}}, &error)) << error;
+  EXPECT_EQ(w.chunk_count(), chunks_before + 1) << "the open chunk is closed first";
+  const uint16_t ch = 1;
+  const Bytes payload(40, 0x42);
+  ASSERT_TRUE(w.Write(ch, 999, LogTime(1000), LogTime(1000), payload.data(), payload.size(), &error));
+  ASSERT_TRUE(w.WriteMetadata("magpie_recorder", {{"dropped", "0"}}, &error)) << error;
+  EXPECT_EQ(w.metadata_count(), 2u);
+  ASSERT_TRUE(w.Close(&error)) << error;
+  const Bytes file = ReadFile(path);
+  std::filesystem::remove(path);
+
+  bool complete = false;
+  const std::vector<Record> records = WalkRecords(file, 8, file.size() - 8, &complete);
+  ASSERT_TRUE(complete);
+  std::vector<const Record*> metadata;
+  size_t data_end = 0;
+  for (size_t i = 0; i < records.size(); ++i) {
+    if (records[i].op == kDataEnd) data_end = i;
+    if (records[i].op == kMetadata) {
+      EXPECT_EQ(data_end, 0u) << "Metadata after DataEnd";
+      metadata.push_back(&records[i]);
+    }
+  }
+  ASSERT_EQ(metadata.size(), 2u);
+  std::string name;
+  EXPECT_EQ(ParseMetadata(*metadata[0], &name),
+            (std::map<std::string, std::string>{{"empty", ""}, {"imu", "a b c"}}));
+  EXPECT_EQ(name, "calibration");
+  EXPECT_EQ(ParseMetadata(*metadata[1], &name),
+            (std::map<std::string, std::string>{{"dropped", "0"}}));
+  EXPECT_EQ(name, "magpie_recorder");
+
+  // Summary: MetadataIndex records pointing at them, a Summary Offset for their group, the count.
+  std::vector<std::tuple<uint64_t, uint64_t, std::string>> indexes;
+  std::map<uint8_t, std::pair<uint64_t, uint64_t>> offsets, extent;
+  std::optional<Statistics> stats;
+  for (size_t i = data_end + 1; i < records.size(); ++i) {
+    const Record& r = records[i];
+    if (extent.count(r.op) == 0) extent[r.op] = {r.offset, 0};
+    extent[r.op].second += r.total();
+    if (r.op == kMetadataIndex) {
+      Fields f = r.fields();
+      const uint64_t offset = f.U64();
+      const uint64_t length = f.U64();
+      indexes.emplace_back(offset, length, f.String());
+      EXPECT_TRUE(f.ok() && f.at_end());
+    } else if (r.op == kSummaryOffset) {
+      Fields f = r.fields();
+      const uint8_t op = f.U8();
+      const uint64_t start = f.U64();
+      offsets[op] = {start, f.U64()};
+    } else if (r.op == kStatistics) {
+      stats = ParseStatistics(r);
+    }
+  }
+  ASSERT_EQ(indexes.size(), 2u);
+  EXPECT_EQ(indexes[0], std::make_tuple(metadata[0]->offset, metadata[0]->total(), std::string("calibration")));
+  EXPECT_EQ(indexes[1], std::make_tuple(metadata[1]->offset, metadata[1]->total(), std::string("magpie_recorder")));
+  ASSERT_EQ(offsets.count(kMetadataIndex), 1u);
+  EXPECT_EQ(offsets[kMetadataIndex], extent[kMetadataIndex]);
+  ASSERT_TRUE(stats.has_value());
+  EXPECT_EQ(stats->metadata_count, 2u);
+  EXPECT_EQ(stats->message_count, 101u);
+
+  // The streaming walker (CRCs, order rules) reads it whole; the reader returns the records.
+  const StreamResult stream = StreamRead(file);
+  EXPECT_EQ(stream.error, "");
+  EXPECT_TRUE(stream.footer);
+  EXPECT_EQ(stream.messages.size(), 101u);
+  ExpectSameMessages(std::vector<Message>(stream.messages.begin(), stream.messages.begin() + 100),
+                     first.messages, 100);
+}
+
+TEST(McapWriter, MetadataOnAClosedWriterFails) {
+  McapWriter w;
+  std::string error;
+  EXPECT_FALSE(w.WriteMetadata("x", {}, &error));
+  EXPECT_NE(error.find("no file open"), std::string::npos) << error;
 }
 
 }  // namespace

@@ -18,6 +18,8 @@ constexpr uint8_t kOpChunk = 0x06;
 constexpr uint8_t kOpMessageIndex = 0x07;
 constexpr uint8_t kOpChunkIndex = 0x08;
 constexpr uint8_t kOpStatistics = 0x0B;
+constexpr uint8_t kOpMetadata = 0x0C;
+constexpr uint8_t kOpMetadataIndex = 0x0D;
 constexpr uint8_t kOpSummaryOffset = 0x0E;
 constexpr uint8_t kOpDataEnd = 0x0F;
 

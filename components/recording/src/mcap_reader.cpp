@@ -124,6 +124,7 @@ struct McapReader::Impl {
   std::string library;
   std::map<uint16_t, McapSchema> schemas;
   std::map<uint16_t, McapChannel> channels;
+  std::vector<McapMetadata> metadata;
   bool done = false;  // Next() returns false from now on
   bool truncated = false;
   std::string error;
@@ -164,6 +165,7 @@ struct McapReader::Impl {
     library.clear();
     schemas.clear();
     channels.clear();
+    metadata.clear();
     done = truncated = false;
     error.clear();
     content.clear();
@@ -642,13 +644,30 @@ struct McapReader::Impl {
           }
           break;
         }
+        case kOpMetadata: {
+          if (!ReadContent(length)) {
+            return false;
+          }
+          Parser p(content.data(), content.size());
+          McapMetadata md;
+          md.offset = offset;
+          md.name = p.String();
+          md.metadata = p.StringMap();
+          if (!p.ok()) {
+            return Fail("malformed Metadata " + Where(false, 0) +
+                        " (expected a name and a map of strings)");
+          }
+          metadata.push_back(std::move(md));
+          offset = next_offset;
+          break;
+        }
         case kOpChunk:
           if (!ReadContent(length) || !LoadChunk()) {
             return false;
           }
           offset = next_offset;
           break;
-        default:  // skipped without reading: Message Index, Attachment, Metadata, ...
+        default:  // skipped without reading: Message Index, Attachment, ...
           if (length > static_cast<uint64_t>(std::numeric_limits<off_t>::max()) ||
               fseeko(file, static_cast<off_t>(length), SEEK_CUR) != 0) {
             return Fail("cannot seek past the " + Where(false, 0) + ": " + std::strerror(errno));
@@ -673,6 +692,7 @@ bool McapReader::Next(McapMessage* out) { return impl_->Next(out); }
 
 const std::map<uint16_t, McapSchema>& McapReader::schemas() const { return impl_->schemas; }
 const std::map<uint16_t, McapChannel>& McapReader::channels() const { return impl_->channels; }
+const std::vector<McapMetadata>& McapReader::metadata() const { return impl_->metadata; }
 const std::string& McapReader::profile() const { return impl_->profile; }
 const std::string& McapReader::library() const { return impl_->library; }
 const std::string& McapReader::path() const { return impl_->path; }

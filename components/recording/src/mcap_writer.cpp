@@ -107,7 +107,68 @@ void PutChannel(Bytes& b, uint16_t id, const ChannelInfo& c) {
   EndRecord(b, len);
 }
 
+// The default sink: a stdio file.
+class FileSink final : public McapSink {
+public:
+  explicit FileSink(std::FILE* file) : file_(file) {}
+  ~FileSink() override {
+    if (file_ != nullptr) {
+      std::fclose(file_);
+    }
+  }
+  bool Write(const uint8_t* data, size_t size, std::string* error) override {
+    errno = 0;
+    if (std::fwrite(data, 1, size, file_) != size) {
+      *error = errno != 0 ? std::strerror(errno) : "short write";
+      return false;
+    }
+    return true;
+  }
+  bool Flush(std::string* error) override {
+    errno = 0;
+    if (std::fflush(file_) != 0) {
+      *error = errno != 0 ? std::strerror(errno) : "fflush";
+      return false;
+    }
+    return true;
+  }
+  bool Sync(std::string* error) override {
+    errno = 0;
+    if (::fsync(::fileno(file_)) != 0 && errno != EINVAL && errno != EROFS) {
+      *error = std::strerror(errno);
+      return false;
+    }
+    return true;
+  }
+  bool Close(std::string* error) override {
+    errno = 0;
+    const int rc = std::fclose(file_);
+    file_ = nullptr;
+    if (rc != 0) {
+      *error = errno != 0 ? std::strerror(errno) : "fclose";
+      return false;
+    }
+    return true;
+  }
+
+private:
+  std::FILE* file_;
+};
+
 }  // namespace
+
+std::unique_ptr<McapSink> OpenFileSink(const std::string& path, std::string* error) {
+  errno = 0;
+  std::FILE* file = std::fopen(path.c_str(), "wb");
+  if (file == nullptr) {
+    if (error != nullptr) {
+      *error = "cannot create MCAP file '" + path + "': " +
+               (errno != 0 ? std::strerror(errno) : "fopen failed");
+    }
+    return nullptr;
+  }
+  return std::make_unique<FileSink>(file);
+}
 
 const char* CompressionName(McapWriterOptions::Compression compression) {
   switch (compression) {
@@ -123,7 +184,7 @@ const char* CompressionName(McapWriterOptions::Compression compression) {
 
 struct McapWriter::Impl {
   // File state.
-  std::FILE* file = nullptr;
+  std::unique_ptr<McapSink> file;
   std::string path;
   McapWriterOptions options;
   std::string failure;  // sticky: set by the first failed write, returned by every later call
@@ -156,12 +217,16 @@ struct McapWriter::Impl {
   Bytes out;
   ZSTD_CCtx* zstd = nullptr;
 
+  // Metadata Index material: (offset, length, name) of each Metadata record written.
+  std::vector<std::tuple<uint64_t, uint64_t, std::string>> metadata_indexes;
+
   ~Impl() {
     if (zstd != nullptr) {
       ZSTD_freeCCtx(zstd);
     }
     if (file != nullptr) {
-      std::fclose(file);
+      std::string ignored;
+      file->Close(&ignored);
     }
   }
 
@@ -193,11 +258,9 @@ struct McapWriter::Impl {
     if (size == 0) {
       return true;
     }
-    errno = 0;
-    const size_t n = std::fwrite(data, 1, size, file);
-    if (n != size) {
-      offset += n;
-      return WriteFailed(errno != 0 ? std::strerror(errno) : "short write", error);
+    std::string reason;
+    if (!file->Write(data, size, &reason)) {
+      return WriteFailed(reason, error);
     }
     if (options.crc) {
       data_crc = Crc32(data_crc, data, size);
@@ -207,9 +270,9 @@ struct McapWriter::Impl {
   }
 
   bool FlushFile(std::string* error) {
-    errno = 0;
-    if (std::fflush(file) != 0) {
-      return WriteFailed(errno != 0 ? std::strerror(errno) : "fflush", error);
+    std::string reason;
+    if (!file->Flush(&reason)) {
+      return WriteFailed(reason, error);
     }
     return true;
   }
@@ -401,6 +464,17 @@ struct McapWriter::Impl {
       PutRaw(tail, chunk_indexes.data(), chunk_indexes.size());
       PutSummaryOffset(offsets, kOpChunkIndex, start, group_start() - start);
     }
+    if (!metadata_indexes.empty()) {
+      const uint64_t start = group_start();
+      for (const auto& [record_offset, record_length, name] : metadata_indexes) {
+        const size_t len = BeginRecord(tail, kOpMetadataIndex);
+        PutU64(tail, record_offset);
+        PutU64(tail, record_length);
+        PutString(tail, name);
+        EndRecord(tail, len);
+      }
+      PutSummaryOffset(offsets, kOpMetadataIndex, start, group_start() - start);
+    }
     {
       const uint64_t start = group_start();
       const size_t len = BeginRecord(tail, kOpStatistics);
@@ -408,7 +482,7 @@ struct McapWriter::Impl {
       PutU16(tail, static_cast<uint16_t>(schemas.size()));
       PutU32(tail, static_cast<uint32_t>(channels.size()));
       PutU32(tail, 0);  // attachment_count
-      PutU32(tail, 0);  // metadata_count
+      PutU32(tail, static_cast<uint32_t>(metadata_indexes.size()));  // metadata_count
       PutU32(tail, static_cast<uint32_t>(chunk_count));
       PutU64(tail, start_time);
       PutU64(tail, end_time);
@@ -450,6 +524,7 @@ struct McapWriter::Impl {
     chunk_start_time = chunk_end_time = chunk_messages = 0;
     chunk_message_index.clear();
     chunk_indexes.clear();
+    metadata_indexes.clear();
     chunk_count = message_count = start_time = end_time = 0;
   }
 };
@@ -465,16 +540,26 @@ bool McapWriter::Open(const std::string& path, const McapWriterOptions& options,
     return m.Fail("MCAP writer already has '" + m.path + "' open (cannot open '" + path + "')",
                   error);
   }
-  m.Reset();
-  errno = 0;
-  std::FILE* file = std::fopen(path.c_str(), "wb");
-  if (file == nullptr) {
-    return m.Fail("cannot create MCAP file '" + path + "': " +
-                      (errno != 0 ? std::strerror(errno) : "fopen failed"),
+  std::unique_ptr<McapSink> sink = OpenFileSink(path, error);
+  if (sink == nullptr) {
+    return false;
+  }
+  return Open(std::move(sink), path, options, error);
+}
+
+bool McapWriter::Open(std::unique_ptr<McapSink> sink, const std::string& name,
+                      const McapWriterOptions& options, std::string* error) {
+  Impl& m = *impl_;
+  if (m.file != nullptr) {
+    return m.Fail("MCAP writer already has '" + m.path + "' open (cannot open '" + name + "')",
                   error);
   }
-  m.file = file;
-  m.path = path;
+  if (sink == nullptr) {
+    return m.Fail("MCAP writer: no sink given for '" + name + "'", error);
+  }
+  m.Reset();
+  m.file = std::move(sink);
+  m.path = name;
   m.options = options;
   Bytes head;
   PutRaw(head, kMagic, sizeof(kMagic));
@@ -483,8 +568,9 @@ bool McapWriter::Open(const std::string& path, const McapWriterOptions& options,
   PutString(head, options.library);
   EndRecord(head, len);
   if (!m.WriteBytes(head.data(), head.size(), error) || !m.FlushFile(error)) {
-    std::fclose(m.file);
-    m.file = nullptr;
+    std::string ignored;
+    m.file->Close(&ignored);
+    m.file.reset();
     return false;
   }
   const uint64_t expected_chunk = std::min<uint64_t>(options.chunk_size, 64u << 20);
@@ -600,14 +686,53 @@ bool McapWriter::Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time
   return true;
 }
 
+bool McapWriter::WriteMetadata(const std::string& name,
+                               const std::map<std::string, std::string>& metadata,
+                               std::string* error) {
+  Impl& m = *impl_;
+  if (!m.Usable(error)) {
+    return false;
+  }
+  uint64_t size = name.size();
+  for (const auto& [key, value] : metadata) {
+    size += 8 + key.size() + value.size();
+  }
+  if (name.size() > std::numeric_limits<uint32_t>::max() ||
+      size > std::numeric_limits<uint32_t>::max()) {
+    return m.Fail("MCAP file '" + m.path + "': metadata '" + name.substr(0, 100) +
+                      "' is over 4 GiB",
+                  error);
+  }
+  if (!m.WriteChunk(error)) {
+    return false;
+  }
+  // Metadata record: name, metadata (Map<string, string>).
+  Bytes b;
+  const size_t len = BeginRecord(b, kOpMetadata);
+  PutString(b, name);
+  const size_t map_pos = BeginArray(b);
+  for (const auto& [key, value] : metadata) {
+    PutString(b, key);
+    PutString(b, value);
+  }
+  EndArray(b, map_pos);
+  EndRecord(b, len);
+  const uint64_t record_offset = m.offset;
+  if (!m.WriteBytes(b.data(), b.size(), error) || !m.FlushFile(error)) {
+    return false;
+  }
+  m.metadata_indexes.emplace_back(record_offset, b.size(), name);
+  return true;
+}
+
 bool McapWriter::Flush(std::string* error) {
   Impl& m = *impl_;
   if (!(m.Usable(error) && m.WriteChunk(error) && m.FlushFile(error))) return false;
   // To the disk, not only the kernel: what is flushed survives a power cut too (called about
   // once a second by the recorder, not per chunk).
-  errno = 0;
-  if (::fsync(::fileno(m.file)) != 0 && errno != EINVAL && errno != EROFS) {
-    return m.WriteFailed(std::strerror(errno), error);
+  std::string reason;
+  if (!m.file->Sync(&reason)) {
+    return m.WriteFailed(reason, error);
   }
   return true;
 }
@@ -618,11 +743,11 @@ bool McapWriter::Close(std::string* error) {
     return true;
   }
   bool ok = m.Usable(error) && m.WriteChunk(error) && m.WriteTail(error);
-  errno = 0;
-  if (std::fclose(m.file) != 0 && ok) {
-    ok = m.WriteFailed(errno != 0 ? std::strerror(errno) : "fclose", error);
+  std::string reason;
+  if (!m.file->Close(&reason) && ok) {
+    ok = m.WriteFailed(reason, error);
   }
-  m.file = nullptr;
+  m.file.reset();
   return ok;
 }
 
@@ -631,5 +756,6 @@ const std::string& McapWriter::path() const { return impl_->path; }
 uint64_t McapWriter::bytes_written() const { return impl_->offset; }
 uint64_t McapWriter::message_count() const { return impl_->message_count; }
 uint64_t McapWriter::chunk_count() const { return impl_->chunk_count; }
+uint64_t McapWriter::metadata_count() const { return impl_->metadata_indexes.size(); }
 
 }  // namespace magpie::recording

@@ -24,6 +24,7 @@ bool RecordQueue::Push(RecordedSample&& s) {
         continue;
       }
       bytes_ -= it->data.size();
+      --bulk_;
       DropLocked(it->topic);
       it = queue_.erase(it);
     }
@@ -32,6 +33,7 @@ bool RecordQueue::Push(RecordedSample&& s) {
       return false;
     }
     bytes_ += size;
+    bulk_ += s.bulk ? 1 : 0;
     stats_.high_water_bytes = std::max(stats_.high_water_bytes, bytes_);
     ++stats_.pushed;
     queue_.push_back(std::move(s));
@@ -47,6 +49,7 @@ bool RecordQueue::Pop(RecordedSample* out, std::chrono::milliseconds timeout) {
   *out = std::move(queue_.front());
   queue_.pop_front();
   bytes_ -= out->data.size();
+  bulk_ -= out->bulk ? 1 : 0;
   return true;
 }
 
@@ -58,9 +61,17 @@ void RecordQueue::Close() {
   cv_.notify_all();
 }
 
+bool RecordQueue::Drained() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return closed_ && queue_.empty();
+}
+
 RecordQueueStats RecordQueue::stats() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return stats_;
+  RecordQueueStats s = stats_;
+  s.queued = queue_.size();
+  s.queued_bulk = bulk_;
+  return s;
 }
 
 size_t RecordQueue::bytes() const {

@@ -1,5 +1,6 @@
 #include "magpie/recording/selection.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -37,10 +38,16 @@ bool TopicFilter::Selected(const std::string& topic) const {
   return !(has_exclude_ && std::regex_match(topic, exclude_));
 }
 
+const std::vector<std::string>& BulkTypes() {
+  static const std::vector<std::string> types = {"sensor_msgs::msg::dds_::Image_",
+                                                 "sensor_msgs::msg::dds_::CompressedImage_",
+                                                 "sensor_msgs::msg::dds_::PointCloud2_"};
+  return types;
+}
+
 bool IsBulkType(const std::string& dds_type) {
-  return dds_type == "sensor_msgs::msg::dds_::Image_" ||
-         dds_type == "sensor_msgs::msg::dds_::CompressedImage_" ||
-         dds_type == "sensor_msgs::msg::dds_::PointCloud2_";
+  const auto& types = BulkTypes();
+  return std::find(types.begin(), types.end(), dds_type) != types.end();
 }
 
 namespace {

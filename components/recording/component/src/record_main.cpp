@@ -10,10 +10,8 @@
 #include <string>
 #include <thread>
 
-#include "magpie/recording/mcap_reader.hpp"
+#include "magpie/recording/mcap_info.hpp"
 #include "magpie/recording/recorder.hpp"
-
-#include <map>
 
 namespace {
 std::atomic<bool> g_stop{false};
@@ -31,52 +29,22 @@ void Usage(FILE* out) {
       "--all-agents) to an MCAP file readable by Foxglove, Lichtblick and ros2 bag (ros2idl\n"
       "schemas, cdr messages, rosbag2's offered_qos_profiles). SIGINT/SIGTERM or --duration stop it;\n"
       "the file is readable up to its last chunk (at most 1 s old) even if it is killed.\n"
-      "'info' lists a file's topics, types, message counts, rates and duration (like ros2 bag info).\n"
+      "'info' lists a file's topics, types, message counts, rates, duration and the drops the\n"
+      "recorder stored in it when it closed the file (like ros2 bag info).\n"
       "Exit status: 0 ok, 1 runtime error, 2 usage error.\n");
 }
 
 // magpie_record info FILE: one streaming pass over the data section (works on cut files too).
 int Info(const std::string& path) {
-  magpie::recording::McapReader reader;
+  magpie::recording::McapFileInfo info;
   std::string error;
-  if (!reader.Open(path, &error)) {
+  if (!magpie::recording::ReadMcapInfo(path, &info, &error)) {
     std::fprintf(stderr, "magpie_record: %s\n", error.c_str());
     return 1;
   }
-  struct Count {
-    uint64_t n = 0, bytes = 0, first = 0, last = 0;
-  };
-  std::map<uint16_t, Count> counts;
-  magpie::recording::McapMessage m;
-  uint64_t first = UINT64_MAX, last = 0, total = 0;
-  while (reader.Next(&m)) {
-    Count& c = counts[m.channel_id];
-    if (c.n == 0) c.first = m.log_time_ns;
-    ++c.n;
-    c.bytes += m.data.size();
-    c.last = m.log_time_ns;
-    first = std::min(first, m.log_time_ns);
-    last = std::max(last, m.log_time_ns);
-    ++total;
-  }
-  const double duration = total ? 1e-9 * static_cast<double>(last - first) : 0.0;
-  std::printf("file:      %s\nprofile:   %s (written by %s)\nduration:  %.3f s\nmessages:  %llu\n%s",
-              path.c_str(), reader.profile().c_str(), reader.library().c_str(), duration,
-              static_cast<unsigned long long>(total),
-              reader.truncated() ? "state:     cut short (no summary): read up to its last complete chunk\n" : "");
-  std::printf("%-40s %-40s %9s %9s %11s\n", "topic", "type", "messages", "rate_hz", "bytes");
-  for (const auto& [id, ch] : reader.channels()) {
-    const Count c = counts.count(id) ? counts.at(id) : Count{};
-    auto schema = reader.schemas().find(ch.schema_id);
-    const std::string type = schema == reader.schemas().end() ? "(no schema)" : schema->second.name;
-    const double span = 1e-9 * static_cast<double>(c.last - c.first);
-    const double rate = c.n > 1 && span > 0 ? (c.n - 1) / span : 0.0;
-    std::printf("%-40s %-40s %9llu %9.2f %11llu%s\n", ch.topic.c_str(), type.c_str(),
-                static_cast<unsigned long long>(c.n), rate, static_cast<unsigned long long>(c.bytes),
-                ch.metadata.count("magpie_ground_truth") ? "  (ground truth)" : "");
-  }
-  if (!reader.error().empty()) {
-    std::fprintf(stderr, "magpie_record: %s\n", reader.error().c_str());
+  std::fputs(magpie::recording::FormatMcapInfo(info).c_str(), stdout);
+  if (!info.error.empty()) {
+    std::fprintf(stderr, "magpie_record: %s\n", info.error.c_str());
     return 1;
   }
   return 0;

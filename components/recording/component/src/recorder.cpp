@@ -3,6 +3,7 @@
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -17,11 +18,11 @@
 #include <condition_variable>
 #include <cstring>
 #include <deque>
-#include <filesystem>
+#include <thread>
 
 #include "magpie/msgs/schemas.hpp"
 #include "magpie/msgs/type_registry.hpp"
-#include "magpie/recording/mcap_writer.hpp"
+#include "magpie/recording/record_writer.hpp"
 #include "magpie/runtime/qos.hpp"
 #include "magpie/recording/raw_type.hpp"
 
@@ -57,7 +58,21 @@ std::string RosName(const std::string& dds_topic) {
 
 class Recorder::Impl final : public fdds::DomainParticipantListener {
  public:
-  explicit Impl(const RecorderOptions& o) : options(o), queue(o.queue_bytes) {}
+  explicit Impl(const RecorderOptions& o) : options(o), queue(o.queue_bytes) {
+    RecordWriterOptions w;
+    w.output = o.output;
+    w.compression = o.compression == "lz4"    ? McapWriterOptions::Compression::kLz4
+                    : o.compression == "none" ? McapWriterOptions::Compression::kNone
+                                              : McapWriterOptions::Compression::kZstd;
+    w.crc = o.crc;
+    w.chunk_bytes = o.chunk_bytes;
+    w.flush_period_s = o.flush_period_s;
+    w.split_bytes = o.split_bytes;
+    w.split_duration_s = o.split_duration_s;
+    writer = std::make_unique<RecordWriter>(&queue, w, [this](const std::string& topic) {
+      return Describe(topic);
+    });
+  }
 
   struct TopicState;
   class ReaderListener final : public fdds::DataReaderListener {
@@ -71,7 +86,7 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
         RecordedSample s;
         s.topic = topic_->name;
         s.sequence = ++topic_->sequence;
-        s.log_time_ns = WallNs();
+        s.log_time_ns = impl_->LogTimeNs();
         s.publish_time_ns = static_cast<uint64_t>(info.source_timestamp.to_ns());
         s.data = std::move(raw.data);
         s.bulk = topic_->bulk;
@@ -164,104 +179,38 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
     qos.history().depth = 100;
     qos.endpoint().history_memory_policy = rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
     t->listener = std::make_unique<ReaderListener>(this, t);
-    t->reader = subscriber->create_datareader(t->topic, qos, t->listener.get(),
-                                              fdds::StatusMask::data_available());
+    fdds::DataReader* reader = subscriber->create_datareader(t->topic, qos, t->listener.get(),
+                                                             fdds::StatusMask::data_available());
+    std::lock_guard<std::mutex> lock(mutex);  // WaitForTopics reads it
+    t->reader = reader;
   }
 
-  bool OpenNext(std::string* error) {
-    std::string path = options.output;
-    if (options.split_bytes > 0 || options.split_duration_s > 0.0) {
-      std::filesystem::path p(options.output);
-      const std::string stem = (p.parent_path() / p.stem()).string();
-      path = stem + "_" + std::to_string(files.size()) + ".mcap";
-    }
-    McapWriterOptions w;
-    w.compression = options.compression == "lz4"    ? McapWriterOptions::Compression::kLz4
-                    : options.compression == "none" ? McapWriterOptions::Compression::kNone
-                                                    : McapWriterOptions::Compression::kZstd;
-    w.chunk_size = options.chunk_bytes;
-    w.crc = options.crc;
-    writer = std::make_unique<McapWriter>();
-    if (!writer->Open(path, w, error)) return false;
+  // The writer thread's description of a topic: channel name, schema, QoS metadata.
+  ChannelDescription Describe(const std::string& topic) {
+    ChannelDescription d;
+    d.channel_topic = RosName(topic);
+    std::string qos_yaml;
     {
       std::lock_guard<std::mutex> lock(mutex);
-      files.push_back(path);
+      auto it = topics.find(topic);
+      if (it != topics.end()) {
+        d.type = it->second->type;
+        qos_yaml = RosbagOfferedQosYaml(it->second->writers);
+      }
     }
-    channels.clear();
-    file_start_ns = 0;
-    return true;
+    if (const msgs::TypeSchema* schema = msgs::FindSchema(d.type)) {
+      d.schema_name = schema->name;
+      d.schema_encoding = "ros2idl";
+      d.schema_data = schema->ros2idl;
+    }
+    d.metadata = {{"offered_qos_profiles", qos_yaml}};
+    // The simulator's ground truth (rt/truth/...): flagged, so nobody mistakes it for a
+    // measurement when replaying or comparing.
+    if (topic.compare(0, 9, "rt/truth/") == 0) d.metadata["magpie_ground_truth"] = "true";
+    return d;
   }
 
-  bool CloseCurrent(std::string* error) {
-    if (!writer) return true;
-    const bool ok = writer->Close(error);
-    bytes_done += writer->bytes_written();
-    bytes_now.store(bytes_done);
-    writer.reset();
-    return ok;
-  }
-
-  // Writer thread: the only one touching the file.
-  void WriteLoop() {
-    auto last_flush = std::chrono::steady_clock::now();
-    RecordedSample s;
-    for (;;) {
-      const bool got = queue.Pop(&s, std::chrono::milliseconds(100));
-      if (!got && queue_closed.load() && queue.bytes() == 0) break;
-      std::string error;
-      if (got && write_error.empty()) {
-        if (!Write(s, &error)) write_error = error;
-      }
-      const auto now = std::chrono::steady_clock::now();
-      if (writer && now - last_flush >= std::chrono::duration<double>(options.flush_period_s)) {
-        last_flush = now;
-        if (!writer->Flush(&error) && write_error.empty()) write_error = error;
-      }
-    }
-    std::string error;
-    if (!CloseCurrent(&error) && write_error.empty()) write_error = error;
-  }
-
-  bool Write(const RecordedSample& s, std::string* error) {
-    if (writer && ((options.split_bytes > 0 && writer->bytes_written() >= options.split_bytes) ||
-                   (options.split_duration_s > 0.0 && file_start_ns > 0 &&
-                    s.log_time_ns - file_start_ns >= options.split_duration_s * 1e9))) {
-      if (!CloseCurrent(error) || !OpenNext(error)) return false;
-    }
-    if (!writer) return false;
-    if (file_start_ns == 0) file_start_ns = s.log_time_ns;
-    auto it = channels.find(s.topic);
-    if (it == channels.end()) {
-      std::string type, qos_yaml;
-      {
-        std::lock_guard<std::mutex> lock(mutex);
-        const TopicState& t = *topics.at(s.topic);
-        type = t.type;
-        qos_yaml = RosbagOfferedQosYaml(t.writers);
-      }
-      uint16_t schema_id = 0;  // a type that is not ours: recorded without a schema
-      if (const msgs::TypeSchema* schema = msgs::FindSchema(type)) {
-        schema_id = writer->AddSchema(schema->name, "ros2idl", schema->ros2idl);
-      }
-      std::map<std::string, std::string> metadata = {{"offered_qos_profiles", qos_yaml}};
-      // The simulator's ground truth (rt/truth/...): flagged, so nobody mistakes it for a
-      // measurement when replaying or comparing.
-      if (s.topic.compare(0, 9, "rt/truth/") == 0) metadata["magpie_ground_truth"] = "true";
-      const uint16_t id = writer->AddChannel(RosName(s.topic), "cdr", schema_id, metadata);
-      it = channels.emplace(s.topic, id).first;
-      std::lock_guard<std::mutex> lock(mutex);
-      recorded_by_topic[s.topic].type = type;
-    }
-    if (!writer->Write(it->second, s.sequence, s.log_time_ns, s.publish_time_ns, s.data.data(),
-                       s.data.size(), error)) {
-      return false;
-    }
-    bytes_now.store(bytes_done + writer->bytes_written());
-    std::lock_guard<std::mutex> lock(mutex);
-    ++recorded_by_topic[s.topic].recorded;
-    ++recorded;
-    return true;
-  }
+  uint64_t LogTimeNs() const { return options.log_clock ? options.log_clock() : WallNs(); }
 
   RecorderOptions options;
   TopicFilter filter;
@@ -273,18 +222,8 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
   std::deque<Discovered> pending;
   bool stopping = false;
   std::map<std::string, std::unique_ptr<TopicState>> topics;
-  std::thread setup_thread, writer_thread;
-  std::atomic<bool> queue_closed{false};
-  // Writer thread's.
-  std::unique_ptr<McapWriter> writer;
-  std::map<std::string, uint16_t> channels;
-  uint64_t file_start_ns = 0;
-  std::vector<std::string> files;  // also read by stats(): under mutex
-  uint64_t bytes_done = 0;         // of closed files
-  std::atomic<uint64_t> bytes_now{0};
-  std::string write_error;
-  uint64_t recorded = 0;
-  std::map<std::string, TopicStats> recorded_by_topic;
+  std::thread setup_thread;
+  std::unique_ptr<RecordWriter> writer;  // the writer thread
 };
 
 std::unique_ptr<Recorder> Recorder::Create(const RecorderOptions& options, std::string* error) {
@@ -315,7 +254,7 @@ Recorder::~Recorder() { Stop(); }
 
 bool Recorder::Start(std::string* error) {
   Impl& m = *impl_;
-  if (!m.OpenNext(error)) return false;
+  if (!m.writer->Start(error)) return false;
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos pqos = fdds::PARTICIPANT_QOS_DEFAULT;
   if (!options_.qos_file.empty()) {
@@ -336,7 +275,6 @@ bool Recorder::Start(std::string* error) {
   }
   m.subscriber = m.participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   m.setup_thread = std::thread([&m] { m.SetupLoop(); });
-  m.writer_thread = std::thread([&m] { m.WriteLoop(); });
   return true;
 }
 
@@ -355,29 +293,53 @@ bool Recorder::Stop(std::string* error) {
     fdds::DomainParticipantFactory::get_instance()->delete_participant(m.participant);
     m.participant = nullptr;
   }
-  m.queue_closed.store(true);
-  m.queue.Close();
-  if (m.writer_thread.joinable()) m.writer_thread.join();
-  if (!m.write_error.empty()) {
-    if (error) *error = m.write_error;
-    return false;
-  }
-  return true;
+  // Closes the queue, writes what it holds and closes the file with its metadata.
+  return m.writer->Stop(error);
 }
 
 RecorderStats Recorder::stats() const {
   RecorderStats s;
   const Impl& m = *impl_;
   const RecordQueueStats q = m.queue.stats();
-  std::lock_guard<std::mutex> lock(m.mutex);
-  s.recorded = m.recorded;
+  const RecordWriterStats w = m.writer->stats();
+  s.recorded = w.written;
   s.dropped = q.dropped;
-  s.files = m.files;
-  s.bytes = m.bytes_now.load();
-  s.topics = m.recorded_by_topic;
+  s.discarded = w.discarded;
+  s.files = w.files;
+  s.bytes = w.bytes;
+  for (const auto& [topic, n] : w.written_by_topic) s.topics[topic].recorded = n;
+  for (const auto& [topic, type] : w.type_by_topic) s.topics[topic].type = type;
   for (const auto& [topic, n] : q.dropped_by_topic) s.topics[topic].dropped = n;
+  std::lock_guard<std::mutex> lock(m.mutex);
   for (const auto& [name, t] : m.topics) s.topics[name].type = t->type;
   return s;
+}
+
+bool Recorder::WaitForTopics(const std::vector<std::string>& wanted, double timeout_s,
+                             std::string* missing) const {
+  const Impl& m = *impl_;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  for (;;) {
+    std::string not_matched;
+    {
+      std::lock_guard<std::mutex> lock(m.mutex);
+      for (const std::string& topic : wanted) {
+        auto it = m.topics.find(topic);
+        fdds::SubscriptionMatchedStatus st;
+        const bool matched = it != m.topics.end() && it->second->reader != nullptr &&
+                             it->second->reader->get_subscription_matched_status(st) ==
+                                 ReturnCode_t::RETCODE_OK &&
+                             st.current_count > 0;
+        if (!matched) not_matched += (not_matched.empty() ? "" : ", ") + topic;
+      }
+    }
+    if (not_matched.empty()) return true;
+    if (std::chrono::steady_clock::now() >= deadline) {
+      if (missing) *missing = not_matched;
+      return false;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
 }
 
 size_t Recorder::subscribed() const {

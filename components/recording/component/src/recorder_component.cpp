@@ -1,5 +1,6 @@
 #include "magpie/recording/recorder_component.hpp"
 
+#include <algorithm>
 #include <filesystem>
 
 #include "magpie/runtime/context.hpp"
@@ -10,8 +11,12 @@ using runtime::CallbackReturn;
 CallbackReturn RecorderComponent::OnConfigure() {
   RecorderOptions o;
   o.output = DeclareParameter<std::string>(
-      "output_path", agent_id() + ".mcap",
-      {"MCAP file (or the stem of split files <stem>_<n>.mcap), relative to the working directory", "", {}, {}, {}});
+      "output_path", "{agent}.mcap",
+      {"MCAP file (or the stem of split files <stem>_<n>.mcap), relative to the working "
+       "directory; {agent} stands for the agent id", "", {}, {}, {}});
+  for (size_t at; (at = o.output.find("{agent}")) != std::string::npos;) {
+    o.output.replace(at, 7, agent_id());
+  }
   o.topics.include = DeclareParameter<std::vector<std::string>>(
       "topics", {}, {"regexes over full topic names (rt/...); empty: every topic in scope", "", {}, {}, {}});
   o.topics.exclude = DeclareParameter<std::string>("exclude", "", {"regex of topics not to record", "", {}, {}, {}});
@@ -28,6 +33,24 @@ CallbackReturn RecorderComponent::OnConfigure() {
       "split_duration_s", 0.0, {"new file after this long (0: never)", "s", 0.0, 1e9, {}});
   o.flush_period_s = DeclareParameter<double>(
       "flush_period_s", 1.0, {"a chunk is closed at least this often", "s", 0.01, 3600.0, {}});
+  const std::string log_time = DeclareParameter<std::string>(
+      "log_time", "clock",
+      {"the samples' log time: clock: this container's clock (simulated time under clock: sim), "
+       "system: the system clock", "", {}, {}, {"clock", "system"}});
+  if (log_time == "clock") {
+    const runtime::Clock* c = &clock();
+    o.log_clock = [c] { return static_cast<uint64_t>(std::max<int64_t>(0, c->NowNs())); };
+  }
+  wait_for_topics_ = DeclareParameter<std::vector<std::string>>(
+      "wait_for_topics", {},
+      {"topics activation waits for until each is subscribed, so the file holds them from the "
+       "start: DDS names (rt/...) or names in the agent's namespace (imu: rt/<agent>/imu)", "",
+       {}, {}, {}});
+  for (std::string& t : wait_for_topics_) {
+    if (t.compare(0, 3, "rt/") != 0) t = AgentTopic(t);
+  }
+  wait_for_topics_s_ = DeclareParameter<double>(
+      "wait_for_topics_s", 10.0, {"how long activation waits for wait_for_topics", "s", 0.0, 600.0, {}});
   o.domain_id = context().options().domain_id;
   o.qos_file = context().options().qos_file;
   o.participant_profile = context().options().participant_profile;
@@ -59,6 +82,15 @@ CallbackReturn RecorderComponent::OnActivate() {
   if (!recorder_->Start(&error)) {
     log().Error() << error;
     return CallbackReturn::kFailure;
+  }
+  if (!wait_for_topics_.empty()) {
+    std::string missing;
+    if (!recorder_->WaitForTopics(wait_for_topics_, wait_for_topics_s_, &missing)) {
+      log().Error() << "wait_for_topics: expected every topic subscribed within "
+                    << wait_for_topics_s_ << " s, not subscribed: " << missing;
+      recorder_->Stop();
+      return CallbackReturn::kFailure;
+    }
   }
   log().Info() << "recording to " << recorder_->stats().files.back();
   return CallbackReturn::kSuccess;

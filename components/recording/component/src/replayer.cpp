@@ -9,6 +9,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <regex>
 #include <thread>
@@ -17,6 +18,8 @@
 #include "magpie/recording/mcap_reader.hpp"
 #include "magpie/runtime/qos.hpp"
 #include "magpie/recording/raw_type.hpp"
+#include "magpie/runtime/clock.hpp"
+#include "magpie/runtime/executor.hpp"
 #include "rosgraph_msgs/msg/clock.hpp"
 
 namespace magpie::recording {
@@ -121,6 +124,9 @@ std::unique_ptr<Replayer> Replayer::Create(const ReplayOptions& options, std::st
   if (!(options.rate >= 0.0)) return fail("rate: expected a factor >= 0 (0: as fast as possible)");
   if (options.clock && !(options.clock_hz > 0.0)) return fail("clock rate: expected > 0 Hz");
   if (options.domain_id < 0 || options.domain_id > 232) return fail("domain: expected [0, 232]");
+  if ((options.lockstep_executor == nullptr) != (options.lockstep_clock == nullptr)) {
+    return fail("lockstep: expected both an executor and its SimClock, or neither");
+  }
   McapReader probe;
   std::string e;
   if (!probe.Open(options.file, &e)) return fail(e);
@@ -200,6 +206,10 @@ bool Replayer::Run(const std::atomic<bool>* stop, std::string* error) {
   uint64_t t0 = 0, next_clock = 0;
   const uint64_t clock_step = options_.clock ? static_cast<uint64_t>(1e9 / options_.clock_hz) : 0;
   const auto wall0 = std::chrono::steady_clock::now();
+  runtime::Executor* executor = options_.lockstep_executor;
+  runtime::SimClock* sim_clock = options_.lockstep_clock;
+  bool instant_open = false;
+  uint64_t instant_ns = 0;
   RawSample raw;
   while (!(stop && stop->load()) && reader.Next(&msg)) {
     const McapChannel& ch = reader.channels().at(msg.channel_id);
@@ -213,7 +223,22 @@ bool Replayer::Run(const std::atomic<bool>* stop, std::string* error) {
       next_clock = t0;
     }
     const uint64_t t = msg.log_time_ns < t0 ? t0 : msg.log_time_ns;
-    if (options_.rate > 0.0) {
+    if (executor != nullptr &&
+        (!instant_open || t != instant_ns || !options_.lockstep_group_instants)) {
+      // A new instant: the previous one's callbacks, then the timers up to this one, then its
+      // time on the clock.
+      if (instant_open) executor->SpinSome();
+      const auto now = static_cast<uint64_t>(std::max<int64_t>(0, sim_clock->NowNs()));
+      if (t > now) {
+        executor->SpinLockstep(*sim_clock, static_cast<int64_t>(t));
+        if (static_cast<uint64_t>(sim_clock->NowNs()) < t) sim_clock->Set(static_cast<int64_t>(t));
+      } else if (t < now) {
+        ++stats_.backwards;
+      }
+      instant_open = true;
+      instant_ns = t;
+      ++stats_.instants;
+    } else if (executor == nullptr && options_.rate > 0.0) {
       std::this_thread::sleep_until(wall0 + std::chrono::nanoseconds(
                                                 static_cast<int64_t>((t - t0) / options_.rate)));
     }
@@ -238,6 +263,7 @@ bool Replayer::Run(const std::atomic<bool>* stop, std::string* error) {
     ++stats_.published;
     ++stats_.published_by_topic[topic];
   }
+  if (executor != nullptr && instant_open) executor->SpinSome();  // the last instant's callbacks
   stats_.truncated = reader.truncated();
   if (!reader.error().empty()) return fail(reader.error());
   return true;

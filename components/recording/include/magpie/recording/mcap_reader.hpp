@@ -18,8 +18,9 @@
 //
 // Chunks compressed with zstd or lz4 (LZ4 frame format), or not compressed, are supported; a
 // chunk's CRC-32 is checked when it is non-zero. The data-section CRC (DataEnd) is not checked.
-// Records the reader does not need (Message Index, Attachment, Metadata, private and unknown
-// opcodes, unknown trailing fields of known records) are skipped.
+// Metadata records of the data section are collected (metadata()); records the reader does not
+// need (Message Index, Attachment, private and unknown opcodes, unknown trailing fields of known
+// records) are skipped.
 //
 // Not thread-safe. No exceptions cross the API (allocation failure while reading a chunk is
 // reported through error()).
@@ -56,6 +57,12 @@ struct McapMessage {
   std::vector<uint8_t> data;
 };
 
+struct McapMetadata {
+  std::string name;
+  std::map<std::string, std::string> metadata;
+  uint64_t offset = 0;  // of the Metadata record in the file
+};
+
 class McapReader {
 public:
   McapReader();
@@ -83,6 +90,9 @@ public:
   // Every Schema / Channel record read so far, by id (schema id 0 records are ignored).
   const std::map<uint16_t, McapSchema>& schemas() const;
   const std::map<uint16_t, McapChannel>& channels() const;
+  // Every Metadata record of the data section read so far, in file order (all of them once
+  // Next() has returned false at the end of the data section).
+  const std::vector<McapMetadata>& metadata() const;
 
   const std::string& profile() const;  // Header.profile ("ros2", ...)
   const std::string& library() const;  // Header.library (the writer's name)

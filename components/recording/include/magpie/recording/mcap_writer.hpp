@@ -3,9 +3,10 @@
 // File layout:
 //   <magic><Header>
 //   <Chunk><MessageIndex per channel in the chunk>   ... one group per chunk
+//   [<Metadata>]                                      ... between chunks, where WriteMetadata put it
 //   [<Schema>/<Channel> records never used by a message]
 //   <DataEnd>
-//   <Schema...><Channel...><ChunkIndex...><Statistics>  (summary, grouped by opcode)
+//   <Schema...><Channel...><ChunkIndex...>[<MetadataIndex...>]<Statistics>  (summary, by opcode)
 //   <SummaryOffset per group><Footer><magic>
 //
 // Every message goes into a chunk, compressed with McapWriterOptions::compression. A Schema and
@@ -18,6 +19,9 @@
 // complete chunk; without Close() it has no summary, so indexed readers reject it. Flush()
 // closes the current chunk early to bound what a crash can lose.
 //
+// The bytes go to an McapSink: a file (OpenFileSink) unless the caller gives another one (a test
+// giving a slow or stalled disk, for instance).
+//
 // Not thread-safe: one thread at a time. No exceptions cross the API (allocation failure aside).
 #pragma once
 
@@ -28,6 +32,25 @@
 #include <string>
 
 namespace magpie::recording {
+
+// Where an McapWriter's bytes go, in order; the writer never seeks. Every call may block (a slow
+// disk): the writer calls it on its own thread only.
+class McapSink {
+public:
+  virtual ~McapSink() = default;
+  // Appends data[0, size). False with *error set to the reason (e.g. strerror) if not all of it
+  // was accepted; the writer then fails for good.
+  virtual bool Write(const uint8_t* data, size_t size, std::string* error) = 0;
+  // Hands what Write() buffered to the operating system (fflush).
+  virtual bool Flush(std::string* error) = 0;
+  // Makes what was flushed durable (fsync).
+  virtual bool Sync(std::string* error) = 0;
+  // Releases the sink (fclose); it is not used afterwards.
+  virtual bool Close(std::string* error) = 0;
+};
+
+// Creates (truncates) `path`; nullptr with *error ("cannot create MCAP file 'path': reason").
+std::unique_ptr<McapSink> OpenFileSink(const std::string& path, std::string* error);
 
 struct McapWriterOptions {
   enum class Compression { kNone, kZstd, kLz4 };
@@ -55,6 +78,9 @@ public:
   // Creates (truncates) `path` and writes the magic and the Header. False with *error set
   // (naming the file) if the file cannot be created or the writer is already open.
   bool Open(const std::string& path, const McapWriterOptions& options, std::string* error);
+  // The same into `sink` (not null); `name` stands for the file in messages and path().
+  bool Open(std::unique_ptr<McapSink> sink, const std::string& name,
+            const McapWriterOptions& options, std::string* error);
 
   // Registers a schema; returns its id (>= 1). The same name, encoding and data again return
   // the same id. 0 on failure (not open, 65535 schemas, data over 4 GiB) with *error set.
@@ -74,6 +100,13 @@ public:
   bool Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time_ns,
              uint64_t publish_time_ns, const uint8_t* data, size_t size, std::string* error);
 
+  // Writes a Metadata record (a name and string key/value pairs) into the data section now,
+  // after the current chunk (which it closes: a Metadata record cannot be inside a chunk), and
+  // flushes; the summary indexes it (Metadata Index). False with *error when not open, on a
+  // name or map over 4 GiB, or on a failed write (which sticks, as for Write()).
+  bool WriteMetadata(const std::string& name, const std::map<std::string, std::string>& metadata,
+                     std::string* error);
+
   // Writes the current chunk (if it holds anything), fflush()es and fsync()s: a file cut after this
   // returns is readable up to here.
   bool Flush(std::string* error);
@@ -87,6 +120,7 @@ public:
   uint64_t bytes_written() const;  // bytes handed to the file so far (the file's size once flushed)
   uint64_t message_count() const;  // messages accepted by Write()
   uint64_t chunk_count() const;    // chunks written to the file
+  uint64_t metadata_count() const; // Metadata records written to the file
 
 private:
   struct Impl;

@@ -28,10 +28,11 @@ struct RecordedSample {
 };
 
 struct RecordQueueStats {
-  uint64_t pushed = 0;
-  uint64_t dropped = 0;
+  uint64_t pushed = 0;   // samples accepted (a queued bulk sample dropped later included)
+  uint64_t dropped = 0;  // samples dropped: queued bulk ones, and incoming ones that did not fit
   std::map<std::string, uint64_t> dropped_by_topic;
   size_t high_water_bytes = 0;
+  size_t queued = 0, queued_bulk = 0;  // samples in the queue now, of which bulk
 };
 
 class RecordQueue {
@@ -44,8 +45,11 @@ class RecordQueue {
   bool Pop(RecordedSample* out, std::chrono::milliseconds timeout);
   // Producers' later pushes are dropped (counted); Pop drains what is queued, then returns false.
   void Close();
+  // Closed and empty: Pop will never return a sample again.
+  bool Drained() const;
   RecordQueueStats stats() const;
   size_t bytes() const;
+  size_t max_bytes() const { return max_bytes_; }
 
  private:
   void DropLocked(const std::string& topic);
@@ -54,6 +58,7 @@ class RecordQueue {
   std::condition_variable cv_;
   std::deque<RecordedSample> queue_;
   size_t bytes_ = 0;
+  size_t bulk_ = 0;  // bulk samples queued
   bool closed_ = false;
   RecordQueueStats stats_;
 };

@@ -30,6 +30,7 @@ class TopicFilter {
 
 // Samples of these types are dropped first when the recorder falls behind.
 bool IsBulkType(const std::string& dds_type);
+const std::vector<std::string>& BulkTypes();  // every type IsBulkType() accepts
 
 // The QoS a writer offers, as DDS discovery reports it.
 struct OfferedQos {

@@ -4,13 +4,14 @@
 //
 // DDS listener threads only copy the bytes into a bounded queue (RecordQueue: images dropped
 // first when it is full, every drop counted) and never wait for the disk; the writer thread
-// owns the file. Loaded into a MAV's container (RecorderComponent) it runs in the container's
+// (RecordWriter, the pure library's) owns the file and closes each file with the drop counts. Loaded into a MAV's container (RecorderComponent) it runs in the container's
 // process: samples of the container's own topics arrive by Fast DDS intra-process delivery, no
 // second network hop.
 #pragma once
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -37,6 +38,10 @@ struct RecorderOptions {
   uint64_t queue_bytes = 256ull << 20;  // the hand-off queue's bound
   uint64_t split_bytes = 0;             // > 0: a new file once this many bytes are written
   double split_duration_s = 0.0;        // > 0: a new file after this long (log time)
+  // The log time of a sample [ns]: empty: the system clock (ns since the Unix epoch); the
+  // component gives its container's clock (simulated time under clock: sim). Called on DDS
+  // listener threads: must be thread-safe.
+  std::function<uint64_t()> log_clock;
 };
 
 struct TopicStats {
@@ -47,6 +52,7 @@ struct TopicStats {
 
 struct RecorderStats {
   uint64_t recorded = 0, dropped = 0, bytes = 0;
+  uint64_t discarded = 0;  // taken from the queue after a write failure (in no file)
   std::vector<std::string> files;
   std::map<std::string, TopicStats> topics;
 };
@@ -64,6 +70,11 @@ class Recorder {
   RecorderStats stats() const;
   // Topics subscribed so far (thread-safe).
   size_t subscribed() const;
+  // Waits up to `timeout_s` until every topic of `topics` (DDS names) has a reader matched with
+  // at least one writer, so the recording holds them from their next sample on. False with
+  // *missing naming those that are not (yet) matched.
+  bool WaitForTopics(const std::vector<std::string>& topics, double timeout_s,
+                     std::string* missing) const;
 
  private:
   explicit Recorder(const RecorderOptions& options);

@@ -11,6 +11,11 @@
 
 #include "magpie/recording/selection.hpp"
 
+namespace magpie::runtime {
+class Executor;
+class SimClock;
+}  // namespace magpie::runtime
+
 namespace magpie::recording {
 
 struct ReplayOptions {
@@ -25,6 +30,20 @@ struct ReplayOptions {
   std::map<std::string, std::string> remap;  // DDS topic -> DDS topic ("rt/mav1/odometry" -> ...)
   double wait_for_readers_s = 0.0;       // > 0: before playing, wait up to this long until every
                                          // writer has matched a reader (late joiners miss nothing)
+  // Lockstep on the log clock, in this process (both set, or neither): instead of pacing by
+  // wall time (rate is then ignored), the replay drives `lockstep_executor`, which runs on
+  // `lockstep_clock`. The log is played instant by instant, an instant being consecutive
+  // messages with one log time: the executor's timers due up to that time run first
+  // (SpinLockstep), the clock is set to it, the instant's messages are published in log order
+  // (same-process delivery is synchronous), then every callback they trigger runs (SpinSome)
+  // before the next instant. So components on that executor see the log's instants and its
+  // order, deterministically, as the lockstep simulation that recorded it did. Log times must be
+  // on that clock's time base (the recorder component's log times in a simulation are).
+  runtime::Executor* lockstep_executor = nullptr;
+  runtime::SimClock* lockstep_clock = nullptr;
+  // Lockstep: false: every message is an instant of its own (its callbacks run before the next
+  // message is published), for showing what the grouping by instant is worth.
+  bool lockstep_group_instants = true;
 };
 
 // "--remap A:=B" with ROS names (/mav1/odometry) or DDS names (rt/mav1/odometry). false with
@@ -44,6 +63,9 @@ struct ReplayStats {
   uint64_t skipped = 0;                  // not selected, no schema (type unknown), or failed
   std::map<std::string, uint64_t> published_by_topic;
   bool truncated = false;                // the file ended early (a cut recording)
+  uint64_t instants = 0;                 // lockstep: log instants played
+  uint64_t backwards = 0;                // lockstep: instants whose log time was before the clock
+                                         // (played at the clock's time)
 };
 
 class Replayer {
