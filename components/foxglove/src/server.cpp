@@ -107,6 +107,7 @@ struct ClientState {
   std::atomic<bool> wake_posted{false};  // a Pump is posted and has not started yet
   std::atomic<int> in_flight{0};         // frames handed to websocketpp, not yet released
   // io thread only:
+  std::unique_ptr<asio::steady_timer> coalesce;  // the posted Pump waits for more frames
   bool open = true;
   std::map<uint32_t, ClientChannel> channels;  // advertised by the client
   // under Server::Impl::mu_:
@@ -286,18 +287,29 @@ class Server::Impl {
 
   // ---- Sending (io thread, except Wake / EnqueueControl) -----------------------------------
 
-  void Wake(const std::shared_ptr<ClientState>& client) {
+  // Data frames wait up to send_coalesce_ms for more before the write (one wake-up and one
+  // gathered write per window instead of one per frame); control frames go at once.
+  void Wake(const std::shared_ptr<ClientState>& client, bool now = false) {
     if (client->wake_posted.exchange(true)) return;
-    asio::post(io_, [this, client] {
-      client->wake_posted.store(false);
-      Pump(client);
+    asio::post(io_, [this, client, now] {
+      if (now || options_.send_coalesce_ms <= 0.0 || !client->coalesce) {
+        client->wake_posted.store(false);
+        Pump(client);
+        return;
+      }
+      client->coalesce->expires_after(std::chrono::microseconds(
+          static_cast<int64_t>(options_.send_coalesce_ms * 1000.0)));
+      client->coalesce->async_wait([this, client](const std::error_code& ec) {
+        client->wake_posted.store(false);
+        if (!ec) Pump(client);
+      });
     });
   }
 
   // Any thread. A client whose control lane is full is closed (it reads nothing).
   void EnqueueControl(const std::shared_ptr<ClientState>& client, std::string json) {
     if (client->queue.PushControl(std::move(json))) {
-      Wake(client);
+      Wake(client, /*now=*/true);
       return;
     }
     asio::post(io_, [this, client] {
@@ -396,6 +408,7 @@ class Server::Impl {
   void OnOpen(connection_hdl hdl) {
     auto client = std::make_shared<ClientState>(hdl, options_.client_queue_bytes,
                                                 options_.client_queue_messages);
+    client->coalesce = std::make_unique<asio::steady_timer>(io_);
     std::unique_lock<std::shared_mutex> lock(mu_);
     if (shutting_down_) return;
     clients_[hdl] = client;
@@ -658,6 +671,13 @@ class Server::Impl {
 };
 
 std::unique_ptr<Server> Server::Create(const ServerOptions& options, std::string* error) {
+  if (!(options.send_coalesce_ms >= 0.0 && options.send_coalesce_ms <= 100.0)) {
+    if (error) {
+      *error = "send_coalesce_ms = " + std::to_string(options.send_coalesce_ms) +
+               ", expected [0, 100] ms";
+    }
+    return nullptr;
+  }
   auto impl = std::make_unique<Impl>(options);
   std::string local_error;
   if (!impl->Start(error != nullptr ? error : &local_error)) return nullptr;

@@ -37,6 +37,10 @@ struct ServerOptions {
   std::string name = "magpie";
   size_t client_queue_bytes = 32u << 20;  // per client, data frames (bytes of websocket payload)
   size_t client_queue_messages = 4096;    // per client, data frames
+  // Data frames wait up to this long for more before they are written (one wake-up and one
+  // gathered write per window, not per frame: a few thousand small messages a second cost a
+  // fraction of the CPU); 0: written at once. Control frames never wait. ms, [0, 100].
+  double send_coalesce_ms = 5.0;
   bool time_capability = false;           // advertise "time" and send BroadcastTime frames
   std::vector<std::string> client_publish_encodings = {"json"};  // "clientPublish" when non-empty
   std::map<std::string, HttpFile> http_files;                    // GET path -> file ("/": page)
