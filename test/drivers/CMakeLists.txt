@@ -1,0 +1,1 @@
+magpie_add_subdirectories()
