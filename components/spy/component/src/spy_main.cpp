@@ -366,6 +366,29 @@ int Echo(Spy& spy, const Options& o) {
   return 0;
 }
 
+// Samples a writer wrote that never reached the listener: gaps in each writer's RTPS sequence
+// numbers (one per write) after its first sample here. It cannot tell where a sample was lost:
+// on the way (a fragment of a best-effort sample missed), in the transport's queue, or replaced
+// in the reader's history (keep-last 32) because the listener fell behind.
+class SequenceGaps {
+ public:
+  void Add(const fdds::SampleInfo& info) {
+    ++seen_;
+    const uint64_t sn = info.sample_identity.sequence_number().to64long();
+    auto [it, first] = last_.try_emplace(info.sample_identity.writer_guid(), sn);
+    if (!first && sn > it->second) {
+      lost_ += sn - it->second - 1;
+      it->second = sn;
+    }
+  }
+  uint64_t seen() const { return seen_; }
+  uint64_t lost() const { return lost_; }
+
+ private:
+  std::map<rtps::GUID_t, uint64_t> last_;
+  uint64_t seen_ = 0, lost_ = 0;
+};
+
 int Rate(Spy& spy, const Options& o, bool bandwidth) {
   const std::string& topic = o.args.at(0);
   TopicInfo t;
@@ -375,24 +398,31 @@ int Rate(Spy& spy, const Options& o, bool bandwidth) {
   }
   std::mutex mutex;
   magpie::spy::RateWindow window;
+  SequenceGaps gaps;
   SampleListener listener;
-  listener.on_sample = [&](const RawSample& raw, const fdds::SampleInfo&) {
+  listener.on_sample = [&](const RawSample& raw, const fdds::SampleInfo& info) {
     std::lock_guard<std::mutex> lock(mutex);
     window.Add(NowNs(), raw.size);
+    gaps.Add(info);
   };
   if (spy.Reader(topic, t, false, &listener) == nullptr) return 1;
   while (!g_stop.load()) {
     SleepUntilStop(1.0);
     magpie::spy::RateSummary s;
+    unsigned long long seen = 0, lost = 0;
     {
       std::lock_guard<std::mutex> lock(mutex);
       s = window.Summary();
+      seen = gaps.seen();
+      lost = gaps.lost();
     }
     if (bandwidth) {
-      std::printf("%.2f MB/s from %zu messages, mean size %.0f B\n", 1e-6 * s.bytes_per_s, s.samples, s.mean_bytes);
+      std::printf("%.2f MB/s from %zu messages, mean size %.0f B, %llu lost\n", 1e-6 * s.bytes_per_s,
+                  s.samples, s.mean_bytes, lost);
     } else {
       std::printf("average rate: %.3f\n\tmin: %.3fs max: %.3fs std dev: %.5fs window: %zu\n", s.rate_hz,
                   s.min_s, s.max_s, s.stddev_s, s.samples);
+      std::printf("\tseen: %llu lost: %llu\n", seen, lost);
     }
     std::fflush(stdout);
   }
@@ -472,8 +502,8 @@ void Usage(FILE* out) {
       "usage: magpie_spy list [-v]            topics with type, publishers, subscribers (-v: QoS, who)\n"
       "       magpie_spy info TOPIC           endpoints of a topic with QoS, participant and locators\n"
       "       magpie_spy echo TOPIC [--once] [--field a.b]   samples as YAML-like text\n"
-      "       magpie_spy hz TOPIC             rate (as ros2 topic hz)\n"
-      "       magpie_spy bw TOPIC             bandwidth\n"
+      "       magpie_spy hz TOPIC             rate (as ros2 topic hz), samples seen and lost\n"
+      "       magpie_spy bw TOPIC             bandwidth, samples lost\n"
       "       magpie_spy agents [--once]      the team: every AgentState (mode, battery, health, age)\n"
       "options: --domain N (default 42), --qos FILE.xml [--profile NAME], --wait S (discovery, default 2),\n"
       "         --server IP:PORT (super client of a discovery server with id 0)\n"
