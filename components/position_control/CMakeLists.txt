@@ -8,6 +8,7 @@ magpie_add_library(magpie_position_control
     src/position_controller.cpp
     src/options_yaml.cpp
     src/dense_qp.cpp
+    src/landing.cpp
   PUBLIC_LIBS Eigen3::Eigen magpie_common
   PRIVATE_LIBS yaml-cpp)
 

@@ -7,6 +7,7 @@ magpie_add_gtest(magpie_test_position_control
     closed_loop_test.cpp
     options_yaml_test.cpp
     dense_qp_test.cpp
+    landing_test.cpp
   LIBS magpie_position_control_closed_loop
   TIMEOUT 60)
 

@@ -34,13 +34,14 @@ CallbackReturn PositionControlComponent::OnConfigure() {
       "rate_hz", 100.0, {"control rate", "Hz", 10.0, 1000.0, {}});
   const double min_distance_m = DeclareParameter<double>(
       "min_distance_m", -1.0, {"separation kept to every agent; -1: the options file's", "m", -1.0, 20.0, {}});
-  reference_timeout_ns_ = runtime::SToNs(DeclareParameter<double>(
-      "reference_timeout_s", 1.0, {"no reference for this long: hold, or motors off if landed", "s", 0.05, 60.0, {}}));
-  idle_altitude_m_ = DeclareParameter<double>(
+  LandingOptions landing;
+  landing.reference_timeout_s = DeclareParameter<double>(
+      "reference_timeout_s", 1.0, {"no reference for this long: hold, or motors off if landed", "s", 0.05, 60.0, {}});
+  landing.idle_altitude_m = DeclareParameter<double>(
       "idle_altitude_m", 0.3, {"a stale last reference at or below this world z means landed: motors off", "m", -1e4, 1e4, {}});
-  motor_ramp_s_ = DeclareParameter<double>(
+  landing.motor_ramp_s = DeclareParameter<double>(
       "motor_ramp_s", 2.0, {"thrust ramp-down after landing", "s", 0.0, 30.0, {}});
-  open_loop_landing_margin_s_ = DeclareParameter<double>(
+  landing.open_loop_landing_margin_s = DeclareParameter<double>(
       "open_loop_landing_margin_s", 10.0,
       {"odometry lost: motors off only after the open-loop descent from the last known height "
        "has lasted height / descend speed plus this", "s", 0.0, 600.0, {}});
@@ -60,6 +61,10 @@ CallbackReturn PositionControlComponent::OnConfigure() {
   o.enable_avoidance = enable_avoidance;
   if (const std::string e = o.Validate(); !e.empty()) throw runtime::ParameterError(e);
   controller_ = std::make_unique<PositionController>(o);
+  if (const std::string e = landing.Validate(); !e.empty()) throw runtime::ParameterError(e);
+  const PositionController* controller = controller_.get();
+  landing_ = std::make_unique<LandingLogic>(
+      landing, [controller](double height_m) { return controller->OpenLoopDescentTimeS(height_m); });
   if (!octomap_file.empty()) {
     std::vector<common::Aabb> boxes;
     std::string error;
@@ -90,6 +95,7 @@ CallbackReturn PositionControlComponent::OnCleanup() {
   reference_sub_.reset();
   agents_sub_.reset();
   command_pub_.reset();
+  landing_.reset();
   controller_.reset();
   agents_.clear();
   return CallbackReturn::kSuccess;
@@ -144,36 +150,15 @@ void PositionControlComponent::Tick() {
   controller_->SetAgentStates(agents);
   const int64_t now = NowNs();
   ControlOutput out = controller_->Compute(now);
-  // Landed: the mission's last reference was at the ground and has gone stale. Without
-  // odometry that is not evidence the vehicle is down (the mission gives up on a land timeout):
-  // then the open-loop descent must first have lasted long enough to come down from the last
-  // known height. Cutting the motors in the air crashed a MAV in mbzirc2017 seed 17.
-  bool landed = last_reference_ns_ >= 0 && now - last_reference_ns_ > reference_timeout_ns_ &&
-                last_reference_z_ <= idle_altitude_m_;
-  // Once off (landed with odometry), the motors stay off while the reference stays stale: an
-  // estimator that drops out on the ground (VIO at touchdown) must not spin them up again.
-  if (landed && !motors_off_ && out.status.odometry_lost_s > 0.0) {
-    const double needed =
-        controller_->OpenLoopDescentTimeS(out.status.last_odometry_z_m - idle_altitude_m_) +
-        open_loop_landing_margin_s_;
-    landed = out.status.mode == ControlMode::kOdometryLostDescend &&
-             out.status.odometry_lost_s >= needed;
-  }
-  if (landed != motors_off_) {
-    log().Info() << (!landed ? "reference again: motors on"
-                     : out.status.odometry_lost_s > 0.0
-                         ? "landed (reference stale at the ground, open-loop descent long enough "
-                           "from the last known height): ramping the motors down"
-                         : "landed (reference stale at the ground): ramping the motors down");
-    motors_off_ = landed;
-    motors_off_since_ns_ = now;
-  }
+  // Landed and motors off, or not (landing.hpp: the touchdown rules and why).
+  const LandingDecision d = landing_->Update({now, last_reference_ns_, last_reference_z_,
+                                              out.status.mode, out.status.odometry_lost_s,
+                                              out.status.last_odometry_z_m});
+  if (d.event != LandingEvent::kNone) log().Info() << ToString(d.event);
+  const bool landed = d.motors_off;
   if (landed) {
-    // Level attitude, thrust ramped from just below hover to zero over `motor_ramp_s`: settles
-    // the vehicle on its feet even if "landed" was declared a little above the ground.
     const auto& m = controller_->options().model;
-    const double k = std::max(0.0, 1.0 - runtime::NsToS(now - motors_off_since_ns_) / motor_ramp_s_);
-    out.command = AttitudeThrustCommand{now, 0.0, 0.0, 0.0, 0.9 * k * m.mass_kg * m.gravity_mps2};
+    out.command = AttitudeThrustCommand{now, 0.0, 0.0, 0.0, d.hover_fraction * m.mass_kg * m.gravity_mps2};
   }
   last_status_ = out.status;
   if (out.status.mode != last_mode_) {

@@ -18,6 +18,7 @@
 #include <memory>
 #include <string>
 
+#include "magpie/position_control/landing.hpp"
 #include "magpie/position_control/position_controller.hpp"
 #include "magpie/runtime/component.hpp"
 #include "magpie_msgs/msg/agent_state.hpp"
@@ -55,12 +56,7 @@ class PositionControlComponent : public runtime::Component {
   ControllerStatus last_status_;
   int64_t last_reference_ns_ = -1;
   double last_reference_z_ = 0.0;
-  int64_t reference_timeout_ns_ = 0;
-  double idle_altitude_m_ = 0.3;
-  bool motors_off_ = false;
-  int64_t motors_off_since_ns_ = 0;
-  double motor_ramp_s_ = 2.0;
-  double open_loop_landing_margin_s_ = 10.0;
+  std::unique_ptr<LandingLogic> landing_;  // motors off after touchdown (landing.hpp)
   ControlMode last_mode_ = ControlMode::kIdle;
 };
 
