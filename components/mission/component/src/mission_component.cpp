@@ -194,12 +194,12 @@ CallbackReturn MissionComponent::OnConfigure() {
   status_pub_ = CreatePublisher<magpie_msgs::msg::MissionStatus>(AgentTopic("mission_status"), "latched");
   odometry_sub_ = CreateSubscription<nav_msgs::msg::Odometry>(
       AgentTopic("odometry"), "sensor", [this](const nav_msgs::msg::Odometry& m) {
+        const runtime::WorldOdometry w = runtime::ToWorldOdometry(m);
         VehicleState& v = in_.vehicle;
-        v.stamp_ns = StampNs(m.header().stamp());
-        v.p_WB = ToEigen(m.pose().pose().position());
-        const Eigen::Quaterniond q_WB = runtime::ToQuaternion(m.pose().pose().orientation()).normalized();
-        v.v_WB_W = q_WB * ToEigen(m.twist().twist().linear());
-        const Eigen::Vector3d x_W = q_WB * Eigen::Vector3d::UnitX();
+        v.stamp_ns = w.stamp_ns;
+        v.p_WB = w.p_WB;
+        v.v_WB_W = w.v_WB_W;
+        const Eigen::Vector3d x_W = w.q_WB.normalized() * Eigen::Vector3d::UnitX();
         v.yaw_rad = std::atan2(x_W.y(), x_W.x());
         const auto& cov = m.pose().covariance();
         const double var_h = std::max(cov[0], cov[7]);

@@ -102,13 +102,13 @@ CallbackReturn PositionControlComponent::OnCleanup() {
 }
 
 void PositionControlComponent::OnOdometry(const nav_msgs::msg::Odometry& m) {
+  // A non-unit quaternion is left for the controller to reject (and count).
+  const runtime::WorldOdometry w = runtime::ToWorldOdometry(m);
   Odometry o;
-  o.stamp_ns = StampNs(m.header().stamp());
-  o.p_WB = ToEigen(m.pose().pose().position());
-  o.q_WB = runtime::ToQuaternion(m.pose().pose().orientation());
-  // nav_msgs twist is in base_link; the controller wants the velocity in W. A non-unit
-  // quaternion is left for the controller to reject (and count).
-  o.v_WB_W = o.q_WB.normalized() * ToEigen(m.twist().twist().linear());
+  o.stamp_ns = w.stamp_ns;
+  o.p_WB = w.p_WB;
+  o.q_WB = w.q_WB;
+  o.v_WB_W = w.v_WB_W;
   controller_->SetOdometry(o);
 }
 

@@ -52,4 +52,23 @@ void SetQuaternion(Q& q, const Eigen::Quaterniond& e) {
   q.w(e.w());
 }
 
+// nav_msgs/Odometry in the world frame: the pose as given (p_WB, q_WB; the quaternion is not
+// normalised: callers validate it) and the twist's linear velocity, which nav_msgs gives in the
+// child (body) frame, rotated into the world frame with the normalised attitude.
+struct WorldOdometry {
+  int64_t stamp_ns = 0;
+  Eigen::Vector3d p_WB = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_WB = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d v_WB_W = Eigen::Vector3d::Zero();
+};
+template <class Odometry>
+WorldOdometry ToWorldOdometry(const Odometry& m) {
+  WorldOdometry o;
+  o.stamp_ns = StampNs(m.header().stamp());
+  o.p_WB = ToEigen(m.pose().pose().position());
+  o.q_WB = ToQuaternion(m.pose().pose().orientation());
+  o.v_WB_W = o.q_WB.normalized() * ToEigen(m.twist().twist().linear());
+  return o;
+}
+
 }  // namespace magpie::runtime
