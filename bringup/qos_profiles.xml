@@ -21,14 +21,20 @@
       <!-- Shared memory between processes on one host: the 512 KB default segment makes a
            1 MB image take ~11 ms and a 9.4 MB one never arrive best-effort; 32 MB holds a
            2048x1536 RGB frame (9.4 MB) with room for three in flight. -->
+      <!-- maxInitialPeersRange: an initial peer without a port is announced to on the ports of
+           participant ids 0 .. range-1; Fast DDS's 4 leaves a 5th and 6th participant of one
+           host unaware of each other (test UnicastDiscovery). 32 covers a MAV's container,
+           the tools and a simulated team on one machine. -->
       <transport_descriptor>
         <transport_id>magpie_shm</transport_id>
         <type>SHM</type>
         <segment_size>33554432</segment_size>
+        <maxInitialPeersRange>32</maxInitialPeersRange>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>magpie_udp</transport_id>
         <type>UDPv4</type>
+        <maxInitialPeersRange>32</maxInitialPeersRange>
       </transport_descriptor>
     </transport_descriptors>
 
