@@ -2,6 +2,9 @@
 
 #include "magpie/runtime/msg_convert.hpp"
 
+#include "magpie/px4/frames.hpp"
+#include "magpie/px4/px4_defs.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -74,6 +77,28 @@ CallbackReturn SimBridge::OnConfigure() {
   fcu.resume_s = DeclareParameter<double>(
       "failsafe_resume_s", fcu.resume_s,
       {"commands back without a gap this long before the stack takes over again", "s", 0.0, 60.0, {}});
+  const std::string fcu_kind = DeclareParameter<std::string>(
+      "fcu", "direct",
+      {"what each vehicle's flight controller speaks: direct (rt/<a>/attitude_thrust_command) or "
+       "px4 (PX4 v1.15 over uXRCE-DDS: px4_msgs on rt/<ns>/fmu/..., docs/sim.md PX4 mode)",
+       "", {}, {}, {"direct", "px4"}});
+  const std::string px4_prefix = DeclareParameter<std::string>(
+      "px4_namespace_prefix", "px4_",
+      {"fcu px4: agent i's topics are rt/<prefix><i+1>/fmu/... and its MAV_SYS_ID i+1 (empty: "
+       "rt/fmu/..., one agent only)", "", {}, {}, {}});
+  Px4CommanderOptions px4_options;
+  px4_options.offboard_loss_timeout_s = DeclareParameter<double>(
+      "px4_offboard_loss_timeout_s", px4_options.offboard_loss_timeout_s,
+      {"fcu px4: offboard lost after this long without an OffboardControlMode (COM_OF_LOSS_T)", "s", 0.01, 10.0, {}});
+  const double px4_hover_thrust = DeclareParameter<double>(
+      "px4_hover_thrust", 0.0,
+      {"fcu px4: normalised hover thrust of the emulated PX4 (MPC_THR_HOVER); 0: the vehicle's "
+       "own, m g / (6 rotor_max_thrust_n), i.e. normalised thrust 1 = every rotor at its maximum",
+       "", 0.0, 0.95, {}});
+  const double px4_status_rate_hz = DeclareParameter<double>(
+      "px4_status_rate_hz", 5.0, {"fcu px4: VehicleStatus rate (and at each change)", "Hz", 0.5, 100.0, {}});
+  const double px4_odometry_rate_hz = DeclareParameter<double>(
+      "px4_odometry_rate_hz", 100.0, {"fcu px4: VehicleOdometry rate", "Hz", 1.0, 400.0, {}});
   const int render_threads = static_cast<int>(DeclareParameter<int64_t>(
       "render_threads", 1,
       {"worker threads rendering the camera frames in bands besides the executor thread (which "
@@ -127,6 +152,14 @@ CallbackReturn SimBridge::OnConfigure() {
   render_options_ = RenderOptions();
   render_options_.ground_seed = world_->scenario().seed;
 
+  px4_mode_ = fcu_kind == "px4";
+  if (px4_mode_ && px4_prefix.empty() && world_->num_agents() > 1) {
+    throw std::runtime_error("parameter px4_namespace_prefix: expected a prefix with " +
+                             std::to_string(world_->num_agents()) + " agents, got nothing");
+  }
+  px4_status_period_ns_ = runtime::SToNs(1.0 / px4_status_rate_hz);
+  px4_odometry_period_ns_ = runtime::SToNs(1.0 / px4_odometry_rate_hz);
+  next_px4_status_ns_ = next_px4_odometry_ns_ = 0;
   agents_.clear();
   agents_.resize(world_->num_agents());
   for (int i = 0; i < world_->num_agents(); ++i) {
@@ -150,9 +183,92 @@ CallbackReturn SimBridge::OnConfigure() {
       a.image_msg.step(static_cast<uint32_t>(camera_.width * 3));
       a.image_msg.data().resize(static_cast<size_t>(camera_.width) * camera_.height * 3);
     }
-    a.command_sub = CreateSubscription<magpie_msgs::msg::AttitudeThrustCommand>(
-        ns + "attitude_thrust_command", "command",
-        [this, i](const magpie_msgs::msg::AttitudeThrustCommand& c) { OnCommand(i, c); });
+    if (px4_mode_) {
+      // The vehicle is a PX4: px4_msgs in and out, no attitude_thrust_command (sim.md PX4 mode).
+      const auto& v = world_->scenario().agents[i].vehicle;
+      Px4CommanderOptions o = px4_options;
+      o.failsafe = fcu;
+      o.thrust.hover_thrust_n = v.mass_kg * 9.80665;
+      o.thrust.hover_thrust = px4_hover_thrust > 0.0
+                                  ? px4_hover_thrust
+                                  : o.thrust.hover_thrust_n / (6.0 * v.rotor_max_thrust_n);
+      o.system_id = static_cast<uint8_t>(i + 1);
+      if (const std::string e = o.Validate(); !e.empty()) {
+        throw std::runtime_error("agent " + a.id + ": emulated PX4: " + e);
+      }
+      a.px4 = std::make_unique<Px4Commander>(o);
+      const std::string px4_ns = px4_prefix.empty() ? "" : px4_prefix + std::to_string(i + 1);
+      a.px4_status_pub = CreatePublisher<px4_msgs::msg::VehicleStatus>(
+          px4::Px4Topic(px4_ns, "out", "vehicle_status"), "sensor");
+      a.px4_ack_pub = CreatePublisher<px4_msgs::msg::VehicleCommandAck>(
+          px4::Px4Topic(px4_ns, "out", "vehicle_command_ack"), "sensor");
+      a.px4_odometry_pub = CreatePublisher<px4_msgs::msg::VehicleOdometry>(
+          px4::Px4Topic(px4_ns, "out", "vehicle_odometry"), "sensor");
+      a.px4_mode_sub = CreateSubscription<px4_msgs::msg::OffboardControlMode>(
+          px4::Px4Topic(px4_ns, "in", "offboard_control_mode"), "sensor",
+          [this, i](const px4_msgs::msg::OffboardControlMode& m) {
+            agents_[i].px4->OnOffboardControlMode(world_->now_ns(), m.position(), m.velocity(),
+                                                  m.acceleration(), m.attitude(), m.body_rate(),
+                                                  m.thrust_and_torque(), m.direct_actuator());
+          });
+      a.px4_setpoint_sub = CreateSubscription<px4_msgs::msg::VehicleAttitudeSetpoint>(
+          px4::Px4Topic(px4_ns, "in", "vehicle_attitude_setpoint"), "sensor",
+          [this, i](const px4_msgs::msg::VehicleAttitudeSetpoint& m) {
+            px4::AttitudeSetpoint s;
+            s.roll_body = m.roll_body();
+            s.pitch_body = m.pitch_body();
+            s.yaw_body = m.yaw_body();
+            s.yaw_sp_move_rate = m.yaw_sp_move_rate();
+            s.q_d = m.q_d();
+            s.thrust_body = m.thrust_body();
+            AgentIo& io = agents_[i];
+            if (io.px4->OnAttitudeSetpoint(world_->now_ns(), s)) {
+              ++io.counters.commands;
+            } else {
+              ++io.counters.commands_rejected;
+            }
+          });
+      a.px4_command_sub = CreateSubscription<px4_msgs::msg::VehicleCommand>(
+          px4::Px4Topic(px4_ns, "in", "vehicle_command"), "sensor",
+          [this, i](const px4_msgs::msg::VehicleCommand& m) {
+            AgentIo& io = agents_[i];
+            Px4CommandIn c;
+            c.command = m.command();
+            c.param1 = m.param1();
+            c.param2 = m.param2();
+            c.param3 = m.param3();
+            c.param4 = m.param4();
+            c.param5 = m.param5();
+            c.param6 = m.param6();
+            c.param7 = m.param7();
+            c.target_system = m.target_system();
+            c.target_component = m.target_component();
+            c.source_system = m.source_system();
+            c.source_component = m.source_component();
+            const std::optional<Px4AckOut> ack = io.px4->OnCommand(world_->now_ns(), c, world_->vehicle_state(i));
+            if (!ack) return;
+            ++io.counters.px4_vehicle_commands;
+            if (ack->result != px4::kResultAccepted) ++io.counters.px4_commands_rejected;
+            px4_msgs::msg::VehicleCommandAck out;
+            out.timestamp(static_cast<uint64_t>(world_->now_ns() / 1000));
+            out.command(ack->command);
+            out.result(ack->result);
+            out.result_param1(ack->result_param1);
+            out.result_param2(0);
+            out.target_system(ack->target_system);
+            out.target_component(ack->target_component);
+            out.from_external(false);
+            io.px4_ack_pub->Publish(out);
+            if (ack->result != px4::kResultAccepted) {
+              log().Info() << io.id << ": PX4: command " << ack->command << " "
+                           << px4::ResultName(ack->result);
+            }
+          });
+    } else {
+      a.command_sub = CreateSubscription<magpie_msgs::msg::AttitudeThrustCommand>(
+          ns + "attitude_thrust_command", "command",
+          [this, i](const magpie_msgs::msg::AttitudeThrustCommand& c) { OnCommand(i, c); });
+    }
     a.pulse_sub = CreateSubscription<magpie_msgs::msg::GripperCommand>(
         ns + "gripper/pulse", "command", [this, i](const magpie_msgs::msg::GripperCommand& c) {
           GripperCommand g;
@@ -192,8 +308,24 @@ void SimBridge::Tick() {
   world_->StepOnce();
   const int64_t now = world_->now_ns();
   for (int i = 0; i < world_->num_agents(); ++i) {
-    CheckCommandTimeout(i);
+    if (px4_mode_) {
+      Px4Step(i);
+    } else {
+      CheckCommandTimeout(i);
+    }
     PublishSensors(i);
+  }
+  if (px4_mode_) {
+    const bool status_due = now >= next_px4_status_ns_;
+    if (status_due) next_px4_status_ns_ += px4_status_period_ns_;
+    for (int i = 0; i < world_->num_agents(); ++i) {
+      // At the rate, and at once after a change (arming, mode, failsafe).
+      if (agents_[i].px4->TakeStatusChanged() || status_due) PublishPx4Status(i);
+    }
+    if (now >= next_px4_odometry_ns_) {
+      next_px4_odometry_ns_ += px4_odometry_period_ns_;
+      for (int i = 0; i < world_->num_agents(); ++i) PublishPx4Odometry(i);
+    }
   }
   if (frame_stamp_ns_ >= 0 && now >= frame_stamp_ns_ + camera_latency_ns_) FinishFrames();
   if (camera_period_ns_ > 0 && now >= next_camera_ns_) {
@@ -403,6 +535,77 @@ void SimBridge::CheckCommandTimeout(int agent) {
     ++a.counters.failsafe_resumptions;
     world_->SetAttitudeThrust(agent, a.last_command);
   }
+}
+
+void SimBridge::Px4Step(int agent) {
+  AgentIo& a = agents_[agent];
+  if (!a.px4->ever_heard() && idle_command_ == "hover") {
+    HoverCommand(agent);  // magpie_sim alone: no companion yet
+    return;
+  }
+  const FcuMode before = a.px4->failsafe_mode();
+  const uint64_t disarms = a.px4->counters().auto_disarms;
+  AttitudeThrustInput u;
+  a.px4->Step(world_->now_ns(), world_->vehicle_state(agent),
+              world_->scenario().agents[agent].vehicle.mass_kg, 0.0, &u);
+  world_->SetAttitudeThrust(agent, u);
+  const FcuMode after = a.px4->failsafe_mode();
+  if (before == FcuMode::kOffboard && after != FcuMode::kOffboard) ++a.counters.command_timeouts;
+  if (before != FcuMode::kOffboard && after == FcuMode::kOffboard) ++a.counters.failsafe_resumptions;
+  a.counters.px4_auto_disarms += a.px4->counters().auto_disarms - disarms;
+  for (const std::string& e : a.px4->TakeEvents()) log().Info() << a.id << ": PX4: " << e;
+}
+
+void SimBridge::PublishPx4Status(int agent) {
+  const Px4StatusOut& s = agents_[agent].px4->status();
+  px4_msgs::msg::VehicleStatus m;
+  m.timestamp(static_cast<uint64_t>(world_->now_ns() / 1000));
+  m.armed_time(s.armed_time_us);
+  m.takeoff_time(s.takeoff_time_us);
+  m.arming_state(s.arming_state);
+  m.latest_arming_reason(s.latest_arming_reason);
+  m.latest_disarming_reason(s.latest_disarming_reason);
+  m.nav_state_timestamp(s.nav_state_timestamp_us);
+  m.nav_state_user_intention(s.nav_state_user_intention);
+  m.nav_state(s.nav_state);
+  m.executor_in_charge(0);
+  const uint32_t offboard_bit = 1u << px4::kNavStateOffboard;
+  m.valid_nav_states_mask(offboard_bit);
+  m.can_set_nav_states_mask(offboard_bit);
+  m.failure_detector_status(0);
+  m.hil_state(1);  // HIL_STATE_ON: a simulator's
+  m.vehicle_type(px4::kVehicleTypeRotaryWing);
+  m.failsafe(s.failsafe);
+  m.system_type(px4::kMavTypeHexarotor);
+  m.system_id(static_cast<uint8_t>(agent + 1));
+  m.component_id(1);
+  m.power_input_valid(true);
+  m.pre_flight_checks_pass(s.pre_flight_checks_pass);
+  agents_[agent].px4_status_pub->Publish(m);
+}
+
+void SimBridge::PublishPx4Odometry(int agent) {
+  // PX4's own estimate (EKF2); here the vehicle state, as for the FCU's failsafe.
+  const MulticopterState& s = world_->vehicle_state(agent);
+  px4_msgs::msg::VehicleOdometry m;
+  const uint64_t t_us = static_cast<uint64_t>(world_->now_ns() / 1000);
+  m.timestamp(t_us);
+  m.timestamp_sample(t_us);
+  m.pose_frame(px4::kPoseFrameNed);
+  const Eigen::Vector3d p = px4::EnuToNed(s.p_WB);
+  const Eigen::Vector3d v = px4::EnuToNed(s.v_WB_W);
+  const Eigen::Vector3d w = px4::FluToFrd(s.w_B);
+  m.position({static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
+  m.q(px4::ToPx4Quaternion(px4::AttitudeEnuFluToNedFrd(s.q_WB)));
+  m.velocity_frame(px4::kVelocityFrameNed);
+  m.velocity({static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z())});
+  m.angular_velocity({static_cast<float>(w.x()), static_cast<float>(w.y()), static_cast<float>(w.z())});
+  m.position_variance({1e-4f, 1e-4f, 1e-4f});
+  m.orientation_variance({1e-6f, 1e-6f, 1e-6f});
+  m.velocity_variance({1e-4f, 1e-4f, 1e-4f});
+  m.reset_counter(0);
+  m.quality(100);
+  agents_[agent].px4_odometry_pub->Publish(m);
 }
 
 void SimBridge::HoverCommand(int agent) {

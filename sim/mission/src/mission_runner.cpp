@@ -459,6 +459,11 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   rt::Executor executor(clock);
   std::string e;
   const std::string qos_file = std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml";
+  if (options.fcu != "direct" && options.fcu != "px4") {
+    return fail("--fcu: expected direct or px4, got '" + options.fcu + "'");
+  }
+  const bool px4 = options.fcu == "px4";
+  if (px4 && options.processes) return fail("--fcu px4 runs in-process only (not with --processes) for now");
   if (options.processes && !(options.speed > 0.0)) {
     return fail("--processes needs a finite --speed (the containers follow rt/clock in wall time)");
   }
@@ -477,6 +482,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   sim_params["camera_rate_hz"] = Scalar(std::to_string(options.camera_rate_hz), "--camera-rate");
   const std::string octomap = work + "/obstacles.bt";
   sim_params["octomap_file"] = Scalar(octomap, "(magpie_mission)");
+  if (px4) sim_params["fcu"] = Scalar("px4", "--fcu");
   sim.Bind(*sim_ctx, "sim", sim_params);
   if (!sim.Configure(&e)) return fail(e);
   const World& world = sim.world();
@@ -552,6 +558,28 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     config.participant_profile = kInProcessProfile;
     if (!options.log_level.empty()) config.log_level = options.log_level;
     for (const auto& o : overrides) SetParameter(&config, o.component, o.key, o.value);
+    if (px4) {
+      // The companion's link to the (emulated) PX4: namespace and system id as the simulator
+      // gives them (px4_<i+1>, i+1), hover thrust from the vehicle (normalised 1 = every rotor
+      // at its maximum, as the emulated PX4 maps it).
+      const auto& v = scenario.agents[i].vehicle;
+      const double weight_n = v.mass_kg * 9.80665;
+      std::ostringstream hover;
+      hover.precision(12);
+      hover << weight_n / (6.0 * v.rotor_max_thrust_n);
+      std::ostringstream weight;
+      weight.precision(12);
+      weight << weight_n;
+      rt::ComponentConfig bridge;
+      bridge.name = "px4_bridge";
+      bridge.plugin = "magpie_px4_bridge";
+      bridge.origin = "--fcu px4 (agent " + id + ")";
+      bridge.parameters["namespace"] = Scalar("px4_" + std::to_string(i + 1), bridge.origin);
+      bridge.parameters["target_system"] = Scalar(std::to_string(i + 1), bridge.origin);
+      bridge.parameters["hover_thrust"] = Scalar(hover.str(), bridge.origin);
+      bridge.parameters["hover_thrust_n"] = Scalar(weight.str(), bridge.origin);
+      config.components.push_back(bridge);
+    }
     auto container = rt::Container::Create(config, executor, &e);
     if (!container) return fail(e);
     containers.push_back(std::move(container));
@@ -783,6 +811,8 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
       agents[i].last_command_result = observer.status(i).command_result();
     }
     agents[i].modes = observer.modes(i);
+    agents[i].fcu_failsafes = static_cast<int>(sim.counters(i).command_timeouts);
+    agents[i].fcu_resumptions = static_cast<int>(sim.counters(i).failsafe_resumptions);
   }
   r.agents = agents;
   r.takeovers = observer.takeovers();

@@ -9,6 +9,11 @@
 // evaluation only); rt/clock when `publish_clock`.
 // Subscribes per agent: rt/<a>/attitude_thrust_command (the FCU's input) and rt/<a>/gripper/pulse
 // (the gripper MCU's input).
+// `fcu: px4` (docs/sim.md "PX4 mode"): each vehicle is a PX4 v1.15 on the wire instead -- no
+// attitude_thrust_command; it reads rt/<ns>/fmu/in/offboard_control_mode,
+// vehicle_attitude_setpoint and vehicle_command and publishes rt/<ns>/fmu/out/vehicle_status,
+// vehicle_command_ack and vehicle_odometry, <ns> = px4_namespace_prefix + (index + 1), through
+// an emulated commander (px4_commander.hpp). The default, `fcu: direct`, is unchanged.
 //
 // One timer at the physics rate steps the world; under the lockstep executor the whole
 // simulation is deterministic for a scenario and seed.
@@ -22,6 +27,7 @@
 #include "magpie/runtime/component.hpp"
 #include "magpie/sim/camera_model.hpp"
 #include "magpie/sim/fcu_failsafe.hpp"
+#include "magpie/sim/px4_commander.hpp"
 #include "magpie/sim/render_pool.hpp"
 #include "magpie/sim/renderer.hpp"
 #include "magpie/sim/world.hpp"
@@ -29,6 +35,12 @@
 #include "magpie_msgs/msg/gripper_command.hpp"
 #include "magpie_msgs/msg/gripper_state.hpp"
 #include "nav_msgs/msg/odometry.hpp"
+#include "px4_msgs/msg/offboard_control_mode.hpp"
+#include "px4_msgs/msg/vehicle_attitude_setpoint.hpp"
+#include "px4_msgs/msg/vehicle_command.hpp"
+#include "px4_msgs/msg/vehicle_command_ack.hpp"
+#include "px4_msgs/msg/vehicle_odometry.hpp"
+#include "px4_msgs/msg/vehicle_status.hpp"
 #include "rosgraph_msgs/msg/clock.hpp"
 #include "sensor_msgs/msg/battery_state.hpp"
 #include "sensor_msgs/msg/camera_info.hpp"
@@ -46,6 +58,10 @@ struct BridgeCounters {
   uint64_t commands_rejected = 0;  // non-finite or negative thrust: ignored
   uint64_t command_timeouts = 0;   // times the FCU's failsafe took over (hold, then land)
   uint64_t failsafe_resumptions = 0;  // times the stack took over again from the failsafe
+  // fcu: px4 only (the emulated commander's, px4_commander.hpp)
+  uint64_t px4_vehicle_commands = 0;  // VehicleCommands answered (each with an ack)
+  uint64_t px4_commands_rejected = 0; // ... with a result other than ACCEPTED
+  uint64_t px4_auto_disarms = 0;      // disarmed by the land detector or after a failsafe landing
 };
 
 class SimBridge : public runtime::Component {
@@ -58,6 +74,9 @@ class SimBridge : public runtime::Component {
   World& world() { return *world_; }
   const World& world() const { return *world_; }
   const BridgeCounters& counters(int agent) const { return agents_[agent].counters; }
+  // fcu: px4 -- the emulated PX4 of an agent (nullptr in the direct mode).
+  const Px4Commander* px4(int agent) const { return agents_[agent].px4.get(); }
+  bool px4_mode() const { return px4_mode_; }
   uint64_t frames_rendered() const { return frames_rendered_; }
   double camera_rate_hz() const { return camera_rate_hz_; }
 
@@ -83,6 +102,14 @@ class SimBridge : public runtime::Component {
     AttitudeThrustInput last_command;  // the stack's, re-applied when it takes over again
     FcuFailsafe fcu;
     BridgeCounters counters;
+    // fcu: px4
+    std::unique_ptr<Px4Commander> px4;
+    std::shared_ptr<runtime::Subscription<px4_msgs::msg::OffboardControlMode>> px4_mode_sub;
+    std::shared_ptr<runtime::Subscription<px4_msgs::msg::VehicleAttitudeSetpoint>> px4_setpoint_sub;
+    std::shared_ptr<runtime::Subscription<px4_msgs::msg::VehicleCommand>> px4_command_sub;
+    std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleStatus>> px4_status_pub;
+    std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleCommandAck>> px4_ack_pub;
+    std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleOdometry>> px4_odometry_pub;
     // Reused messages (an image keeps its buffer).
     sensor_msgs::msg::Image image_msg;
   };
@@ -96,6 +123,9 @@ class SimBridge : public runtime::Component {
   void OnCommand(int agent, const magpie_msgs::msg::AttitudeThrustCommand& c);
   void CheckCommandTimeout(int agent);
   void HoverCommand(int agent);
+  void Px4Step(int agent);  // fcu: px4, each physics step
+  void PublishPx4Status(int agent);
+  void PublishPx4Odometry(int agent);
 
   std::optional<Scenario> preset_;
   std::unique_ptr<World> world_;
@@ -116,6 +146,9 @@ class SimBridge : public runtime::Component {
   int64_t truth_period_ns_ = 0, next_truth_ns_ = 0;
   double camera_rate_hz_ = 0.0;
   std::string idle_command_;
+  bool px4_mode_ = false;
+  int64_t px4_status_period_ns_ = 0, next_px4_status_ns_ = 0;
+  int64_t px4_odometry_period_ns_ = 0, next_px4_odometry_ns_ = 0;
   bool stop_when_finished_ = true;
   uint64_t frames_rendered_ = 0;
 };

@@ -43,6 +43,11 @@ struct MissionRunOptions {
   // any free port; the URL is printed): Foxglove WebSocket and the operator page.
   int view_port = -1;
   std::string view_host = "127.0.0.1";
+  // What each vehicle's flight controller speaks (docs/sim.md "PX4 mode"): "direct" (the
+  // simulator takes rt/<a>/attitude_thrust_command) or "px4" (the simulator presents each
+  // vehicle as a PX4 v1.15 over uXRCE-DDS, rt/px4_<i+1>/fmu/..., and every agent's container
+  // also loads the px4_bridge component). px4: in-process runs only, for now.
+  std::string fcu = "direct";
   // Set to true (e.g. from a SIGINT/SIGTERM handler) to end the run at the next simulated
   // instant: the report is written with outcome "interrupted" and every container stopped.
   const std::atomic<bool>* interrupt = nullptr;
@@ -68,6 +73,10 @@ struct AgentReport {
   std::string last_command, last_command_result;
   std::vector<Eigen::Vector3d> path;      // truth, sampled at 1 Hz (for the plot)
   std::vector<std::pair<double, std::string>> modes;  // (t, state) at each change of state
+  // The FCU's offboard-loss failsafe (direct: FcuFailsafe; --fcu px4: the emulated PX4's):
+  // times it took the vehicle, and times the stack got it back.
+  int fcu_failsafes = 0;
+  int fcu_resumptions = 0;
 };
 
 struct ObjectReport {
