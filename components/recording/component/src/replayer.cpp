@@ -124,6 +124,9 @@ std::unique_ptr<Replayer> Replayer::Create(const ReplayOptions& options, std::st
   if (!(options.rate >= 0.0)) return fail("rate: expected a factor >= 0 (0: as fast as possible)");
   if (options.clock && !(options.clock_hz > 0.0)) return fail("clock rate: expected > 0 Hz");
   if (options.domain_id < 0 || options.domain_id > 232) return fail("domain: expected [0, 232]");
+  if (!(options.matched_settle_s >= 0.0 && options.matched_settle_s <= 10.0)) {
+    return fail("matched_settle_s: expected [0, 10] s");
+  }
   if ((options.lockstep_executor == nullptr) != (options.lockstep_clock == nullptr)) {
     return fail("lockstep: expected both an executor and its SimClock, or neither");
   }
@@ -199,6 +202,12 @@ bool Replayer::Run(const std::atomic<bool>* stop, std::string* error) {
       }
       if (all || std::chrono::steady_clock::now() >= deadline || (stop && stop->load())) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    // The readers' side of the match (their proxies of our writers) completes a little later.
+    const auto settle = std::chrono::steady_clock::now() +
+                        std::chrono::duration<double>(options_.matched_settle_s);
+    while (std::chrono::steady_clock::now() < settle && !(stop && stop->load())) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }
 

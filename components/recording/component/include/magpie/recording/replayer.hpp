@@ -29,7 +29,11 @@ struct ReplayOptions {
   TopicSelection topics;                 // over DDS names (rt/...), as the recorder's
   std::map<std::string, std::string> remap;  // DDS topic -> DDS topic ("rt/mav1/odometry" -> ...)
   double wait_for_readers_s = 0.0;       // > 0: before playing, wait up to this long until every
-                                         // writer has matched a reader (late joiners miss nothing)
+                                         // writer has matched a reader (late joiners miss nothing),
+                                         // then matched_settle_s more: discovery is asymmetric, a
+                                         // reader learns of the writer a moment after the writer
+                                         // of it, and a best-effort sample sent meanwhile is lost
+  double matched_settle_s = 0.25;        // [0, 10] s
   // Lockstep on the log clock, in this process (both set, or neither): instead of pacing by
   // wall time (rate is then ignored), the replay drives `lockstep_executor`, which runs on
   // `lockstep_clock`. The log is played instant by instant, an instant being consecutive
