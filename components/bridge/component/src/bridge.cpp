@@ -427,7 +427,7 @@ class Bridge::Impl final : public fdds::DomainParticipantListener {
   fdds::DataWriter* command_writer = nullptr;
   uint32_t command_sequence = 0;
 
-  std::mutex mutex;  // topics, pending, changes, stopping
+  mutable std::mutex mutex;  // topics, pending, changes, stopping
   std::condition_variable cv, cv_view;
   bool stopping = false;
   std::deque<Discovered> pending;
@@ -436,7 +436,7 @@ class Bridge::Impl final : public fdds::DomainParticipantListener {
   std::map<uint32_t, TopicState*> by_channel;
   std::thread setup_thread, view_thread;
 
-  std::mutex view_mutex;  // view, undecodable, last_command_error
+  mutable std::mutex view_mutex;  // view, undecodable, last_command_error
   TeamView view;
   uint64_t undecodable = 0;
   std::string last_command_error;
@@ -563,7 +563,7 @@ BridgeStats Bridge::stats() const {
   BridgeStats s;
   const Impl& m = *impl_;
   {
-    std::lock_guard<std::mutex> lock(const_cast<Impl&>(m).mutex);
+    std::lock_guard<std::mutex> lock(m.mutex);
     s.channels = m.by_channel.size();
   }
   s.readers = m.readers.load();
@@ -572,7 +572,7 @@ BridgeStats Bridge::stats() const {
   s.commands_sent = m.commands_sent.load();
   s.commands_rejected = m.commands_rejected.load();
   {
-    std::lock_guard<std::mutex> lock(const_cast<Impl&>(m).view_mutex);
+    std::lock_guard<std::mutex> lock(m.view_mutex);
     s.view_rejected = m.view.rejected() + m.undecodable;
   }
   if (m.server) s.server = m.server->stats();
