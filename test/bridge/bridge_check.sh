@@ -10,32 +10,17 @@
 set -euo pipefail
 BUILD="$(cd "$1" && pwd)"
 SRC="$(cd "$2" && pwd)"
-if ! command -v node > /dev/null || ! command -v npm > /dev/null; then
-  echo "bridge_check: node and npm needed (Debian nodejs, npm); skipped"
-  exit 77
-fi
+source "$SRC/test/lib/npm_packages.sh"
+magpie_npm_install bridge_check "$BUILD/bridge_node" \
+  @foxglove/ws-protocol@0.8 ws@8 @foxglove/ros2idl-parser@0 \
+  @foxglove/rosmsg2-serialization@3 playwright-core@1
 CHROMIUM="${MAGPIE_CHROMIUM:-/usr/bin/chromium}"
 if [[ ! -x "$CHROMIUM" ]]; then
   echo "bridge_check: $CHROMIUM missing (Debian chromium, installed by bringup/setup.sh); skipped"
   exit 77
 fi
-NODE_DIR="$BUILD/bridge_node"
-mkdir -p "$NODE_DIR"
-PACKAGES=(@foxglove/ws-protocol@0.8 ws@8 @foxglove/ros2idl-parser@0
-          @foxglove/rosmsg2-serialization@3 playwright-core@1)
-installed=1
-for p in "${PACKAGES[@]}"; do
-  [[ -d "$NODE_DIR/node_modules/${p%@*}" ]] || installed=0
-done
-if [[ $installed == 0 ]]; then
-  if ! (cd "$NODE_DIR" && npm install --no-audit --no-fund --silent "${PACKAGES[@]}" \
-          > npm.log 2>&1); then
-    echo "bridge_check: npm install failed (registry unreachable?), see $NODE_DIR/npm.log; skipped"
-    exit 77
-  fi
-fi
 OUT="$(mktemp -d)"
 trap 'rm -rf "$OUT"' EXIT
-MAGPIE_NODE_MODULES="$NODE_DIR/node_modules" MAGPIE_CHROMIUM="$CHROMIUM" \
+MAGPIE_NODE_MODULES="$NODE_MODULES" MAGPIE_CHROMIUM="$CHROMIUM" \
   node "$SRC/test/bridge/bridge_check.mjs" "$BUILD/bin/magpie_mission" \
   "$SRC/bringup/scenarios/two_agents_small.yaml" "$OUT"

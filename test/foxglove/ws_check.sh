@@ -10,10 +10,9 @@
 set -euo pipefail
 BUILD="$(cd "$1" && pwd)"
 SRC="$(cd "$2" && pwd)"
-if ! command -v node > /dev/null || ! command -v npm > /dev/null; then
-  echo "ws_check: node and npm needed (Debian nodejs, npm); skipped"
-  exit 77
-fi
+source "$SRC/test/lib/npm_packages.sh"
+magpie_npm_install ws_check "$BUILD/foxglove_node" \
+  @foxglove/ws-protocol@0.8 ws@8 @foxglove/rosmsg@5 @foxglove/rosmsg2-serialization@3
 if (( $(node -p 'process.versions.node.split(".")[0]') < 18 )); then
   echo "ws_check: node 18 or newer needed (global fetch); skipped"
   exit 77
@@ -23,18 +22,4 @@ if [[ ! -x "$FIXTURE" ]]; then
   echo "ws_check: $FIXTURE not built (cmake --build $BUILD --target magpie_test_foxglove_fixture)"
   exit 1
 fi
-NODE_DIR="$BUILD/foxglove_node"
-mkdir -p "$NODE_DIR"
-PACKAGES=(@foxglove/ws-protocol@0.8 ws@8 @foxglove/rosmsg@5 @foxglove/rosmsg2-serialization@3)
-installed=1
-for p in "${PACKAGES[@]}"; do
-  [[ -d "$NODE_DIR/node_modules/${p%@*}" ]] || installed=0
-done
-if [[ $installed == 0 ]]; then
-  if ! (cd "$NODE_DIR" && npm install --no-audit --no-fund --silent "${PACKAGES[@]}" \
-          > npm.log 2>&1); then
-    echo "ws_check: npm install failed (registry unreachable?), see $NODE_DIR/npm.log; skipped"
-    exit 77
-  fi
-fi
-MAGPIE_NODE_MODULES="$NODE_DIR/node_modules" node "$SRC/test/foxglove/ws_check.mjs" "$FIXTURE"
+MAGPIE_NODE_MODULES="$NODE_MODULES" node "$SRC/test/foxglove/ws_check.mjs" "$FIXTURE"

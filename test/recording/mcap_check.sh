@@ -8,25 +8,10 @@
 set -euo pipefail
 BUILD="$(cd "$1" && pwd)"
 SRC="$(cd "$2" && pwd)"
-if ! command -v node > /dev/null || ! command -v npm > /dev/null; then
-  echo "mcap_check: node and npm needed (Debian nodejs, npm); skipped"
-  exit 77
-fi
-NODE_DIR="$BUILD/recording_node"
-mkdir -p "$NODE_DIR"
-PACKAGES=(@mcap/core@2 @mcap/nodejs@1 @foxglove/wasm-zstd@1 @foxglove/wasm-lz4@1)
-installed=1
-for p in "${PACKAGES[@]}"; do
-  [[ -d "$NODE_DIR/node_modules/${p%@*}" ]] || installed=0
-done
-if [[ $installed == 0 ]]; then
-  if ! (cd "$NODE_DIR" && npm install --no-audit --no-fund --silent "${PACKAGES[@]}" \
-          > npm.log 2>&1); then
-    echo "mcap_check: npm install failed (registry unreachable?), see $NODE_DIR/npm.log; skipped"
-    exit 77
-  fi
-fi
+source "$SRC/test/lib/npm_packages.sh"
+magpie_npm_install mcap_check "$BUILD/recording_node" \
+  @mcap/core@2 @mcap/nodejs@1 @foxglove/wasm-zstd@1 @foxglove/wasm-lz4@1
 OUT="$(mktemp -d)"
 trap 'rm -rf "$OUT"' EXIT
 "$BUILD/bin/magpie_mcap_write_sample" "$OUT"
-MAGPIE_NODE_MODULES="$NODE_DIR/node_modules" node "$SRC/test/recording/mcap_check.mjs" "$OUT"
+MAGPIE_NODE_MODULES="$NODE_MODULES" node "$SRC/test/recording/mcap_check.mjs" "$OUT"

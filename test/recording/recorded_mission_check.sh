@@ -9,25 +9,10 @@
 set -euo pipefail
 BUILD="$(cd "$1" && pwd)"
 SRC="$(cd "$2" && pwd)"
-if ! command -v node > /dev/null || ! command -v npm > /dev/null; then
-  echo "recorded_mission_check: node and npm needed; skipped"
-  exit 77
-fi
-NODE_DIR="$BUILD/recording_node"
-mkdir -p "$NODE_DIR"
-PACKAGES=(@mcap/core@2 @mcap/nodejs@1 @foxglove/wasm-zstd@1 @foxglove/wasm-lz4@1
-          @foxglove/ros2idl-parser@0 @foxglove/rosmsg2-serialization@2)
-installed=1
-for p in "${PACKAGES[@]}"; do
-  [[ -d "$NODE_DIR/node_modules/${p%@*}" ]] || installed=0
-done
-if [[ $installed == 0 ]]; then
-  if ! (cd "$NODE_DIR" && npm install --no-audit --no-fund --silent "${PACKAGES[@]}" \
-          > npm.log 2>&1); then
-    echo "recorded_mission_check: npm install failed, see $NODE_DIR/npm.log; skipped"
-    exit 77
-  fi
-fi
+source "$SRC/test/lib/npm_packages.sh"
+magpie_npm_install recorded_mission_check "$BUILD/recording_node" \
+  @mcap/core@2 @mcap/nodejs@1 @foxglove/wasm-zstd@1 @foxglove/wasm-lz4@1 \
+  @foxglove/ros2idl-parser@0 @foxglove/rosmsg2-serialization@2
 # A DDS domain no other test holds.
 source "$SRC/test/lib/reserve_domain.sh"
 OUT="$(mktemp -d)"
@@ -52,5 +37,5 @@ if [[ "$status" != 0 ]]; then
   cat "$OUT/record.log"
   exit 1
 fi
-MAGPIE_NODE_MODULES="$NODE_DIR/node_modules" node "$SRC/test/recording/recorded_mission_check.mjs" \
+MAGPIE_NODE_MODULES="$NODE_MODULES" node "$SRC/test/recording/recorded_mission_check.mjs" \
   "$OUT/mission.mcap"
