@@ -4,4 +4,4 @@
 # adapter is component/ (px4_bridge), the emulated PX4 that uses these conversions is sim/bridge.
 magpie_add_library(magpie_px4
   SOURCES src/frames.cpp src/setpoint.cpp src/offboard_client.cpp
-  PUBLIC_LIBS Eigen3::Eigen)
+  PUBLIC_LIBS magpie_common Eigen3::Eigen)

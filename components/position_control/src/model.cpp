@@ -1,5 +1,7 @@
 #include "magpie/position_control/model.hpp"
 
+#include "magpie/common/rotation.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -133,12 +135,6 @@ InputVector EquilibriumInput(const ModelParams& params, const Eigen::Vector3d& a
   return {r / params.roll_gain, p / params.pitch_gain, thrust};
 }
 
-Eigen::Vector3d EulerZyx(const Eigen::Quaterniond& q) {
-  const Eigen::Matrix3d R = q.normalized().toRotationMatrix();
-  const double pitch = std::asin(std::clamp(-R(2, 0), -1.0, 1.0));
-  const double roll = std::atan2(R(2, 1), R(2, 2));
-  const double yaw = std::atan2(R(1, 0), R(0, 0));
-  return {roll, pitch, yaw};
-}
+Eigen::Vector3d EulerZyx(const Eigen::Quaterniond& q) { return common::EulerZyxOf(q); }
 
 }  // namespace magpie::control

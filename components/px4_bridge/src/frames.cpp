@@ -1,5 +1,7 @@
 #include "magpie/px4/frames.hpp"
 
+#include "magpie/common/rotation.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -48,18 +50,10 @@ double WrapPi(double a) {
 double YawEnuToNed(double yaw_enu_rad) { return WrapPi(M_PI_2 - yaw_enu_rad); }
 double YawNedToEnu(double yaw_ned_rad) { return WrapPi(M_PI_2 - yaw_ned_rad); }
 
-Eigen::Vector3d EulerZyxOf(const Eigen::Quaterniond& q_in) {
-  const Eigen::Matrix3d r = q_in.normalized().toRotationMatrix();
-  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
-  const double roll = std::atan2(r(2, 1), r(2, 2));
-  const double yaw = std::atan2(r(1, 0), r(0, 0));
-  return {roll, pitch, yaw};
-}
+Eigen::Vector3d EulerZyxOf(const Eigen::Quaterniond& q) { return common::EulerZyxOf(q); }
 
 Eigen::Quaterniond QuaternionFromEulerZyx(double roll, double pitch, double yaw) {
-  return Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-                            Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
-                            Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()));
+  return common::QuaternionFromEulerZyx(roll, pitch, yaw);
 }
 
 std::array<float, 4> ToPx4Quaternion(const Eigen::Quaterniond& q) {

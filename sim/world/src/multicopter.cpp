@@ -1,5 +1,7 @@
 #include "magpie/sim/multicopter.hpp"
 
+#include "magpie/common/rotation.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -92,18 +94,10 @@ std::string MulticopterParams::Validate() const {
   return o.str();
 }
 
-Eigen::Vector3d RollPitchYawOf(const Eigen::Quaterniond& q_WB) {
-  const Eigen::Matrix3d r = q_WB.normalized().toRotationMatrix();
-  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
-  const double roll = std::atan2(r(2, 1), r(2, 2));
-  const double yaw = std::atan2(r(1, 0), r(0, 0));
-  return {roll, pitch, yaw};
-}
+Eigen::Vector3d RollPitchYawOf(const Eigen::Quaterniond& q_WB) { return common::EulerZyxOf(q_WB); }
 
 Eigen::Quaterniond QuaternionFromRollPitchYaw(double roll_rad, double pitch_rad, double yaw_rad) {
-  return Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()) *
-                            Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitY()) *
-                            Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()));
+  return common::QuaternionFromEulerZyx(roll_rad, pitch_rad, yaw_rad);
 }
 
 double TiltOf(const Eigen::Quaterniond& q_WB) {
