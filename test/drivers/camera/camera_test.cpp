@@ -17,30 +17,13 @@
 #include "magpie/runtime/domain.hpp"
 #include "magpie/runtime/executor.hpp"
 #include "magpie/runtime/msg_convert.hpp"
+#include "../../runtime/test_util.hpp"
 
 namespace magpie::camera {
 namespace {
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string t = std::string(MAGPIE_BINARY_DIR) + "/tmp_camera_test_XXXXXX";
-    path_ = mkdtemp(t.data());
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const std::string& path() const { return path_; }
-  std::string Write(const std::string& name, const std::string& text) const {
-    std::ofstream(path_ + "/" + name) << text;
-    return path_ + "/" + name;
-  }
-
- private:
-  std::string path_;
-};
+using runtime::testing::TempDir;
 
 CameraCalibration Calibration(uint32_t w = 64, uint32_t h = 48) {
   CameraCalibration c;
