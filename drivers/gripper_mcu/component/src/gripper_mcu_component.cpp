@@ -26,16 +26,6 @@ std::string Us(int64_t ns) { return std::to_string((ns + 500) / 1000) + " us"; }
 
 }  // namespace
 
-// The executor's handle on the outbox, like a subscription's: marked ready by the I/O thread.
-class GripperMcuComponent::Inbox final : public runtime::Waitable {
-public:
-  explicit Inbox(GripperMcuComponent* owner) : owner_(owner) {}
-  bool TakeAndDispatch() override { return owner_->Drain(); }
-
-private:
-  GripperMcuComponent* owner_;
-};
-
 GripperMcuComponent::GripperMcuComponent() = default;
 
 GripperMcuComponent::~GripperMcuComponent() { TearDown(); }
@@ -162,7 +152,7 @@ CallbackReturn GripperMcuComponent::OnConfigure() {
     msg_.hall_contacts(0);
 
     executor_ = &context().executor();
-    inbox_ = std::make_unique<Inbox>(this);
+    inbox_ = std::make_unique<runtime::ThreadInbox>([this] { return Drain(); });
     executor_->AddWaitable(inbox_.get());
     inbox_added_ = true;
     {
@@ -304,11 +294,7 @@ void GripperMcuComponent::OnPulse(const magpie_msgs::msg::GripperCommand& m) {
   (void)!::write(event_fd_, &one, sizeof(one));
 }
 
-void GripperMcuComponent::Announce() {
-  if (executor_->TryDispatchInline(inbox_.get())) return;
-  inbox_->ready.store(true);
-  executor_->Notify();
-}
+void GripperMcuComponent::Announce() { inbox_->Announce(*executor_); }
 
 bool GripperMcuComponent::Drain() {
   {

@@ -349,11 +349,7 @@ void UbloxGnssComponent::Enqueue(const std::vector<GnssFix>& fixes) {
 }
 
 void UbloxGnssComponent::WakeExecutor() {
-  runtime::Executor& executor = context().executor();
-  // As a DDS listener: run the callback here if the executor is parked, else wake it.
-  if (executor.TryDispatchInline(&outbox_)) return;
-  outbox_.ready.store(true);
-  executor.Notify();
+  outbox_.Announce(context().executor());  // as a DDS listener announces a sample
 }
 
 bool UbloxGnssComponent::PublishOne() {

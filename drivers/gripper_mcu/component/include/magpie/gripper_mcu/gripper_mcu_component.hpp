@@ -34,6 +34,7 @@
 
 #include "magpie/gripper_mcu/link.hpp"
 #include "magpie/runtime/component.hpp"
+#include "magpie/runtime/thread_inbox.hpp"
 #include "magpie_msgs/msg/gripper_command.hpp"
 #include "magpie_msgs/msg/gripper_state.hpp"
 
@@ -71,7 +72,6 @@ protected:
   runtime::CallbackReturn OnCleanup() override;
 
 private:
-  class Inbox;
   void OnPulse(const magpie_msgs::msg::GripperCommand& m);
   void IoLoop();
   void Announce();  // I/O thread: something is in the outbox
@@ -88,7 +88,7 @@ private:
   int64_t reopen_interval_ns_ = 0;
 
   runtime::Executor* executor_ = nullptr;
-  std::unique_ptr<Inbox> inbox_;
+  std::unique_ptr<runtime::ThreadInbox> inbox_;
   bool inbox_added_ = false;
   std::shared_ptr<runtime::Publisher<magpie_msgs::msg::GripperState>> raw_pub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::GripperCommand>> pulse_sub_;

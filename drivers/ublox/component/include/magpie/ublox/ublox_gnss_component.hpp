@@ -28,6 +28,7 @@
 #include <thread>
 
 #include "magpie/runtime/component.hpp"
+#include "magpie/runtime/thread_inbox.hpp"
 #include "magpie/runtime/executor.hpp"
 #include "magpie/ublox/fix.hpp"
 #include "magpie/ublox/serial_port.hpp"
@@ -81,14 +82,6 @@ class UbloxGnssComponent : public runtime::Component {
 
  private:
   // The executor's end of the queue.
-  class Outbox final : public runtime::Waitable {
-   public:
-    explicit Outbox(UbloxGnssComponent* owner) : owner_(owner) {}
-    bool TakeAndDispatch() override { return owner_->PublishOne(); }
-
-   private:
-    UbloxGnssComponent* owner_;
-  };
   struct Queued {
     GnssFix fix;
   };
@@ -114,7 +107,7 @@ class UbloxGnssComponent : public runtime::Component {
   sensor_msgs::msg::NavSatFix message_;  // reused
   std::string frame_id_;
 
-  Outbox outbox_{this};
+  runtime::ThreadInbox outbox_{[this] { return PublishOne(); }};
   bool registered_ = false;
 
   std::thread reader_;
