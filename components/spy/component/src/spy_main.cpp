@@ -77,6 +77,7 @@ class Graph final : public fdds::DomainParticipantListener {
  public:
   void on_participant_discovery(fdds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
     std::lock_guard<std::mutex> lock(mutex);
+    last_event_ns = NowNs();
     std::ostringstream prefix;
     prefix << info.info.m_guid.guidPrefix;
     if (info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) {
@@ -88,6 +89,7 @@ class Graph final : public fdds::DomainParticipantListener {
     Endpoint e = Make(d.guid(), d.m_qos.m_reliability.kind == fdds::RELIABLE_RELIABILITY_QOS,
                       d.m_qos.m_durability.kind != fdds::VOLATILE_DURABILITY_QOS, d.remote_locators());
     std::lock_guard<std::mutex> lock(mutex);
+    last_event_ns = NowNs();
     TopicInfo& t = topics[d.topicName().to_string()];
     t.type = d.typeName().to_string();
     t.keyed = d.topicKind() == rtps::WITH_KEY;
@@ -121,6 +123,7 @@ class Graph final : public fdds::DomainParticipantListener {
   mutable std::mutex mutex;
   std::map<std::string, std::string> participants;  // GUID prefix text -> name
   std::map<std::string, TopicInfo> topics;
+  int64_t last_event_ns = 0;  // the last participant or writer discovered or removed
 
  private:
   static Endpoint Make(const rtps::GUID_t& guid, bool reliable, bool tl, const rtps::RemoteLocatorList& l) {
@@ -451,11 +454,14 @@ int Agents(Spy& spy, const Options& o) {
   fdds::DataReader* reader = spy.subscriber()->create_datareader(t, q);
   if (reader == nullptr) return 1;
   std::map<std::string, std::pair<magpie_msgs::msg::AgentState, int64_t>> latest;
+  std::set<std::string> heard;  // GUIDs of the writers a state came from
   auto take = [&] {
     magpie_msgs::msg::AgentState s;
     fdds::SampleInfo info;
     while (reader->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
-      if (info.valid_data) latest[s.agent_id()] = {s, NowNs()};
+      if (!info.valid_data) continue;
+      latest[s.agent_id()] = {s, NowNs()};
+      heard.insert(Str(rtps::iHandle2GUID(info.publication_handle)));
     }
   };
   auto print = [&] {
@@ -475,16 +481,34 @@ int Agents(Spy& spy, const Options& o) {
     std::fflush(stdout);
   };
   if (o.once) {
-    // Up to --wait for the first state, then 3 s more for the rest of the team (each agent's
-    // writer is discovered on its own: the first state says nothing about the others).
+    // Each agent's writer is discovered on its own, so the first state says nothing about the
+    // rest of the team. Printed once a state came from every discovered writer of the topic and
+    // discovery has been quiet for 2 s (a participant found late announces its writers after
+    // it). Nothing after --wait: nothing printed; otherwise at the latest 5 s after --wait,
+    // with what arrived by then.
     const int64_t start = NowNs();
-    int64_t first = -1;
+    const int64_t wait_ns = static_cast<int64_t>(o.wait_s * 1e9);
+    const int64_t quiet_ns = 2'000'000'000;
     while (!g_stop.load()) {
       SleepUntilStop(0.1);
       take();
-      if (first < 0 && !latest.empty()) first = NowNs();
-      if (first >= 0 && NowNs() - first > 3'000'000'000) break;
-      if (NowNs() - start > static_cast<int64_t>(o.wait_s * 1e9) && first < 0) break;
+      const int64_t now = NowNs();
+      if (latest.empty()) {
+        if (now - start > wait_ns) break;
+        continue;
+      }
+      if (now - start > wait_ns + 5'000'000'000) break;
+      bool all_heard = true;
+      int64_t last_event = 0;
+      {
+        std::lock_guard<std::mutex> lock(spy.graph().mutex);
+        last_event = spy.graph().last_event_ns;
+        const auto it = spy.graph().topics.find("rt/swarm/agent_state");
+        if (it != spy.graph().topics.end()) {
+          for (const auto& [guid, endpoint] : it->second.writers) all_heard = all_heard && heard.count(guid) > 0;
+        }
+      }
+      if (all_heard && now - last_event > quiet_ns) break;
     }
     print();
     return latest.empty() ? 1 : 0;
