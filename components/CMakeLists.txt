@@ -1,6 +1,8 @@
-# The runtime first: every other component links it.
+# The runtime first (after the pure CDR checks it runs on every received sample): every other
+# component links it.
+add_subdirectory(cdr)
 add_subdirectory(runtime)
-magpie_add_subdirectories(EXCLUDE runtime)
+magpie_add_subdirectories(EXCLUDE cdr runtime)
 
 # A component folder may keep its DDS adapter apart from its pure library, in
 # components/<name>/component/ (the library's CMakeLists need not know the runtime); added here

@@ -12,10 +12,11 @@ add_library(magpie_runtime SHARED
   src/plugin.cpp
   src/container.cpp
   src/domain.cpp
-  src/link_emulation.cpp)
+  src/link_emulation.cpp
+  src/guarded_type.cpp)
 target_include_directories(magpie_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(magpie_runtime PUBLIC magpie_msgs fastrtps fastcdr Threads::Threads Eigen3::Eigen
-                                     PRIVATE yaml-cpp ${CMAKE_DL_LIBS})
+                                     PRIVATE magpie_cdr magpie_schemas yaml-cpp ${CMAKE_DL_LIBS})
 magpie_warnings(magpie_runtime)
 
 magpie_add_executable(magpie_container SOURCES src/container_main.cpp LIBS magpie_runtime)

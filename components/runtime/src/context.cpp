@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "magpie/runtime/executor.hpp"
+#include "magpie/runtime/guarded_type.hpp"
 #include "magpie/runtime/qos.hpp"
 
 namespace magpie::runtime {
@@ -131,6 +132,8 @@ dds::Topic* Context::AcquireTopic(const std::string& topic_name, dds::TopicDataT
     return it->second.topic;
   }
   if (participant_->find_type(type_name).empty()) {
+    // Every sample from the wire passes its type's check before our generated code sees it.
+    owned = std::make_unique<GuardedType>(std::move(owned));
     // Never announce type objects (Fast DDS issue 3296 crashes peers that receive one of a type
     // with a sequence of structs); the generated code has none either (cmake/MagpieIdl.cmake).
     owned->auto_fill_type_object(false);
@@ -155,6 +158,25 @@ void Context::ReleaseTopic(dds::Topic* topic) {
     }
     return;
   }
+}
+
+void Context::CountRejected(const std::string& topic, uint64_t count, const std::string& reason) {
+  Rejections& r = rejected_[topic];
+  const uint64_t before = r.malformed;
+  r.malformed += count;
+  r.last_reason = reason;
+  uint64_t mark = 1;
+  while (mark <= before) mark *= 10;  // the first rejection, then 10, 100, 1000, ...
+  if (r.malformed >= mark) {
+    log_.Warn() << "rejected " << r.malformed << " sample" << (r.malformed == 1 ? "" : "s") << " on " << topic
+                << " (last: " << reason << ")";
+  }
+}
+
+uint64_t Context::rejected_total() const {
+  uint64_t n = 0;
+  for (const auto& [topic, r] : rejected_) n += r.malformed;
+  return n;
 }
 
 }  // namespace magpie::runtime

@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "magpie/runtime/context.hpp"
+#include "magpie/runtime/guarded_type.hpp"
 #include "magpie/runtime/link_emulation.hpp"
 
 namespace magpie::runtime {
@@ -156,9 +157,17 @@ SubscriptionBase::Take SubscriptionBase::TakeRaw(void* sample, MessageInfo* info
                                                  int64_t* due_ns) {
   if (reader_ == nullptr) return Take::kNone;
   dds::SampleInfo sample_info;
-  if (reader_->take_next_sample(sample, &sample_info) != ReturnCode_t::RETCODE_OK) {
-    return Take::kNone;
+  const uint64_t rejected_before = rejections_.malformed;
+  ReturnCode_t rc;
+  {
+    // Samples that fail their type's check are dropped inside take (GuardedType), counted here.
+    RejectionScope scope(&rejections_);
+    rc = reader_->take_next_sample(sample, &sample_info);
   }
+  if (rejections_.malformed != rejected_before) {
+    context_->CountRejected(topic_name_, rejections_.malformed - rejected_before, rejections_.last_reason);
+  }
+  if (rc != ReturnCode_t::RETCODE_OK) return Take::kNone;
   if (!sample_info.valid_data) return Take::kNoData;
   info->source_timestamp_ns = ToNs(sample_info.source_timestamp);
   info->reception_timestamp_ns = ToNs(sample_info.reception_timestamp);

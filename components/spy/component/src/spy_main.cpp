@@ -35,8 +35,9 @@
 #include "magpie/msgs/schemas.hpp"
 #include "magpie/msgs/type_registry.hpp"
 #include "magpie/recording/raw_type.hpp"
+#include "magpie/runtime/guarded_type.hpp"
 #include "magpie/runtime/qos.hpp"
-#include "magpie/spy/cdr_printer.hpp"
+#include "magpie/cdr/cdr_printer.hpp"
 #include "magpie/spy/rate_window.hpp"
 #include "magpie_msgs/msg/agent_state.hpp"
 
@@ -320,7 +321,7 @@ int Echo(Spy& spy, const Options& o) {
     std::fprintf(stderr, "magpie_spy: no writer of %s discovered\n", topic.c_str());
     return 1;
   }
-  magpie::spy::IdlTypes types;
+  magpie::cdr::IdlTypes types;
   const magpie::msgs::TypeSchema* schema = magpie::msgs::FindSchema(t.type);
   std::string error;
   const bool known = schema != nullptr && types.Parse(schema->ros2idl, &error);
@@ -328,7 +329,7 @@ int Echo(Spy& spy, const Options& o) {
     std::fprintf(stderr, "magpie_spy: %s: type %s is not one of magpie's: samples shown as bytes\n",
                  topic.c_str(), t.type.c_str());
   }
-  magpie::spy::PrintOptions po;
+  magpie::cdr::PrintOptions po;
   po.field = o.field;
   std::mutex out_mutex;
   std::atomic<int> printed{0};
@@ -338,7 +339,7 @@ int Echo(Spy& spy, const Options& o) {
     std::string text;
     if (known) {
       std::string e;
-      if (!magpie::spy::PrintCdr(types, schema->name, raw.data.data(), raw.data.size(), po, &text, &e)) {
+      if (!magpie::cdr::PrintCdr(types, schema->name, raw.data.data(), raw.data.size(), po, &text, &e)) {
         text = "# cannot decode (" + e + ")\n";
       }
     } else {
@@ -444,7 +445,7 @@ const char* HealthName(int h) {
 }
 
 int Agents(Spy& spy, const Options& o) {
-  fdds::TypeSupport type(new magpie_msgs::msg::AgentStatePubSubType());
+  fdds::TypeSupport type(new magpie::runtime::GuardedType(std::make_unique<magpie_msgs::msg::AgentStatePubSubType>()));
   type.register_type(spy.participant());
   fdds::Topic* t = spy.participant()->create_topic("rt/swarm/agent_state", type.get_type_name(),
                                                    fdds::TOPIC_QOS_DEFAULT);

@@ -9,6 +9,7 @@
 #include <mutex>
 #include <string>
 
+#include "magpie/runtime/entities.hpp"
 #include "magpie/runtime/link_emulation.hpp"
 #include "magpie/runtime/log.hpp"
 
@@ -78,6 +79,11 @@ class Context {
   // WiFi emulation counters summed over this participant's readers (executor thread).
   const LinkStats& link_stats() const { return link_stats_; }
   void AddLinkStats(const LinkStats& delta) { link_stats_ += delta; }
+  // Samples this participant's readers rejected, per topic (executor thread). The first
+  // rejection on a topic and every tenfold count after it are logged as warnings.
+  void CountRejected(const std::string& topic, uint64_t count, const std::string& reason);
+  const std::map<std::string, Rejections>& rejected() const { return rejected_; }
+  uint64_t rejected_total() const;
 
  private:
   class ParticipantListener;
@@ -98,6 +104,7 @@ class Context {
   std::map<std::string, std::string> names_;  // GUID prefix bytes -> participant name
   int64_t start_ns_ = 0;
   LinkStats link_stats_;
+  std::map<std::string, Rejections> rejected_;
 };
 
 }  // namespace magpie::runtime

@@ -32,6 +32,13 @@ class Context;
 class LinkEmulator;
 struct LinkStats;
 
+// What a reader rejected: samples that failed their type's check (magpie/cdr/sample_check.hpp)
+// or could not be deserialised (guarded_type.hpp).
+struct Rejections {
+  uint64_t malformed = 0;
+  std::string last_reason;  // "field tracks has 100000 elements, more than its bound 64"
+};
+
 // Metadata of a received sample.
 struct MessageInfo {
   int64_t source_timestamp_ns = 0;     // writer's clock when written (wall time)
@@ -102,6 +109,9 @@ class SubscriptionBase : public EntityBase, public Waitable {
   // Samples taken while the owner was not active (discarded, not delivered).
   uint64_t dropped_inactive() const { return dropped_inactive_; }
   int matched_writers() const;
+  // Samples dropped because they failed their type's check or could not be deserialised
+  // (guarded_type.hpp), and why the last one was.
+  const Rejections& rejections() const { return rejections_; }
   eprosima::fastdds::dds::DataReader* reader() { return reader_; }
   // WiFi emulation of this reader (link_emulation.hpp); nullptr when its topic is not emulated.
   const LinkEmulator* link() const { return link_.get(); }
@@ -129,6 +139,7 @@ class SubscriptionBase : public EntityBase, public Waitable {
   std::unique_ptr<LinkEmulator> link_;
   uint64_t received_ = 0;
   uint64_t dropped_inactive_ = 0;
+  Rejections rejections_;
 };
 
 template <class T>

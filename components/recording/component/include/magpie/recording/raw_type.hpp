@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "magpie/runtime/guarded_type.hpp"
+
 namespace magpie::recording {
 
 struct RawSample {
@@ -22,14 +24,17 @@ struct RawSample {
 // writers of the real type would not match. The key: with `key_type` (the generated type of
 // that name, when it is one of ours) the real key of the sample; otherwise a hash of the whole
 // sample stands in (each sample its own instance: harmless for a reader that takes everything
-// at once, as the recorder's; writers send the key hash with each sample).
+// at once, as the recorder's; writers send the key hash with each sample). The key type is
+// guarded (magpie/runtime/guarded_type.hpp): a malformed sample gets the stand-in key instead
+// of an exception. The pass-through bytes themselves are not checked: the recorder keeps what
+// was on the wire, and the spy prints a malformed sample as such.
 class RawType final : public eprosima::fastdds::dds::TopicDataType {
  public:
   // keep = false: deserialising records only the size (rate and bandwidth tools: no copy of a
   // 9 MB image just to count it).
   RawType(const std::string& name, bool keyed,
           std::unique_ptr<eprosima::fastdds::dds::TopicDataType> key_type = nullptr, bool keep = true)
-      : key_type_(std::move(key_type)), keep_(keep) {
+      : key_type_(key_type ? std::make_unique<runtime::GuardedType>(std::move(key_type)) : nullptr), keep_(keep) {
     setName(name.c_str());
     m_typeSize = 1u << 16;  // nominal: endpoints use dynamically sized payloads
     m_isGetKeyDefined = keyed;

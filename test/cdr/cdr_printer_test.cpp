@@ -4,7 +4,9 @@
 // sequences; --field selection; every truncation of a sample and mutated samples give an error,
 // never a crash; big-endian and hand-written IDL (typedef, enum, const bounds, nested arrays);
 // schema parse errors.
-#include "magpie/spy/cdr_printer.hpp"
+#include "magpie/cdr/cdr_printer.hpp"
+
+#include "cdr_test_util.hpp"
 
 #include <cstdint>
 #include <cstring>
@@ -25,18 +27,8 @@
 #include "sensor_msgs/msg/camera_info.hpp"
 #include "sensor_msgs/msg/image.hpp"
 
-namespace magpie::spy {
+namespace magpie::cdr {
 namespace {
-
-using Bytes = std::vector<uint8_t>;
-
-template <class T>
-Bytes Serialize(T& msg) {
-  typename magpie::msgs::PubSubTypeOf<T>::type type;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&msg)());
-  EXPECT_TRUE(type.serialize(&msg, &payload));
-  return Bytes(payload.data, payload.data + payload.length);
-}
 
 struct Printed {
   bool ok = false;
@@ -692,35 +684,6 @@ TEST(CdrPrinter, MutatedAndRandomSamplesNeverCrash) {
   EXPECT_GT(successes, 0);
 }
 
-// Hand-made samples, little or big endian, aligned as classic CDR (relative to the end of the
-// 4-byte encapsulation header).
-class CdrWriter {
- public:
-  explicit CdrWriter(bool little) : little_(little) {
-    bytes_ = {0x00, static_cast<uint8_t>(little ? 0x01 : 0x00), 0x00, 0x00};
-  }
-  template <class T>
-  CdrWriter& Put(T value) {
-    static_assert(std::is_arithmetic_v<T>);
-    while ((bytes_.size() - 4) % sizeof(T) != 0) bytes_.push_back(0xee);  // padding
-    uint8_t raw[sizeof(T)];
-    std::memcpy(raw, &value, sizeof(T));
-    for (size_t i = 0; i < sizeof(T); ++i) bytes_.push_back(raw[little_ ? i : sizeof(T) - 1 - i]);
-    return *this;
-  }
-  CdrWriter& String(const std::string& s) {
-    Put<uint32_t>(static_cast<uint32_t>(s.size() + 1));
-    bytes_.insert(bytes_.end(), s.begin(), s.end());
-    bytes_.push_back(0);
-    return *this;
-  }
-  const Bytes& bytes() const { return bytes_; }
-
- private:
-  bool little_;
-  Bytes bytes_;
-};
-
 // What rosidl writes (verbatim comments, typedef'd arrays, constants modules), and the rest of
 // the subset: enum, bounds from constants, bounded strings, nested arrays and sequences.
 const char* const kHandWrittenIdl = R"(================================================================================
@@ -1060,4 +1023,4 @@ TEST(CdrPrinter, EverySchemaParsesWithItsRootFirst) {
 }
 
 }  // namespace
-}  // namespace magpie::spy
+}  // namespace magpie::cdr

@@ -1,0 +1,13 @@
+# The CDR printer (the spy's echo): samples serialized by our generated types printed from their
+# ros2idl schema texts alone, field selection, truncated and garbage samples, schema parse errors.
+magpie_add_gtest(magpie_test_cdr_printer
+  SOURCES cdr_printer_test.cpp
+  LIBS magpie_cdr magpie_msgs magpie_schemas
+  TIMEOUT 60)
+
+# The receivers' sample checks: bounds, keys, booleans, enums, finite floats, cut samples, and
+# every type of idl/ passing when our generated code serialised it.
+magpie_add_gtest(magpie_test_cdr_check
+  SOURCES sample_check_test.cpp
+  LIBS magpie_cdr magpie_msgs magpie_schemas
+  TIMEOUT 60)
