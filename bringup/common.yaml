@@ -39,4 +39,5 @@ components:
       num_agents: 3
       arena_boundary_m: [0, 0, 90, 0, 90, 60, 0, 60]   # m, ENU, counter-clockwise
       drop_zone_m: [45.0, -4.0, 0.5]                    # m, box centre x, y and top z
+      drop_size_m: [3.0, 3.0]                           # m, box x and y extent
       sweep_altitude_m: 8.0                             # m

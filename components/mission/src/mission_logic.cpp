@@ -138,6 +138,10 @@ std::string MissionOptions::Validate() const {
     bad("verify_height_m", verify_height_m, "[0.2, 20] m");
   } else if (!in(verify_hold_s, 0.0, 10.0)) {
     bad("verify_hold_s", verify_hold_s, "[0, 10] s");
+  } else if (const std::string d = drop.Validate(); !d.empty()) {
+    err << d;
+  } else if (!(drop_approach_radius_m > 0.0 && drop_approach_radius_m <= 100.0)) {
+    bad("drop_approach_radius_m", drop_approach_radius_m, "(0, 100] m");
   } else if (!drop_box_W.allFinite()) {
     err << "drop_box_W is not finite, expected ENU metres";
   } else if (!in(drop_height_m, 0.3, 20.0)) {
@@ -757,18 +761,15 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
       // The object rides with us now; forget it as a ground object.
       memory_.Remove(target_id_);
       contact_lost_since_ns_ = -1;
+      // The box centre first; another point of the box only if a peer sits on it (StepDeliver).
+      drop_candidates_ = DropCandidates(options_.drop_box_W.head<2>(), options_.drop);
+      drop_index_ = 0;
+      drop_occupied_since_ns_ = -1;
       const Eigen::Vector3d climb(p.x(), p.y(), std::max(p.z(), options_.transit_altitude_m));
-      const Eigen::Vector3d above_box(options_.drop_box_W.x(), options_.drop_box_W.y(),
-                                      options_.transit_altitude_m);
-      Eigen::Vector3d release_G = options_.drop_box_W;
-      release_G.z() += options_.drop_height_m;
-      const Eigen::Vector3d release_B = BodyForGripper(options_.servo, release_G, yaw_hold_);
       route_ = {climb};
-      const auto leg = Transit(climb, above_box);
-      route_.insert(route_.end(), leg.begin(), leg.end());
-      const auto down = Transit(above_box, release_B);
-      route_.insert(route_.end(), down.begin(), down.end());
-      if (leg.empty() || down.empty()) route_.clear();  // no path: StepDeliver fails
+      const auto rest = DropRoute(climb, options_.transit_altitude_m);
+      route_.insert(route_.end(), rest.begin(), rest.end());
+      if (rest.empty()) route_.clear();  // no path: StepDeliver fails
       route_index_ = 0;
       segment_start_ = p;
       break;
@@ -940,9 +941,24 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
     }
   }
   if (revisit_id_ >= 0) {
+    waiting_for_claims_ = false;
     segment_start_ = vehicle_.p_WB;
     return;
   }
+  // Objects yielded to a peer's claim are still on the ground as far as we know: hover here
+  // until each claim ends (the peer picked it: our revisit then finds it gone) or stops counting
+  // (ClaimJudge), instead of landing with them left to a peer that may fail.
+  int yielded = 0;
+  for (const auto& o : memory_.objects()) yielded += !o.blacklisted && o.yielded_until_ns > now_ns_ ? 1 : 0;
+  if (yielded > 0) {
+    if (!waiting_for_claims_) {
+      waiting_for_claims_ = true;
+      wait_W_ = vehicle_.p_WB;
+      Enter(mode_, "sweep done: waiting for " + std::to_string(yielded) + " object(s) other agents claimed");
+    }
+    return;
+  }
+  waiting_for_claims_ = false;
   if (retry_round_ < options_.blacklist_retry_rounds && memory_.CountBlacklisted() > 0) {
     ++retry_round_;
     const int n = memory_.Pardon(now_ns_);
@@ -1093,11 +1109,57 @@ void MissionLogic::StepVerify() {
   }
 }
 
+std::vector<Eigen::Vector3d> MissionLogic::DropRoute(const Eigen::Vector3d& from, double altitude) {
+  const Eigen::Vector2d& xy = drop_candidates_[drop_index_];
+  const Eigen::Vector3d above(xy.x(), xy.y(), altitude);
+  Eigen::Vector3d release_G(xy.x(), xy.y(), options_.drop_box_W.z() + options_.drop_height_m);
+  const Eigen::Vector3d release_B = BodyForGripper(options_.servo, release_G, yaw_hold_);
+  std::vector<Eigen::Vector3d> route = Transit(from, above);
+  const auto down = Transit(above, release_B);
+  if (route.empty() || down.empty()) return {};
+  route.insert(route.end(), down.begin(), down.end());
+  return route;
+}
+
+void MissionLogic::UpdateDropPoint() {
+  if (drop_candidates_.size() < 2) return;
+  const Eigen::Vector2d& centre = options_.drop_box_W.head<2>();
+  if ((vehicle_.p_WB.head<2>() - centre).norm() > options_.drop_approach_radius_m) return;
+  const double top_z = options_.drop_box_W.z();
+  if (!DropPointOccupied(drop_candidates_[drop_index_], top_z, judged_.peers, now_ns_, options_.claims,
+                         options_.drop)) {
+    drop_occupied_since_ns_ = -1;
+    return;
+  }
+  if (drop_occupied_since_ns_ < 0) drop_occupied_since_ns_ = now_ns_;
+  if (now_ns_ - drop_occupied_since_ns_ < ToNs(options_.drop.wait_s)) return;
+  const size_t next = ChooseDropPoint(drop_candidates_, top_z, judged_.peers, now_ns_, options_.claims,
+                                      options_.drop);
+  drop_occupied_since_ns_ = -1;
+  if (next == drop_index_) return;
+  const size_t was = drop_index_;
+  drop_index_ = next;
+  // Over to the new point at our height (at least the release height), then down.
+  const double altitude = std::max(vehicle_.p_WB.z(), options_.drop_box_W.z() + options_.drop_height_m);
+  const auto route = DropRoute(vehicle_.p_WB, altitude);
+  if (route.empty()) {
+    drop_index_ = was;  // no path there: stay with the point we had
+    return;
+  }
+  route_ = route;
+  route_index_ = 0;
+  segment_start_ = vehicle_.p_WB;
+  const Eigen::Vector2d& xy = drop_candidates_[drop_index_];
+  Enter(mode_, "release point occupied by a peer for " + Fmt(options_.drop.wait_s, 0) + " s: releasing at (" +
+                   Fmt(xy.x(), 1) + ", " + Fmt(xy.y(), 1) + ") instead");
+}
+
 void MissionLogic::StepDeliver() {
   if (route_.empty()) {
     Enter(Mode::kLand, "no free path to the drop box");
     return;
   }
+  UpdateDropPoint();
   if (ContactLostTooLong()) {
     ++status_.grasp_failures;
     Enter(Mode::kExplore, "object dropped in transit");
@@ -1250,6 +1312,8 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
         Eigen::Vector3d above = o->last.p_WO;
         above.z() = options_.takeoff_altitude_m;
         out.reference = Carrot(segment_start_, above, yaw_hold_);
+      } else if (waiting_for_claims_) {
+        out.reference = Hold(wait_W_, yaw_hold_);
       } else {
         out.reference = Hold(vehicle_.p_WB, yaw_hold_);
       }
@@ -1330,23 +1394,29 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
   return out;
 }
 
-MissionOutput MissionLogic::Tick(const MissionInputs& in) {
-  if (have_tick_ && in.stamp_ns < now_ns_) {
+MissionOutput MissionLogic::Tick(const MissionInputs& in_raw) {
+  if (have_tick_ && in_raw.stamp_ns < now_ns_) {
     ++status_.rejected_inputs;
     last_output_.status = status_;
     last_output_.transitioned = false;
     last_output_.gripper.action = GripperAction::kNone;  // never repeat a pulse
     return last_output_;
   }
-  dt_s_ = have_tick_ ? static_cast<double>(in.stamp_ns - now_ns_) / kNsPerS : 0.0;
-  if (!have_tick_) mode_since_ns_ = in.stamp_ns;
+  dt_s_ = have_tick_ ? static_cast<double>(in_raw.stamp_ns - now_ns_) / kNsPerS : 0.0;
+  if (!have_tick_) mode_since_ns_ = in_raw.stamp_ns;
   // After a gap in our own ticks (a frozen process) every peer looks silent until its next
   // sample: judge nobody lost before we have been running for the lost timeout again.
-  if (!have_tick_ || dt_s_ > 1.0) awake_since_ns_ = in.stamp_ns;
+  if (!have_tick_ || dt_s_ > 1.0) awake_since_ns_ = in_raw.stamp_ns;
   have_tick_ = true;
-  now_ns_ = in.stamp_ns;
+  now_ns_ = in_raw.stamp_ns;
   last_output_.transitioned = false;
   gripper_cmd_.action = GripperAction::kNone;
+  // Everything below sees the peers' claims as the judge lets them count.
+  judged_ = in_raw;
+  judged_.peers = claim_judge_.Judge(in_raw.peers, in_raw.stamp_ns, options_.claims);
+  status_.claims_discredited = claim_judge_.discredited();
+  status_.last_discredited = claim_judge_.last_reason();
+  const MissionInputs& in = judged_;
   ReadInputs(in);
   UpdateTakeover(in);
   HandleCommand(in.command, nullptr);

@@ -29,6 +29,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TopicDescription.hpp>
 
+#include "faulty_members.hpp"
 #include "magpie/bridge/bridge.hpp"
 #include "magpie/planning/region_split.hpp"
 #include "magpie/runtime/container.hpp"
@@ -293,6 +294,7 @@ std::vector<Override> AgentOverrides(const Scenario& scenario, int i, int n,
   o.push_back({"mission", "drop_zone_m",
                List({scenario.drop_zone.center.x(), scenario.drop_zone.center.y(),
                      scenario.drop_zone.height_m}, origin)});
+  o.push_back({"mission", "drop_size_m", List({scenario.drop_zone.size.x(), scenario.drop_zone.size.y()}, origin)});
   o.push_back({"mission", "octomap_file", Scalar(octomap, origin)});
   o.push_back({"position_control", "octomap_file", Scalar(octomap, origin)});
   const auto& g = scenario.geodetic_origin;
@@ -587,6 +589,14 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   Observer observer(&world, ids, options.trace_first_agent);
   observer.Bind(*sim_ctx, "observer");
   if (!observer.Configure(&e) || !observer.Activate(&e)) return fail(e);
+  // The scenario's faulty team members: participants of their own on the team's domain.
+  std::unique_ptr<FaultyMembers> faulty;
+  try {
+    faulty = std::make_unique<FaultyMembers>(
+        world, domain, qos_file, std::string(options.processes ? "magpie_participant" : kInProcessProfile), executor);
+  } catch (const std::exception& ex) {
+    return fail(ex.what());
+  }
   if (options.processes) {
     if (!WaitForRemoteMatching(sim_ctx.get(), 60.0, &e)) return fail(e + " in " + work);
   } else {
@@ -724,6 +734,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
       return true;
     }
     apply_faults(now);
+    faulty->Step(now);
     if (now >= next_sample_ns) {
       next_sample_ns = now + rt::kNsPerS;
       double min_sep = 1e9;
@@ -813,7 +824,16 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     agents[i].modes = observer.modes(i);
     agents[i].fcu_failsafes = static_cast<int>(sim.counters(i).command_timeouts);
     agents[i].fcu_resumptions = static_cast<int>(sim.counters(i).failsafe_resumptions);
+    if (!options.processes && !lost[i]) {
+      agents[i].rejected_samples = containers[i]->context().rejected_total();
+      for (const auto& [topic, rej] : containers[i]->context().rejected()) {
+        agents[i].rejections.push_back(topic + ": " + std::to_string(rej.malformed) + " (last: " +
+                                       rej.last_reason + ")");
+      }
+    }
   }
+  r.faulty_members = static_cast<int>(faulty->size());
+  r.faulty_samples = faulty->samples_sent();
   r.agents = agents;
   r.takeovers = observer.takeovers();
   r.commands = observer.commands();
@@ -859,6 +879,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
                 static_cast<unsigned long long>(vs.commands_rejected));
     view.reset();
   }
+  faulty.reset();
   for (auto& c : containers) c->Shutdown();
   observer.Shutdown();
   sim.Shutdown();
@@ -868,41 +889,62 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
 std::string MissionReport::ToJson() const {
   std::ostringstream s;
   s.precision(6);
-  s << "{\n  \"scenario\": \"" << scenario << "\",\n  \"seed\": " << seed << ",\n";
-  s << "  \"outcome\": \"" << outcome << "\",\n";
-  s << "  \"sim_time_s\": " << sim_time_s << ",\n  \"wall_time_s\": " << wall_time_s << ",\n";
+  // Strings with JSON escapes; numbers that are not finite as null (JSON has no NaN), with the
+  // reason next to them where one is known.
+  auto quoted = [](const std::string& text) {
+    std::string q = "\"";
+    for (unsigned char c : text) {
+      if (c == '"' || c == '\\') {
+        q += '\\';
+        q += static_cast<char>(c);
+      } else if (c < 0x20) {
+        char esc[8];
+        std::snprintf(esc, sizeof esc, "\\u%04x", c);
+        q += esc;
+      } else {
+        q += static_cast<char>(c);
+      }
+    }
+    return q + "\"";
+  };
+  auto num = [](double v) {
+    if (!std::isfinite(v)) return std::string("null");
+    std::ostringstream o;
+    o.precision(6);
+    o << v;
+    return o.str();
+  };
+  s << "{\n  \"scenario\": " << quoted(scenario) << ",\n  \"seed\": " << seed << ",\n";
+  s << "  \"outcome\": " << quoted(outcome) << ",\n";
+  s << "  \"sim_time_s\": " << num(sim_time_s) << ",\n  \"wall_time_s\": " << num(wall_time_s) << ",\n";
   s << "  \"objects_total\": " << objects_total << ",\n  \"objects_delivered\": " << objects_delivered << ",\n";
   s << "  \"collisions\": " << collisions << ",\n  \"crashes\": " << crashes << ",\n";
-  s << "  \"min_separation_m\": " << (min_separation_m > 1e8 ? -1.0 : min_separation_m) << ",\n";
-  auto strings = [&s](const char* key, const std::vector<std::string>& list) {
+  s << "  \"min_separation_m\": " << (min_separation_m > 1e8 ? std::string("-1") : num(min_separation_m)) << ",\n";
+  auto strings = [&s, &quoted](const char* key, const std::vector<std::string>& list) {
     s << "  \"" << key << "\": [";
-    for (size_t i = 0; i < list.size(); ++i) s << (i ? ", " : "") << "\"" << list[i] << "\"";
+    for (size_t i = 0; i < list.size(); ++i) s << (i ? ", " : "") << quoted(list[i]);
     s << "],\n";
   };
   strings("incidents", incidents);
   strings("takeovers", takeovers);
-  auto quoted = [](const std::string& text) {
-    std::string q = "\"";
-    for (char c : text) {
-      if (c == '"' || c == '\\') q += '\\';
-      q += c;
-    }
-    return q + "\"";
-  };
   s << "  \"commands\": [";
   for (size_t i = 0; i < commands.size(); ++i) {
     const CommandReport& c = commands[i];
-    s << (i ? "," : "") << "\n    {\"t_s\": " << c.t_s << ", \"command\": " << quoted(c.command)
+    s << (i ? "," : "") << "\n    {\"t_s\": " << num(c.t_s) << ", \"command\": " << quoted(c.command)
       << ", \"target\": " << quoted(c.target) << ", \"sequence\": " << c.sequence
       << ", \"answers\": [";
     for (size_t k = 0; k < c.answers.size(); ++k) {
       const auto& a = c.answers[k];
-      s << (k ? ", " : "") << "{\"agent\": " << quoted(a.agent) << ", \"delay_s\": " << a.delay_s
+      s << (k ? ", " : "") << "{\"agent\": " << quoted(a.agent) << ", \"delay_s\": " << num(a.delay_s)
         << ", \"result\": " << quoted(a.result) << ", \"state\": " << quoted(a.state) << "}";
     }
     s << "]}";
   }
   s << (commands.empty() ? "],\n" : "\n  ],\n");
+  if (faulty_members > 0) {
+    s << "  \"faulty_members\": {\"participants\": " << faulty_members << ", \"samples_sent\": " << faulty_samples
+      << "},\n";
+  }
   if (link.enabled) {
     s << "  \"link_emulation\": {\"loss\": " << link.loss << ", \"latency_ms\": " << link.latency_ms
       << ", \"outages\": " << link.outages;
@@ -910,27 +952,32 @@ std::string MissionReport::ToJson() const {
       s << ", \"samples\": " << link.samples << ", \"lost\": " << link.lost
         << ", \"retried\": " << link.retried << ", \"delayed\": " << link.delayed
         << ", \"measured_loss\": "
-        << (link.samples ? static_cast<double>(link.lost) / link.samples : 0.0);
+        << num(link.samples ? static_cast<double>(link.lost) / link.samples : 0.0);
     }
     s << "},\n";
   }
   s << "  \"agents\": [\n";
   for (size_t i = 0; i < agents.size(); ++i) {
     const AgentReport& a = agents[i];
-    s << "    {\"id\": \"" << a.id << "\", \"delivered\": " << a.delivered
-      << ", \"failed_grasps\": " << a.failed_grasps << ", \"distance_m\": " << a.distance_m
-      << ", \"estimation_rmse_m\": " << a.estimation_rmse_m << ", \"final_mode\": \""
-      << a.final_mode << "\", \"last_command\": " << quoted(a.last_command)
+    s << "    {\"id\": " << quoted(a.id) << ", \"delivered\": " << a.delivered
+      << ", \"failed_grasps\": " << a.failed_grasps << ", \"distance_m\": " << num(a.distance_m)
+      << ", \"estimation_rmse_m\": " << num(a.estimation_rmse_m);
+    if (!std::isfinite(a.estimation_rmse_m)) {
+      s << ", \"estimation_rmse_m_reason\": \"no finite state estimate was compared with the truth\"";
+    }
+    s << ", \"rejected_samples\": " << a.rejected_samples << ", \"rejections\": [";
+    for (size_t k = 0; k < a.rejections.size(); ++k) s << (k ? ", " : "") << quoted(a.rejections[k]);
+    s << "], \"final_mode\": " << quoted(a.final_mode) << ", \"last_command\": " << quoted(a.last_command)
       << ", \"last_command_result\": " << quoted(a.last_command_result) << "}"
       << (i + 1 < agents.size() ? "," : "") << "\n";
   }
   s << "  ],\n  \"objects\": [\n";
   for (size_t i = 0; i < objects.size(); ++i) {
     const ObjectReport& o = objects[i];
-    s << "    {\"id\": " << o.id << ", \"color\": \"" << o.color << "\", \"kind\": \"" << o.kind
-      << "\", \"delivered\": " << (o.delivered ? "true" : "false") << ", \"start\": ["
-      << o.start.x() << ", " << o.start.y() << "], \"final\": [" << o.final.x() << ", "
-      << o.final.y() << "]}" << (i + 1 < objects.size() ? "," : "") << "\n";
+    s << "    {\"id\": " << o.id << ", \"color\": " << quoted(o.color) << ", \"kind\": " << quoted(o.kind)
+      << ", \"delivered\": " << (o.delivered ? "true" : "false") << ", \"start\": ["
+      << num(o.start.x()) << ", " << num(o.start.y()) << "], \"final\": [" << num(o.final.x()) << ", "
+      << num(o.final.y()) << "]}" << (i + 1 < objects.size() ? "," : "") << "\n";
   }
   s << "  ]\n}\n";
   return s.str();

@@ -788,15 +788,15 @@ private:
       if (!r_.Map(e, path,
                   {"t_s", "agent", "gps_mode", "gps_jump_m", "vio_outage_s", "vio_divergence_s",
                    "kill", "freeze_s", "gripper_failure", "link_loss", "duration_s",
-                   "operator_command"},
+                   "operator_command", "faulty_member"},
                   {"t_s"})) {
         continue;
       }
       ScenarioEvent ev;
       bool ok = r_.Double(e["t_s"], Child(path, "t_s"), &ev.t_s, 0.0, 1e6);
       std::string agent;
-      if (!e["agent"] && e["operator_command"]) {
-        ev.agent = -1;  // every agent
+      if (!e["agent"] && (e["operator_command"] || e["faulty_member"])) {
+        ev.agent = -1;  // every agent (a command), none (a faulty member without a target)
       } else if (!e["agent"]) {
         r_.Error(e, Child(path, "agent"), "missing, expected the id of the agent it happens to");
         ok = false;
@@ -816,13 +816,13 @@ private:
                         (e["vio_outage_s"] ? 1 : 0) + (e["vio_divergence_s"] ? 1 : 0) +
                         (e["kill"] ? 1 : 0) + (e["freeze_s"] ? 1 : 0) +
                         (e["gripper_failure"] ? 1 : 0) + (e["link_loss"] ? 1 : 0) +
-                        (e["operator_command"] ? 1 : 0);
+                        (e["operator_command"] ? 1 : 0) + (e["faulty_member"] ? 1 : 0);
       if (kinds != 1) {
         r_.Error(e, path,
                  "has " + std::to_string(kinds) +
                      " fault keys, expected exactly one of: gps_mode, gps_jump_m, "
                      "vio_outage_s, vio_divergence_s, kill, freeze_s, gripper_failure, "
-                     "link_loss, operator_command");
+                     "link_loss, operator_command, faulty_member");
         continue;
       }
       if (e["duration_s"]) {
@@ -881,6 +881,28 @@ private:
         if (e["duration_s"]) {
           r_.Error(e["duration_s"], Child(path, "duration_s"),
                    "got a duration, expected none: a command is an instant");
+          ok = false;
+        }
+      } else if (e["faulty_member"]) {
+        ev.type = ScenarioEvent::Type::kFaultyMember;
+        std::string name;
+        static const char* names[] = {"claim_all", "parked_over_drop", "nan_odometry", "long_agent_id",
+                                      "track_flood"};
+        if (r_.Choice(e["faulty_member"], Child(path, "faulty_member"),
+                      {names[0], names[1], names[2], names[3], names[4]}, &name)) {
+          for (int k = 0; k < 5; ++k) {
+            if (name == names[k]) ev.faulty = static_cast<ScenarioEvent::Faulty>(k);
+          }
+          const bool targeted = ev.faulty == ScenarioEvent::Faulty::kNanOdometry ||
+                                ev.faulty == ScenarioEvent::Faulty::kTrackFlood;
+          if (targeted && !e["agent"]) {
+            r_.Error(e, Child(path, "agent"), "missing, expected the id of the agent whose topic " + name + " writes to");
+            ok = false;
+          } else if (!targeted && e["agent"]) {
+            r_.Error(e["agent"], Child(path, "agent"), "got an agent, expected none: " + name + " writes team topics");
+            ok = false;
+          }
+        } else {
           ok = false;
         }
       } else if (e["freeze_s"]) {

@@ -298,6 +298,7 @@ void World::ApplyEvents() {
       case ScenarioEvent::Type::kFreeze:
       case ScenarioEvent::Type::kLinkLoss:
       case ScenarioEvent::Type::kOperatorCommand:
+      case ScenarioEvent::Type::kFaultyMember:
         break;  // the agent's flight stack or its link, not the world: the mission runner's
     }
   }

@@ -57,6 +57,8 @@ CallbackReturn MissionComponent::OnConfigure() {
       {"a team member silent this long is lost", "s", 0.1, 600.0, {}});
   const auto drop = DeclareParameter<std::vector<double>>(
       "drop_zone_m", {45.0, -4.0, 0.5}, {"drop box centre x, y and top z, ENU", "m", -1e5, 1e5, {}});
+  const auto drop_size = DeclareParameter<std::vector<double>>(
+      "drop_size_m", {3.0, 3.0}, {"drop box x and y extent (other release points when one is occupied)", "m", 0.1, 100.0, {}});
   const double altitude = DeclareParameter<double>(
       "sweep_altitude_m", 8.0, {"search altitude z of eq. 1 (and take-off / transit)", "m", 1.0, 100.0, {}});
   planning::SweepOptions so;
@@ -94,6 +96,8 @@ CallbackReturn MissionComponent::OnConfigure() {
   o.transit_altitude_m = altitude;
   if (drop.size() != 3) throw runtime::ParameterError("drop_zone_m: expected x, y, top z");
   o.drop_box_W = {drop[0], drop[1], drop[2]};
+  if (drop_size.size() != 2) throw runtime::ParameterError("drop_size_m: expected x, y extent");
+  o.drop.box_size_m = {drop_size[0], drop_size[1]};
   if (agent_index >= num_agents) {
     throw runtime::ParameterError("agent_index: expected < num_agents (" + std::to_string(num_agents) + ")");
   }
@@ -364,6 +368,11 @@ void MissionComponent::Tick() {
       if (t.stamp_ns != now) continue;
       log().Info() << ModeName(t.from) << " -> " << ModeName(t.to) << ": " << t.reason;
     }
+  }
+  if (out.status.claims_discredited != logged_discredited_) {
+    logged_discredited_ = out.status.claims_discredited;
+    log().Warn() << "a peer's claim no longer counts (" << logged_discredited_ << " so far): "
+                 << out.status.last_discredited;
   }
   last_ = out;
   if (now >= next_agent_state_ns_) {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "magpie/mission/claims.hpp"
+#include "magpie/mission/drop_point.hpp"
 #include "magpie/mission/object_memory.hpp"
 #include "magpie/mission/servoing.hpp"
 #include "magpie/mission/takeover.hpp"
@@ -72,6 +73,11 @@ struct MissionOptions {
   Eigen::Vector3d drop_box_W = Eigen::Vector3d(45.0, -4.0, 0.0);  // box centre, top z, ENU m
   double drop_height_m = 2.0;           // gripper height above the box to release, [0.3, 20] m
   double drop_tolerance_m = 0.5;        // release point reached, (0, 5] m
+  // Other release points of the box when a peer occupies the one we fly to (drop_point.hpp);
+  // box_size_m is the drop box's x, y extent.
+  DropPointOptions drop;
+  double drop_approach_radius_m = 8.0;  // occupancy is judged within this horizontal distance of
+                                        // the box centre, (0, 100] m
   double drop_exclusion_radius_m = 3.0; // tracks this close to the box are delivered objects,
                                         // [0, 50] m (horizontal)
   double carried_ignore_radius_m = 1.0; // while carrying, tracks this close are ours, [0, 10] m
@@ -185,6 +191,11 @@ class MissionLogic {
   }
   void Pulse(MagnetCommand magnet);
   std::vector<Eigen::Vector3d> Transit(const Eigen::Vector3d& from, const Eigen::Vector3d& to);
+  // The route from `from` to the release point drop_candidates_[drop_index_]: over it at
+  // `altitude`, then down (empty: no path).
+  std::vector<Eigen::Vector3d> DropRoute(const Eigen::Vector3d& from, double altitude);
+  // Moves to another release point when a peer has occupied ours for drop.wait_s.
+  void UpdateDropPoint();
   bool ExploreTarget(Eigen::Vector3d* target, double* yaw) const;
   void AdvanceExplore();
   // Reference moving along the segment from -> to at cruise speed (slowing down with
@@ -251,6 +262,14 @@ class MissionLogic {
   // Target object and claim.
   int target_id_ = -1;
   Claim claim_;
+  ClaimJudge claim_judge_;  // the peers' claims that count
+  // Delivery: the release point (an index into drop_candidates_) and since when a peer occupies it.
+  std::vector<Eigen::Vector2d> drop_candidates_;
+  size_t drop_index_ = 0;
+  int64_t drop_occupied_since_ns_ = -1;
+  bool waiting_for_claims_ = false;  // sweep done, hovering at wait_W_ for objects others claimed
+  Eigen::Vector3d wait_W_ = Eigen::Vector3d::Zero();
+  MissionInputs judged_;    // this tick's inputs with the peers' claims judged
   double yaw_hold_ = 0.0;
   int64_t centred_since_ns_ = -1;
   int64_t blocked_since_ns_ = -1;  // servo target next to an obstacle since then

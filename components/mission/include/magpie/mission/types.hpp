@@ -179,6 +179,8 @@ struct MissionStatus {
   int objects_blacklisted = 0;
   int grasp_failures = 0;       // aborted or failed grasps (all objects)
   int yields = 0;               // objects given up to a better claim
+  uint64_t claims_discredited = 0;  // peers' claims that stopped counting (ClaimJudge)
+  std::string last_discredited;     // why the last one did
   int ignored_commands = 0;     // idempotent no-ops (e.g. start while flying)
   int rejected_inputs = 0;      // non-finite or out-of-range inputs dropped
   int64_t transitions_total = 0;

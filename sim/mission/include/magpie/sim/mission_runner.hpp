@@ -77,6 +77,10 @@ struct AgentReport {
   // times it took the vehicle, and times the stack got it back.
   int fcu_failsafes = 0;
   int fcu_resumptions = 0;
+  // Samples its container's readers dropped because they failed their type's check
+  // (magpie/runtime/guarded_type.hpp), per topic, with the last reason. In-process runs only.
+  uint64_t rejected_samples = 0;
+  std::vector<std::string> rejections;  // "rt/mav1/odometry: 3001 (last: field pose.pose.position.x is nan)"
 };
 
 struct ObjectReport {
@@ -116,6 +120,8 @@ struct MissionReport {
   std::vector<std::string> incidents;     // "t s: agent: what" for each collision and crash
   std::vector<std::string> takeovers;     // "t s: agent: team: ... lost; taking over ..." notes
   std::vector<CommandReport> commands;    // the scenario's operator commands
+  int faulty_members = 0;                 // the scenario's faulty_member events (participants)
+  uint64_t faulty_samples = 0;            // what they sent
   // WiFi emulation: what was asked, and (in-process runs) what the agents' readers counted.
   struct Link {
     bool enabled = false;

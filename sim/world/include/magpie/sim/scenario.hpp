@@ -70,11 +70,16 @@ struct ScenarioEvent {
   // (the runner hands it to the WiFi emulation of every container).
   // kOperatorCommand: the ground station (the mission runner) publishes a MissionCommand
   // (command: MissionCommand_Constants COMMAND_*) for `agent`, or for every agent (agent -1).
+  // kFaultyMember: an extra participant on the team's domain (the mission runner's) sends what
+  // a faulty or malicious team member would, from t_s for duration_s (0: to the end); the
+  // behaviour is `faulty` and its target `agent` where it has one (docs/scenarios.md).
   enum class Type { kGpsMode, kGpsJump, kVioOutage, kVioDivergence, kKill, kFreeze,
-                    kGripperFailure, kLinkLoss, kOperatorCommand };
+                    kGripperFailure, kLinkLoss, kOperatorCommand, kFaultyMember };
+  enum class Faulty { kClaimAll, kParkedOverDrop, kNanOdometry, kLongAgentId, kTrackFlood };
   double t_s = 0.0;
-  int agent = 0;  // index into agents; -1: every agent (kOperatorCommand only)
+  int agent = 0;  // index into agents; -1: every agent (kOperatorCommand), none (kFaultyMember)
   uint8_t command = 0;                                   // kOperatorCommand
+  Faulty faulty = Faulty::kClaimAll;                     // kFaultyMember
   Type type = Type::kGpsMode;
   GpsFixMode gps_mode = GpsFixMode::kFix;                // kGpsMode
   Eigen::Vector3d gps_jump_m = Eigen::Vector3d::Zero();  // kGpsJump

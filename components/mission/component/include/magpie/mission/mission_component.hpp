@@ -57,6 +57,7 @@ class MissionComponent : public runtime::Component {
   MissionInputs in_;
   MissionOutput last_;
   int64_t logged_transitions_ = 0;  // MissionStatus.transitions_total already logged
+  uint64_t logged_discredited_ = 0;  // MissionStatus.claims_discredited already logged
   std::map<std::string, PeerState> peers_;
   std::unique_ptr<CommandFilter> command_filter_;
   std::vector<OperatorCommand> pending_commands_;  // accepted since the last tick, in order
