@@ -1,5 +1,5 @@
 magpie_add_gtest(magpie_test_mission_logic
-  SOURCES servoing_test.cpp claims_test.cpp mission_logic_test.cpp takeover_test.cpp
+  SOURCES servoing_test.cpp claims_test.cpp mission_logic_test.cpp takeover_test.cpp drop_point_test.cpp
   LIBS magpie_mission_logic ${OCTOMAP_LIBRARIES})
 target_include_directories(magpie_test_mission_logic SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 

@@ -802,6 +802,7 @@ TEST(MissionLogic, YieldsWhileServoingToBetterClaim) {
   PeerState peer;
   peer.agent_id = "mav3";
   peer.stamp_ns = sim.t;
+  peer.p_WB = theirs.p_WO + Eigen::Vector3d(0, 0, 3);  // where it says it is (ClaimJudge checks)
   peer.claim = theirs;
   sim.peers = {peer};
   sim.peers[0].stamp_ns = sim.t + kTickNs;
@@ -970,7 +971,7 @@ TEST(MissionLogic, ALostMembersClaimedObjectIsRevisitedAndDelivered) {
     peer.claim.active = claimed;
     peer.claim.p_WO = disc.p;
     peer.claim.color = "green";
-    peer.claim.priority = 2.0;
+    peer.claim.priority = 13.0;  // claimed from where it is (12.8 m): a claim ClaimJudge believes
     sim.Step(Command::kStart);
     bool noted = false;
     for (int i = 0; i < static_cast<int>(900 / kTickS) && sim.mode() != Mode::kLanded; ++i) {

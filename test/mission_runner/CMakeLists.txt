@@ -20,3 +20,13 @@ add_dependencies(magpie_test_mission_processes ${magpie_plugins})
 if(TARGET magpie_container)
   add_dependencies(magpie_test_mission_processes magpie_container)
 endif()
+
+# A faulty or malicious team member (claims, a fake agent over the box, NaN odometry, an
+# oversized key, a track flood): the team still completes; the report stays valid JSON.
+find_package(nlohmann_json 3 REQUIRED)
+magpie_add_gtest(magpie_test_faulty_members
+  SOURCES faulty_member_test.cpp
+  LIBS magpie_mission_runner nlohmann_json::nlohmann_json
+  TIMEOUT 600
+  LABELS scenario)
+add_dependencies(magpie_test_faulty_members ${magpie_plugins})

@@ -153,7 +153,16 @@ std::vector<PeerState> ClaimJudge::Judge(const std::vector<PeerState>& peers, in
                                          const ClaimOptions& options) {
   std::vector<PeerState> out = peers;
   for (PeerState& p : out) {
-    if (!PeerFresh(p, now_ns, options)) continue;  // not considered by anyone anyway
+    if (!PeerFresh(p, now_ns, options)) {
+      // Silent: its last claim is what a takeover would inherit; not one that was discredited.
+      auto it = peers_.find(p.agent_id);
+      if (it != peers_.end() && p.claim.active) {
+        for (const auto& rec : it->second.objects) {
+          if (rec.discredited && SameObject(rec.claim, p.claim, options.match_radius_m)) p.claim.active = false;
+        }
+      }
+      continue;
+    }
     auto it = peers_.find(p.agent_id);
     if (it == peers_.end()) {
       if (peers_.size() >= kMaxPeers) {
