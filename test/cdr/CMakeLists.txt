@@ -11,3 +11,6 @@ magpie_add_gtest(magpie_test_cdr_check
   SOURCES sample_check_test.cpp
   LIBS magpie_cdr magpie_msgs magpie_schemas
   TIMEOUT 60)
+
+# The receive-side guard's cost, side by side with the generated type alone.
+magpie_add_benchmark(magpie_bench_sample_check SOURCES bench_sample_check.cpp LIBS magpie_runtime magpie_msgs)

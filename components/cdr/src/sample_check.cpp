@@ -141,7 +141,7 @@ class SampleCheck::Walker {
   }
   bool Need(size_t n, size_t align) {
     const size_t rel = pos_ - 4;
-    const size_t pad = align > 1 ? (align - rel % align) % align : 0;
+    const size_t pad = (align - (rel & (align - 1))) & (align - 1);  // align: 1, 2, 4 or 8
     if (pad > size_ - pos_ || n > size_ - pos_ - pad) {
       return Fail("is cut: the sample ends at byte " + std::to_string(size_) + ", " + std::to_string(n) +
                   " bytes needed at byte " + std::to_string(pos_ + pad));
@@ -151,12 +151,17 @@ class SampleCheck::Walker {
   }
   uint64_t Load(size_t at, size_t n) const {
     uint64_t v = 0;
+    if (little_ && kHostLittle) {  // the common case: one unaligned load
+      std::memcpy(&v, data_ + at, n);
+      return v;
+    }
     for (size_t i = 0; i < n; ++i) {
       const uint64_t b = data_[at + i];
       v = little_ ? v | (b << (8 * i)) : (v << 8) | b;
     }
     return v;
   }
+  static constexpr bool kHostLittle = __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__;
   bool Scalar(const Node& n, size_t at) {
     switch (n.op) {
       case Op::kBool: {

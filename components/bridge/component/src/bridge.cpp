@@ -27,6 +27,7 @@
 #include "magpie/msgs/schemas.hpp"
 #include "magpie/msgs/type_registry.hpp"
 #include "magpie/recording/raw_type.hpp"
+#include "magpie/runtime/guarded_type.hpp"
 #include "magpie/runtime/qos.hpp"
 #include "magpie_msgs/msg/agent_state.hpp"
 #include "magpie_msgs/msg/mission_command.hpp"
@@ -67,17 +68,15 @@ std::string AgentOf(const std::string& dds_topic, const std::string& suffix) {
   return agent;
 }
 
+// The team view decodes through the receivers' guard (magpie/runtime/guarded_type.hpp): a
+// malformed, oversized or non-finite sample is not shown.
 template <class T>
 bool Decode(const RawSample& raw, T* out) {
-  typename msgs::PubSubTypeOf<T>::type type;
+  thread_local runtime::GuardedType type(std::make_unique<typename msgs::PubSubTypeOf<T>::type>());
   rtps::SerializedPayload_t payload(static_cast<uint32_t>(raw.data.size()));
   std::memcpy(payload.data, raw.data.data(), raw.data.size());
   payload.length = static_cast<uint32_t>(raw.data.size());
-  try {
-    return type.deserialize(&payload, out);
-  } catch (...) {
-    return false;  // truncated or malformed bytes
-  }
+  return type.deserialize(&payload, out);
 }
 
 Eigen::Vector3d V(const geometry_msgs::msg::Point& p) { return {p.x(), p.y(), p.z()}; }
