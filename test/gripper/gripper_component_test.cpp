@@ -148,7 +148,7 @@ TEST_F(GripperComponentTest, StateCarriesContactInferredFromHallReadings) {
   send(state::MAGNET_ON, {6.2f, 6.1f, 7.0f, 11.8f});            // disc under three sensors
   send(state::MAGNET_SWITCHING_OFF, {3.0f, 3.0f, 3.0f, 3.0f});  // holds the decision
   send(state::MAGNET_OFF, {0.8f, 0.5f, 0.5f, 0.5f});            // one sensor: not enough
-  send(state::MAGNET_OFF, {NAN, 0.8f, 0.8f, 0.8f});             // rejected
+  send(state::MAGNET_OFF, {NAN, 0.8f, 0.8f, 0.8f});             // rejected on receipt
   ASSERT_EQ(probe_.states.size(), 6u);
   const std::vector<std::pair<bool, int>> expected = {{false, 0}, {false, 0}, {false, 0},
                                                       {true, 3},  {true, 3},  {false, 1}};
@@ -161,11 +161,14 @@ TEST_F(GripperComponentTest, StateCarriesContactInferredFromHallReadings) {
   EXPECT_FLOAT_EQ(probe_.states[3].hall()[2], 7.0f);
   EXPECT_EQ(probe_.states[3].header().frame_id(), "mav1/gripper");
   const GripperCounters c = gripper_.counters();
-  EXPECT_EQ(c.raw_samples, 7u);
-  EXPECT_EQ(c.rejected_samples, 1u);
+  // The NaN sample never reaches the component: the runtime's check on receipt drops and counts
+  // it (guarded_type.hpp); the component's own non-finite rejection is the Hall filter's unit test.
+  EXPECT_EQ(c.raw_samples, 6u);
+  EXPECT_EQ(c.rejected_samples, 0u);
   EXPECT_EQ(c.states, 6u);
-  ASSERT_NE(gripper_.hall(), nullptr);
-  EXPECT_EQ(gripper_.hall()->stats().rejected_nonfinite, 1u);
+  ASSERT_EQ(context_->rejected().count("rt/mav1/gripper/raw"), 1u);
+  EXPECT_EQ(context_->rejected().at("rt/mav1/gripper/raw").malformed, 1u);
+  EXPECT_NE(context_->rejected().at("rt/mav1/gripper/raw").last_reason.find("is nan"), std::string::npos);
 }
 
 TEST_F(GripperComponentTest, BadHallParametersFailConfigure) {

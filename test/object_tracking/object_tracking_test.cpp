@@ -185,15 +185,18 @@ TEST_F(ObjectTrackingTest, StampGoingBackwardsIsRejectedAndCounted) {
   EXPECT_EQ(tracking_.counters().rejected_messages, 1u);
   EXPECT_EQ(probe_.received.size(), 1u);  // nothing published for it
 
-  // Non-finite detections are dropped by the tracker (counted), the message still updates.
+  // A message with a non-finite detection never reaches the component: the runtime's check on
+  // receipt drops and counts it (guarded_type.hpp; the tracker's own non-finite rejection is its
+  // unit test). Nothing is published for it.
   SetStamp(m.header().stamp(), SToNs(2.1));
   m.detections()[0].position_world().x(NAN);
   probe_.detections->Publish(m);
   executor_.SpinSome();
-  ASSERT_EQ(probe_.received.size(), 2u);
-  EXPECT_EQ(tracking_.tracker()->stats().rejected_detections, 1u);
-  ASSERT_EQ(probe_.received[1].tracks().size(), 1u);
-  EXPECT_NEAR(probe_.received[1].tracks()[0].time_since_update(), 0.1, 1e-9);
+  EXPECT_EQ(probe_.received.size(), 1u);
+  EXPECT_EQ(tracking_.tracker()->stats().rejected_detections, 0u);
+  ASSERT_EQ(context_->rejected().count("rt/mav1/object_detections"), 1u);
+  EXPECT_EQ(context_->rejected().at("rt/mav1/object_detections").last_reason,
+            "field detections[0].position_world.x is nan");
 }
 
 TEST_F(ObjectTrackingTest, InconsistentOptionsFailConfigure) {

@@ -132,9 +132,13 @@ TEST(StateEstimationComponent, StatusReportsHealthBeforeAndAfterInitialisationAn
   EXPECT_LT(last.position_stddev(), 0.1);
   EXPECT_GT(last.yaw_stddev(), 0.0);
   EXPECT_EQ(last.health_changes(), 1u);
-  // The NaN IMU sample is rejected and counted, never propagated.
-  EXPECT_EQ(last.imu_rejected(), 1u);
-  EXPECT_EQ(estimator.estimator()->counters().Rejected(Input::kImu, RejectReason::kNonFinite), 1u);
+  // The NaN IMU sample is rejected on receipt by the runtime's check and counted there, never
+  // propagated (the estimator's own non-finite rejection is its unit test).
+  EXPECT_EQ(last.imu_rejected(), 0u);
+  EXPECT_EQ(estimator.estimator()->counters().Rejected(Input::kImu, RejectReason::kNonFinite), 0u);
+  ASSERT_EQ(context->rejected().count("rt/mav1/imu"), 1u);
+  EXPECT_EQ(context->rejected().at("rt/mav1/imu").malformed, 1u);
+  EXPECT_EQ(context->rejected().at("rt/mav1/imu").last_reason, "field linear_acceleration.x is nan");
   EXPECT_GT(last.gnss_accepted(), 30u);
   EXPECT_GT(last.imu_accepted(), 1000u);
   EXPECT_EQ(last.vio_accepted(), 0u);
