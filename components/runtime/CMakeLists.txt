@@ -1,3 +1,4 @@
+find_package(OpenSSL REQUIRED)  # DDS Security: the enclave checks (libssl-dev, a dependency of libfastrtps-dev)
 # The component runtime: Component API, executor, clock, parameters, QoS profiles, plugin loader
 # and container. Shared, so the container and every plugin see one copy.
 add_library(magpie_runtime SHARED
@@ -13,10 +14,11 @@ add_library(magpie_runtime SHARED
   src/container.cpp
   src/domain.cpp
   src/link_emulation.cpp
-  src/guarded_type.cpp)
+  src/guarded_type.cpp
+  src/security.cpp)
 target_include_directories(magpie_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(magpie_runtime PUBLIC magpie_msgs fastrtps fastcdr Threads::Threads Eigen3::Eigen
-                                     PRIVATE magpie_cdr magpie_schemas yaml-cpp ${CMAKE_DL_LIBS})
+                                     PRIVATE magpie_cdr magpie_schemas yaml-cpp OpenSSL::Crypto ${CMAKE_DL_LIBS})
 magpie_warnings(magpie_runtime)
 
 magpie_add_executable(magpie_container SOURCES src/container_main.cpp LIBS magpie_runtime)

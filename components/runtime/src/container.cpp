@@ -165,14 +165,14 @@ void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::st
   };
   static const std::set<std::string> kKeys = {
       "include", "agent_id",    "domain_id",   "qos_profiles", "participant_profile",
-      "clock",   "log_level",   "plugin_path", "components", "link_emulation"};
+      "clock",   "log_level",   "plugin_path", "components", "link_emulation", "security"};
   for (const auto& kv : root) {
     const std::string key = kv.first.Scalar();
     if (!kKeys.count(key)) {
       throw ConfigError(Where(path, kv.first, key) +
                         ": unknown key; expected one of include, agent_id, domain_id, "
                         "qos_profiles, participant_profile, clock, log_level, plugin_path, "
-                        "components, link_emulation");
+                        "components, link_emulation, security");
     }
   }
   if (root["include"]) {
@@ -220,6 +220,13 @@ void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::st
     }
   }
   if (auto n = root["link_emulation"]) ReadLinkEmulation(path, n, &config->link_emulation);
+  // security: {keystore: DIR, enclave: NAME} (docs/security.md); the enclave defaults to agent_id.
+  if (auto n = root["security"]) {
+    CheckKeys(path, n, "security", {"keystore", "enclave"}, "keystore, enclave");
+    if (!n["keystore"]) Fail(path, n, "security.keystore", "the keystore directory (bringup/security/make_keystore.sh)");
+    config->security.keystore = resolve(Scalar(path, n["keystore"], "security.keystore", "a directory"));
+    if (auto e = n["enclave"]) config->security.enclave = Scalar(path, e, "security.enclave", "an enclave name");
+  }
   if (auto n = root["components"]) {
     if (!n.IsMap()) Fail(path, n, "components", "a map of component name -> settings");
     static const std::regex name_pattern("[A-Za-z][A-Za-z0-9_]*");
@@ -351,6 +358,8 @@ std::unique_ptr<Container> Container::Create(const ContainerConfig& config, Exec
   options.qos_file = config.qos_profiles;
   options.participant_profile = config.participant_profile;
   options.link = config.link_emulation;
+  options.security = config.security;
+  if (options.security.enabled() && options.security.enclave.empty()) options.security.enclave = config.agent_id;
   std::string context_error;
   container->context_ = Context::Create(options, executor, &context_error);
   if (!container->context_) return fail(config.file + ": " + context_error);

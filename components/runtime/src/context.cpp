@@ -8,12 +8,14 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <ctime>
 #include <regex>
 #include <stdexcept>
 
 #include "magpie/runtime/executor.hpp"
 #include "magpie/runtime/guarded_type.hpp"
 #include "magpie/runtime/qos.hpp"
+#include "magpie/runtime/security.hpp"
 
 namespace magpie::runtime {
 namespace dds = eprosima::fastdds::dds;
@@ -74,11 +76,19 @@ std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor
   }
   // The participant's name is what DDS spy tools and ROS 2's graph show.
   pqos.name(options.agent_id);
+  if (options.security.enabled()) {
+    std::string bad;
+    if (!CheckEnclave(options.security, static_cast<int64_t>(std::time(nullptr)), &bad)) return fail(bad);
+    ApplySecurity(options.security, &pqos);
+  }
   ctx->listener_ = std::make_unique<ParticipantListener>(ctx.get());
   ctx->participant_ = factory->create_participant(options.domain_id, pqos, ctx->listener_.get(),
                                                   dds::StatusMask::none());
   if (ctx->participant_ == nullptr) {
-    return fail("cannot create a DDS participant on domain " + std::to_string(options.domain_id));
+    return fail("cannot create a DDS participant on domain " + std::to_string(options.domain_id) +
+                (options.security.enabled() ? " with enclave " + options.security.EnclaveDir() +
+                                                  " (Fast DDS refused it: see its log above)"
+                                            : std::string()));
   }
   ctx->publisher_ = ctx->participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
   ctx->subscriber_ = ctx->participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);

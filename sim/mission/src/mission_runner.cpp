@@ -469,11 +469,25 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   if (options.processes && !(options.speed > 0.0)) {
     return fail("--processes needs a finite --speed (the containers follow rt/clock in wall time)");
   }
+  // --secure: a fresh keystore for this team.
+  rt::SecurityOptions security;
+  if (options.secure) {
+    if (options.view_port >= 0) return fail("--secure with --view: the bridge takes no enclave yet");
+    security.keystore = work + "/keystore";
+    std::string agents;
+    for (const auto& a : scenario.agents) agents += (agents.empty() ? "" : ",") + a.id;
+    const std::string cmd = "bash '" + std::string(MAGPIE_SOURCE_DIR) + "/bringup/security/make_keystore.sh' '" +
+                            security.keystore + "' --agents " + agents + " --force > '" + work +
+                            "/keystore.log' 2>&1";
+    if (std::system(cmd.c_str()) != 0) {
+      return fail("--secure: making the keystore failed (see " + work + "/keystore.log)");
+    }
+  }
   // --processes: the simulator's participant talks to other processes (the default profile).
-  auto sim_ctx = rt::Context::Create(
-      {"sim", domain, qos_file,
-       std::string(options.processes ? "magpie_participant" : kInProcessProfile)},
-      executor, &e);
+  rt::ContextOptions sim_options{"sim", domain, qos_file,
+                                 std::string(options.processes ? "magpie_participant" : kInProcessProfile)};
+  if (options.secure) sim_options.security = {security.keystore, "sim"};
+  auto sim_ctx = rt::Context::Create(sim_options, executor, &e);
   if (!sim_ctx) return fail(e);
   SimBridge sim(scenario);
   rt::GivenParameters sim_params;
@@ -541,7 +555,9 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
                               << "\ndomain_id: " << domain << "\nclock: sim\n"
                               << (options.log_level.empty() ? ""
                                                             : "log_level: " + options.log_level + "\n")
-                              << link_yaml.str() << OverridesYaml(overrides);
+                              << link_yaml.str()
+                              << (options.secure ? "security: {keystore: " + security.keystore + "}\n" : "")
+                              << OverridesYaml(overrides);
       rt::ContainerConfig check;  // fail here, with the file and key, not in a child process
       if (!rt::LoadContainerConfig(cfg_path, &check, &e)) return fail(e);
       const std::string exe = (fs::path(rt::ExecutableDir()) / "magpie_container").string();
@@ -558,6 +574,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     config.domain_id = domain;
     config.clock = "wall";  // in-process: the shared executor's SimClock is the clock already
     config.participant_profile = kInProcessProfile;
+    if (options.secure) config.security = {security.keystore, id};
     if (!options.log_level.empty()) config.log_level = options.log_level;
     for (const auto& o : overrides) SetParameter(&config, o.component, o.key, o.value);
     if (px4) {

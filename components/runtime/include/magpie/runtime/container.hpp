@@ -35,6 +35,7 @@ struct ContainerConfig {
   std::vector<std::string> plugin_path;  // extra directories to search for plugins
   std::vector<ComponentConfig> components;  // in load order
   LinkEmulationOptions link_emulation;   // WiFi emulation of team traffic (off by default)
+  SecurityOptions security;              // DDS Security (off by default; enclave: agent_id if empty)
 };
 
 // Reads a container YAML (see docs/architecture.md, "Container configuration"), following

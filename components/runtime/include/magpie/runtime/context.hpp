@@ -12,6 +12,7 @@
 #include "magpie/runtime/entities.hpp"
 #include "magpie/runtime/link_emulation.hpp"
 #include "magpie/runtime/log.hpp"
+#include "magpie/runtime/security.hpp"
 
 namespace eprosima::fastdds::dds {
 class DomainParticipant;
@@ -37,6 +38,8 @@ struct ContextOptions {
   // WiFi emulation on the samples this participant's readers take from other agents (off by
   // default; link_emulation.hpp).
   LinkEmulationOptions link{};
+  // DDS Security from a team keystore (security.hpp); off when security.keystore is empty.
+  SecurityOptions security{};
 };
 
 class Context {

@@ -48,6 +48,10 @@ struct MissionRunOptions {
   // vehicle as a PX4 v1.15 over uXRCE-DDS, rt/px4_<i+1>/fmu/..., and every agent's container
   // also loads the px4_bridge component). px4: in-process runs only, for now.
   std::string fcu = "direct";
+  // DDS Security on every participant (docs/security.md): a fresh team keystore in
+  // work_dir/keystore (bringup/security/make_keystore.sh), one enclave per agent, "sim" for the
+  // simulator and ground station. The scenario's faulty members join without one.
+  bool secure = false;
   // Set to true (e.g. from a SIGINT/SIGTERM handler) to end the run at the next simulated
   // instant: the report is written with outcome "interrupted" and every container stopped.
   const std::atomic<bool>* interrupt = nullptr;
