@@ -9,4 +9,5 @@ add_dependencies(magpie_test_runtime magpie_container magpie_example_talker
                  magpie_example_listener)
 
 magpie_add_benchmark(magpie_bench_runtime SOURCES bench_runtime.cpp LIBS magpie_runtime)
-target_compile_definitions(magpie_bench_runtime PRIVATE MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}")
+target_compile_definitions(magpie_bench_runtime PRIVATE MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}"
+                                                    MAGPIE_BINARY_DIR="${CMAKE_BINARY_DIR}")

@@ -28,7 +28,9 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -244,15 +246,47 @@ void BM_Inter_Raw(benchmark::State& state) {
   StopEcho(echo);
 }
 
-template <class T>
+// The keystore of the secure rows (made once, on first use, in the build tree; the echo child
+// finds it through MAGPIE_BENCH_KEYSTORE). Both ends use the "sim" enclave (every topic).
+std::string BenchKeystore() {
+  static const std::string dir = [] {
+    const std::string d = std::string(MAGPIE_BINARY_DIR) + "/tmp_bench_keystore_" + std::to_string(getpid());
+    const std::string cmd = "bash '" + std::string(MAGPIE_SOURCE_DIR) + "/bringup/security/make_keystore.sh' '" + d +
+                            "' --force > /dev/null 2>&1";
+    if (std::system(cmd.c_str()) != 0) return std::string();
+    setenv("MAGPIE_BENCH_KEYSTORE", d.c_str(), 1);
+    return d;
+  }();
+  return dir;
+}
+
+rt::ContextOptions BenchContext(const char* name, int domain, bool secure) {
+  rt::ContextOptions o{name, domain, QosFile()};
+  if (secure) {
+    const char* ks = std::getenv("MAGPIE_BENCH_KEYSTORE");
+    o.security = {ks ? ks : BenchKeystore(), "sim"};
+  }
+  return o;
+}
+
+template <class T, bool kSecure = false>
 void BM_Inter_Magpie(benchmark::State& state) {
   const int domain = Domain(2);
-  pid_t echo = SpawnEcho("magpie", state.range(0), domain);
+  if (kSecure && BenchKeystore().empty()) {
+    state.SkipWithError("cannot make a keystore (bringup/security/make_keystore.sh)");
+    return;
+  }
+  pid_t echo = SpawnEcho(kSecure ? "secure" : "magpie", state.range(0), domain);
   {
     rt::WallClock clock;
     rt::Executor executor(clock);
     std::string error;
-    auto ctx = rt::Context::Create({"bench", domain, QosFile()}, executor, &error);
+    auto ctx = rt::Context::Create(BenchContext("bench", domain, kSecure), executor, &error);
+    if (!ctx) {
+      state.SkipWithError(error.c_str());
+      StopEcho(echo);
+      return;
+    }
     rt::Publisher<T> pub(*ctx, "rt/bench/ping", kProfile, nullptr);
     bool got = false;
     rt::Subscription<T> sub(*ctx, "rt/bench/pong", kProfile, nullptr,
@@ -326,7 +360,7 @@ int RunEcho(const std::string& api, int domain) {
   rt::Executor executor(clock);
   g_executor = &executor;
   std::string error;
-  auto ctx = rt::Context::Create({"echo", domain, QosFile()}, executor, &error);
+  auto ctx = rt::Context::Create(BenchContext("echo", domain, api == "secure"), executor, &error);
   if (!ctx) return 1;
   rt::Publisher<T> pub(*ctx, "rt/bench/pong", kProfile, nullptr);
   rt::Subscription<T> sub(*ctx, "rt/bench/ping", kProfile, nullptr,
@@ -346,6 +380,10 @@ MAGPIE_BENCH_PAIR(Intra, Image, 2, "Image2048x1536")
 MAGPIE_BENCH_PAIR(Inter, AgentState, 0, "AgentState")
 MAGPIE_BENCH_PAIR(Inter, Image, 1, "Image1024x768")
 MAGPIE_BENCH_PAIR(Inter, Image, 2, "Image2048x1536")
+// DDS Security (builtin PKI-DH, Access-Permissions, AES-GCM-GMAC, governance of make_keystore.sh:
+// data and discovery encrypted) beside the rows above.
+BENCHMARK(BM_Inter_Magpie<AgentState, true>)->Name("Inter/MagpieSecure/AgentState")->Arg(0)->UseRealTime();
+BENCHMARK(BM_Inter_Magpie<Image, true>)->Name("Inter/MagpieSecure/Image1024x768")->Arg(1)->UseRealTime();
 
 }  // namespace
 
@@ -358,5 +396,9 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
+  if (const char* ks = std::getenv("MAGPIE_BENCH_KEYSTORE")) {
+    std::error_code ec;
+    std::filesystem::remove_all(ks, ec);
+  }
   return 0;
 }

@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "magpie/runtime/container.hpp"
 #include "magpie/runtime/context.hpp"
 #include "magpie/runtime/entities.hpp"
 #include "magpie/runtime/executor.hpp"
@@ -127,6 +128,32 @@ TEST(Keystore, ShippedPermissionsMatchTheTopicTable) {
     const std::string diff = "diff -u '" + src + "/permissions/" + role + ".xml' '" + out + "'";
     EXPECT_EQ(std::system(diff.c_str()), 0) << diff;
   }
+}
+
+TEST(Keystore, ContainerConfigReadsSecurityWithFileLineKey) {
+  testing::TempDir dir;
+  std::string error;
+  ContainerConfig config;
+  const std::string ok = dir.Write("ok.yaml", "agent_id: mav1\nqos_profiles: x.xml\nsecurity:\n  keystore: ks\n");
+  ASSERT_TRUE(LoadContainerConfig(ok, &config, &error)) << error;
+  EXPECT_EQ(config.security.keystore, dir.path() + "/ks") << "relative to the file";
+  EXPECT_EQ(config.security.enclave, "") << "the container's agent_id when it starts";
+  const std::string no_ks = dir.Write("no_ks.yaml", "agent_id: mav1\nqos_profiles: x.xml\nsecurity:\n  enclave: mav1\n");
+  EXPECT_FALSE(LoadContainerConfig(no_ks, &config, &error));
+  EXPECT_NE(error.find(no_ks + ":4: security.keystore: expected the keystore directory"), std::string::npos) << error;
+  const std::string unknown = dir.Write("unknown.yaml", "agent_id: mav1\nqos_profiles: x.xml\nsecurity:\n  keystore: ks\n  cert: x\n");
+  EXPECT_FALSE(LoadContainerConfig(unknown, &config, &error));
+  EXPECT_NE(error.find("security.cert: unknown key; expected one of keystore, enclave"), std::string::npos) << error;
+}
+
+TEST_F(KeystoreTest, AContainerWithABadEnclaveFailsWithTheFileNotAFastDdsError) {
+  SimClock clock;
+  Executor executor{clock};
+  std::string error;
+  ContextOptions o{"mav1", testing::UniqueDomain(12), testing::QosFile()};
+  o.security = {Ks(), "mav7"};
+  EXPECT_EQ(Context::Create(o, executor, &error), nullptr);
+  EXPECT_NE(error.find(Ks() + "/enclaves/mav7: no such enclave in keystore"), std::string::npos) << error;
 }
 
 // Two secure agents and an intruder on a domain of their own, every participant in this process
