@@ -91,5 +91,23 @@ TEST(AgentFilterOptions, ValidateNamesField) {
   EXPECT_NE(o.Validate().find("jump_confirm_samples"), std::string::npos);
 }
 
+TEST(AgentFilter, AFloodOfMadeUpAgentsIsBoundedAndExpiredSlotsAreReused) {
+  AgentFilterOptions o;
+  o.lifespan_s = 0.5;
+  AgentFilter f(o);
+  for (uint32_t id = 0; id < 1000; ++id) f.Offer(Agent(id, 1000 * kMs, {1, 2, 3}), 1000 * kMs);
+  std::vector<AgentObstacle> out;
+  f.Valid(1000 * kMs, &out);
+  EXPECT_EQ(out.size(), AgentFilter::kMaxAgents);
+  EXPECT_EQ(f.counters().overflow, 1000u - AgentFilter::kMaxAgents);
+  // Once they expire, a real agent gets a slot.
+  f.Valid(2000 * kMs, &out);
+  EXPECT_TRUE(out.empty());
+  EXPECT_TRUE(f.Offer(Agent(5000, 2000 * kMs, {4, 5, 6}), 2000 * kMs));
+  f.Valid(2000 * kMs, &out);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].id, 5000u);
+}
+
 }  // namespace
 }  // namespace magpie::control

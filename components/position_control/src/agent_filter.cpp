@@ -54,6 +54,18 @@ bool AgentFilter::Offer(const AgentObstacle& s, int64_t now_ns) {
   }
   if (track == nullptr || !track->alive) {
     if (track == nullptr) {
+      for (auto& t : tracks_) {
+        if (!t.alive) {
+          track = &t;  // an expired track's slot
+          break;
+        }
+      }
+    }
+    if (track == nullptr) {
+      if (tracks_.size() >= kMaxAgents) {
+        ++counters_.overflow;
+        return false;
+      }
       tracks_.push_back(Track());
       track = &tracks_.back();
     }

@@ -274,7 +274,7 @@ CallbackReturn MissionComponent::OnConfigure() {
         p.sweep_next_index = m.sweep_next_index();
         p.sweep_waypoints = m.sweep_waypoints();
         p.on_ground = m.mode() == magpie_msgs::msg::AgentState_Constants::MODE_LANDED;
-        peers_[p.agent_id] = p;
+        peers_.Put(p.agent_id, p, NowNs());  // ordered by when we heard it, not by its own stamp
       });
   command_filter_ = std::make_unique<CommandFilter>(agent_id());
   command_sub_ = CreateSubscription<magpie_msgs::msg::MissionCommand>(
@@ -326,7 +326,7 @@ void MissionComponent::Tick() {
   const int64_t now = NowNs();
   in_.stamp_ns = now;
   in_.peers.clear();
-  for (const auto& [id, p] : peers_) in_.peers.push_back(p);  // the logic drops stale ones
+  peers_.ForEach([this](const std::string&, const PeerState& p) { in_.peers.push_back(p); });  // the logic drops stale ones
   in_.command = Command::kNone;
   if (auto_start_ && !started_ && now >= start_ns_ && in_.has_vehicle) {
     in_.command = Command::kStart;

@@ -140,13 +140,13 @@ void PositionControlComponent::OnAgentState(const magpie_msgs::msg::AgentState& 
   a.p_W = ToEigen(m.position());
   a.v_W = ToEigen(m.velocity());
   a.priority = m.priority();
-  agents_[m.agent_id()] = a;  // the controller's filter drops stale / invalid / jumping ones
+  agents_.Put(m.agent_id(), a, NowNs());  // the controller's filter drops stale / invalid / jumping ones
 }
 
 void PositionControlComponent::Tick() {
   std::vector<AgentObstacle> agents;
   agents.reserve(agents_.size());
-  for (const auto& [id, a] : agents_) agents.push_back(a);
+  agents_.ForEach([&agents](const std::string&, const AgentObstacle& a) { agents.push_back(a); });
   controller_->SetAgentStates(agents);
   const int64_t now = NowNs();
   ControlOutput out = controller_->Compute(now);

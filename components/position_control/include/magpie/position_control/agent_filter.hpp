@@ -6,7 +6,8 @@
 //   - a jump: further from the last accepted sample than jump_allowance_m + max_speed_mps * dt.
 //     A jump is accepted after jump_confirm_samples consecutive samples agree with each other
 //     (a real re-localisation rather than one garbage sample).
-// Held states also expire after lifespan_s (counted as stale once).
+// Held states also expire after lifespan_s (counted as stale once). At most kMaxAgents are
+// tracked at once (a new one beyond is dropped, counted as overflow).
 #pragma once
 
 #include <cstdint>
@@ -33,10 +34,15 @@ struct AgentFilterCounters {
   uint64_t stale = 0;
   uint64_t invalid = 0;
   uint64_t jump = 0;
+  uint64_t overflow = 0;  // a new agent while kMaxAgents others are alive: not tracked
 };
 
 class AgentFilter {
  public:
+  // Agents tracked at once: a flood of made-up ids cannot grow the filter (or the NMPC's
+  // obstacle list) without bound; expired tracks are reused.
+  static constexpr size_t kMaxAgents = 64;
+
   explicit AgentFilter(const AgentFilterOptions& options);
 
   // Offers one sample at local time now_ns; returns whether it was accepted.

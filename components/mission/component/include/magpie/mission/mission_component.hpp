@@ -16,6 +16,8 @@
 #pragma once
 
 #include <map>
+
+#include "magpie/common/latest_by_key.hpp"
 #include <memory>
 #include <string>
 
@@ -58,7 +60,8 @@ class MissionComponent : public runtime::Component {
   MissionOutput last_;
   int64_t logged_transitions_ = 0;  // MissionStatus.transitions_total already logged
   uint64_t logged_discredited_ = 0;  // MissionStatus.claims_discredited already logged
-  std::map<std::string, PeerState> peers_;
+  // The latest state per peer, at most 64 peers (a flood of made-up agent ids cannot grow it).
+  common::LatestByKey<PeerState> peers_{64};
   std::unique_ptr<CommandFilter> command_filter_;
   std::vector<OperatorCommand> pending_commands_;  // accepted since the last tick, in order
   int64_t start_ns_ = 0;

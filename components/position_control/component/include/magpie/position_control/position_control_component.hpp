@@ -14,6 +14,8 @@
 // agent id (FNV-1a), the same on every agent.
 #pragma once
 
+#include "magpie/common/latest_by_key.hpp"
+
 #include <map>
 #include <memory>
 #include <string>
@@ -47,7 +49,8 @@ class PositionControlComponent : public runtime::Component {
   void Tick();
 
   std::unique_ptr<PositionController> controller_;
-  std::map<std::string, AgentObstacle> agents_;
+  // The latest state per other agent, at most 64 (a flood of made-up agent ids cannot grow it).
+  common::LatestByKey<AgentObstacle> agents_{64};
   std::shared_ptr<runtime::Publisher<magpie_msgs::msg::AttitudeThrustCommand>> command_pub_;
   std::shared_ptr<runtime::Subscription<nav_msgs::msg::Odometry>> odometry_sub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::PositionReference>> reference_sub_;
