@@ -3,6 +3,7 @@
 // agent's certificate reads nothing and publishes nothing it may not (each on its own domain).
 #include "magpie/runtime/security.hpp"
 
+#include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -176,7 +177,10 @@ class Intruder : public KeystoreTest {
         [this](const magpie_msgs::msg::AttitudeThrustCommand&, const MessageInfo&) { ++commands_received_; });
     states_ = std::make_unique<Subscription<magpie_msgs::msg::AgentState>>(
         *mav1_, "rt/swarm/agent_state", "state", nullptr,
-        [this](const magpie_msgs::msg::AgentState& s, const MessageInfo&) { state_ids_.push_back(s.agent_id()); });
+        [this](const magpie_msgs::msg::AgentState& s, const MessageInfo& info) {
+          // The key-level check the mission and position control make.
+          if (mav1_->SentBy(info, s.agent_id(), "rt/swarm/agent_state")) state_ids_.push_back(s.agent_id());
+        });
     images_ = std::make_unique<Publisher<sensor_msgs::msg::Image>>(*sim_, "rt/mav1/camera/image_raw", "sensor", nullptr);
   }
   // Spins for `seconds` of wall time while `each` runs every 50 ms.
@@ -245,15 +249,29 @@ TEST_F(Intruder, WithAnotherAgentsCertificateMayNotTouchThatAgentsTopics) {
   EXPECT_THROW(Subscription<sensor_msgs::msg::Image>(*mav2, "rt/mav1/camera/image_raw", "sensor", nullptr,
                                                      [](const sensor_msgs::msg::Image&, const MessageInfo&) {}),
                std::runtime_error);
-  // What it may do, it can: its own team-topic samples reach mav1.
+  // What it may do, it can: its own team-topic samples reach mav1. A sample that says it is
+  // mav1's is dropped and counted by the key-level check.
   Publisher<magpie_msgs::msg::AgentState> state(*mav2, "rt/swarm/agent_state", "state", nullptr);
   For(4.0, [&] {
     magpie_msgs::msg::AgentState s;
     s.agent_id("mav2");
     state.Publish(s);
+    s.agent_id("mav1");
+    state.Publish(s);
   });
   EXPECT_FALSE(state_ids_.empty()) << "a permitted writer is heard (the negative control)";
+  for (const auto& id : state_ids_) EXPECT_EQ(id, "mav2");
+  ASSERT_EQ(mav1_->rejected().count("rt/swarm/agent_state"), 1u);
+  EXPECT_GT(mav1_->rejected().at("rt/swarm/agent_state").malformed, 0u);
+  EXPECT_EQ(mav1_->rejected().at("rt/swarm/agent_state").last_reason, "a sample for mav1 written by another enclave");
   EXPECT_EQ(commands_received_, 0);
+}
+
+TEST_F(Intruder, TheGuidOfASecuredParticipantComesFromItsCertificate) {
+  const auto expected = AuthenticatedPrefix("mav1");
+  const auto& actual = mav1_->participant()->guid().guidPrefix.value;
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(actual[i], expected[i]) << i;
+  EXPECT_NE(AuthenticatedPrefix("mav2"), expected);
 }
 
 }  // namespace

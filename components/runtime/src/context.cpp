@@ -8,6 +8,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <algorithm>
 #include <ctime>
 #include <regex>
 #include <stdexcept>
@@ -181,6 +182,14 @@ void Context::CountRejected(const std::string& topic, uint64_t count, const std:
     log_.Warn() << "rejected " << r.malformed << " sample" << (r.malformed == 1 ? "" : "s") << " on " << topic
                 << " (last: " << reason << ")";
   }
+}
+
+bool Context::SentBy(const MessageInfo& info, const std::string& enclave, const std::string& topic) {
+  if (!options_.security.enabled()) return true;
+  const std::array<uint8_t, 6> expected = AuthenticatedPrefix(enclave);
+  if (std::equal(expected.begin(), expected.end(), info.writer_prefix.begin())) return true;
+  CountRejected(topic, 1, "a sample for " + enclave + " written by another enclave");
+  return false;
 }
 
 uint64_t Context::rejected_total() const {

@@ -12,6 +12,8 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 
+#include <algorithm>
+#include <iterator>
 #include <stdexcept>
 
 #include "magpie/runtime/context.hpp"
@@ -171,6 +173,8 @@ SubscriptionBase::Take SubscriptionBase::TakeRaw(void* sample, MessageInfo* info
   if (!sample_info.valid_data) return Take::kNoData;
   info->source_timestamp_ns = ToNs(sample_info.source_timestamp);
   info->reception_timestamp_ns = ToNs(sample_info.reception_timestamp);
+  const auto& prefix = sample_info.sample_identity.writer_guid().guidPrefix.value;
+  std::copy(std::begin(prefix), std::end(prefix), info->writer_prefix.begin());
   const int64_t now = NowNs();
   *due_ns = now;
   if (link_) {

@@ -168,6 +168,22 @@ bool CheckEnclave(const SecurityOptions& o, int64_t now_unix_s, std::string* err
   return true;
 }
 
+std::array<uint8_t, 6> AuthenticatedPrefix(const std::string& enclave) {
+  std::array<uint8_t, 6> out{};
+  X509_NAME* name = X509_NAME_new();
+  // As `openssl req -subj /CN=<name>` writes it (UTF8String), which make_keystore.sh uses.
+  X509_NAME_add_entry_by_txt(name, "CN", MBSTRING_UTF8, reinterpret_cast<const unsigned char*>(enclave.c_str()), -1,
+                             -1, 0);
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  if (X509_NAME_digest(name, EVP_sha256(), md, &length) == 1 && length >= 6) {
+    out[0] = static_cast<uint8_t>(0x80 | (md[0] >> 1));
+    for (int i = 1; i < 6; ++i) out[i] = static_cast<uint8_t>((md[i - 1] << 7) | (md[i] >> 1));
+  }
+  X509_NAME_free(name);
+  return out;
+}
+
 void ApplySecurity(const SecurityOptions& o, eprosima::fastdds::dds::DomainParticipantQos* qos) {
   const std::string dir = o.EnclaveDir();
   auto& p = qos->properties().properties();

@@ -1,5 +1,6 @@
 #include "magpie/mission/mission_component.hpp"
 
+#include "magpie/runtime/context.hpp"
 #include "magpie/runtime/msg_convert.hpp"
 
 #include <algorithm>
@@ -259,8 +260,11 @@ CallbackReturn MissionComponent::OnConfigure() {
         estimator_health_ = m.health();
       });
   agents_sub_ = CreateSubscription<magpie_msgs::msg::AgentState>(
-      SwarmTopic("agent_state"), "state", [this](const magpie_msgs::msg::AgentState& m) {
+      SwarmTopic("agent_state"), "state",
+      [this](const magpie_msgs::msg::AgentState& m, const runtime::MessageInfo& info) {
         if (m.agent_id() == agent_id()) return;
+        // With security on, only the agent itself may speak for it (counted otherwise).
+        if (!context().SentBy(info, m.agent_id(), SwarmTopic("agent_state"))) return;
         PeerState p;
         p.agent_id = m.agent_id();
         p.stamp_ns = StampNs(m.header().stamp());

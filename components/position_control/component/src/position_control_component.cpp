@@ -1,5 +1,6 @@
 #include "magpie/position_control/position_control_component.hpp"
 
+#include "magpie/runtime/context.hpp"
 #include "magpie/runtime/msg_convert.hpp"
 
 #include <algorithm>
@@ -84,7 +85,10 @@ CallbackReturn PositionControlComponent::OnConfigure() {
       [this](const magpie_msgs::msg::PositionReference& m) { OnReference(m); });
   agents_sub_ = CreateSubscription<magpie_msgs::msg::AgentState>(
       SwarmTopic("agent_state"), "state",
-      [this](const magpie_msgs::msg::AgentState& m) { OnAgentState(m); });
+      [this](const magpie_msgs::msg::AgentState& m, const runtime::MessageInfo& info) {
+        // With security on, only the agent itself may speak for it (counted otherwise).
+        if (context().SentBy(info, m.agent_id(), SwarmTopic("agent_state"))) OnAgentState(m);
+      });
   timer_ = CreateTimer(1.0 / rate_hz, [this] { Tick(); });
   return CallbackReturn::kSuccess;
 }

@@ -86,6 +86,11 @@ class Context {
   // rejection on a topic and every tenfold count after it are logged as warnings.
   void CountRejected(const std::string& topic, uint64_t count, const std::string& reason);
   const std::map<std::string, Rejections>& rejected() const { return rejected_; }
+  // The key-level check of keyed team topics: with security on, whether the sample described by
+  // `info` was written by the participant authenticated as `enclave` (security.hpp,
+  // AuthenticatedPrefix); a sample that says it is another agent's is counted as rejected on
+  // `topic`. Always true with security off (nothing to check against).
+  bool SentBy(const MessageInfo& info, const std::string& enclave, const std::string& topic);
   uint64_t rejected_total() const;
 
  private:

@@ -2,6 +2,7 @@
 // non-template bases (entities.cpp), so components do not compile Fast DDS's heavy headers.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -43,6 +44,7 @@ struct Rejections {
 struct MessageInfo {
   int64_t source_timestamp_ns = 0;     // writer's clock when written (wall time)
   int64_t reception_timestamp_ns = 0;  // reader's clock when received (wall time)
+  std::array<uint8_t, 12> writer_prefix{};  // the writing participant's GUID prefix
 };
 
 class EntityBase {

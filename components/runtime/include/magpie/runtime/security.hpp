@@ -7,6 +7,7 @@
 // file is wrong and how, before Fast DDS sees them.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -31,6 +32,12 @@ struct SecurityOptions {
 // "<dir>/cert.pem: not signed by <dir>/identity_ca.cert.pem (a certificate of another keystore?)",
 // "<dir>/key.pem: is not the key of <dir>/cert.pem".
 bool CheckEnclave(const SecurityOptions& options, int64_t now_unix_s, std::string* error);
+
+// The first 6 bytes of the GUID prefix of a participant authenticated as CN=<enclave>: DDS
+// Security derives them from the certificate's subject (SHA-256 of its DER name, shifted under a
+// leading 1 bit) and the handshake refuses a participant whose GUID does not come from its
+// certificate. So a sample's writer GUID says which enclave sent it, beyond doubt.
+std::array<uint8_t, 6> AuthenticatedPrefix(const std::string& enclave);
 
 // Sets the properties that turn the builtin security plugins on for the enclave.
 void ApplySecurity(const SecurityOptions& options, eprosima::fastdds::dds::DomainParticipantQos* qos);
