@@ -15,6 +15,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libzstd-dev liblz4-dev zlib1g-dev
   libwebsocketpp-dev libasio-dev nlohmann-json3-dev
+  libssl-dev openssl
   iproute2 procps
   chromium
 )

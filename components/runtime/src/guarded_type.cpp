@@ -2,6 +2,7 @@
 
 #include <exception>
 #include <map>
+#include <stdexcept>
 
 #include "magpie/cdr/sample_check.hpp"
 #include "magpie/msgs/schemas.hpp"
