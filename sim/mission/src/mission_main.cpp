@@ -23,7 +23,7 @@ void Usage(FILE* out) {
       "                      [--camera WxH] [--camera-rate HZ] [--domain N] [--quiet]\n"
       "                      [--log-level debug|info|warn|error] [--processes [--launcher CMD]]\n"
       "                      [--link-loss P] [--link-latency-ms MS] [--record FILE.mcap]\n"
-      "                      [--view PORT [--view-host ADDR]] [--fcu direct|px4] [--secure]\n"
+      "                      [--view PORT [--view-host ADDR]] [--fcu direct|px4] [--secure [--keystore DIR]]\n"
       "\n"
       "Flies the scenario with the simulator and every agent's full stack (plugins loaded from the\n"
       "agent container config, default bringup/common.yaml) in one process, on a lockstep\n"
@@ -41,7 +41,8 @@ void Usage(FILE* out) {
       "  printed): the operator page at http://ADDR:PORT/ and a Foxglove WebSocket for Foxglove or\n"
       "  Lichtblick (docs/operator.md). Paced at real time unless --speed is given.\n"
       "--secure: DDS Security on every participant (authenticated, encrypted, per-agent permissions)\n"
-      "  with a fresh team keystore in the work directory (docs/security.md).\n"
+      "  with a fresh team keystore in the work directory, or the one in --keystore DIR (made there\n"
+      "  if it does not exist) (docs/security.md).\n"
       "--fcu px4: the simulator presents each vehicle as a PX4 v1.15 over uXRCE-DDS (px4_msgs on\n"
       "  rt/px4_<i+1>/fmu/..., arming and offboard with acks, PX4's offboard-loss failsafe) and every\n"
       "  agent's container also runs px4_bridge (docs/sim.md PX4 mode). Default direct. In-process only.\n"
@@ -130,6 +131,8 @@ int main(int argc, char** argv) {
       o.view_host = next();
     } else if (a == "--secure") {
       o.secure = true;
+    } else if (a == "--keystore") {
+      o.keystore = next();
     } else if (a == "--fcu") {
       o.fcu = next();
       if (o.fcu != "direct" && o.fcu != "px4") {

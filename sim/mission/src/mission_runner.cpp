@@ -471,16 +471,21 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   }
   // --secure: a fresh keystore for this team.
   rt::SecurityOptions security;
+  if (!options.secure && !options.keystore.empty()) return fail("--keystore: only with --secure");
   if (options.secure) {
     if (options.view_port >= 0) return fail("--secure with --view: the bridge takes no enclave yet");
-    security.keystore = work + "/keystore";
-    std::string agents;
-    for (const auto& a : scenario.agents) agents += (agents.empty() ? "" : ",") + a.id;
-    const std::string cmd = "bash '" + std::string(MAGPIE_SOURCE_DIR) + "/bringup/security/make_keystore.sh' '" +
-                            security.keystore + "' --agents " + agents + " --force > '" + work +
-                            "/keystore.log' 2>&1";
-    if (std::system(cmd.c_str()) != 0) {
-      return fail("--secure: making the keystore failed (see " + work + "/keystore.log)");
+    security.keystore = options.keystore.empty() ? work + "/keystore" : fs::absolute(options.keystore).string();
+    // An existing keystore is used as it is (its enclaves are checked when each participant
+    // starts); otherwise a fresh one is made.
+    if (!fs::exists(security.keystore + "/enclaves")) {
+      std::string agents;
+      for (const auto& a : scenario.agents) agents += (agents.empty() ? "" : ",") + a.id;
+      const std::string cmd = "bash '" + std::string(MAGPIE_SOURCE_DIR) + "/bringup/security/make_keystore.sh' '" +
+                              security.keystore + "' --agents " + agents + " --force > '" + work +
+                              "/keystore.log' 2>&1";
+      if (std::system(cmd.c_str()) != 0) {
+        return fail("--secure: making the keystore failed (see " + work + "/keystore.log)");
+      }
     }
   }
   // --processes: the simulator's participant talks to other processes (the default profile).

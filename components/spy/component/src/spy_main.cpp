@@ -24,6 +24,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <map>
 #include <mutex>
 #include <set>
@@ -37,6 +38,7 @@
 #include "magpie/recording/raw_type.hpp"
 #include "magpie/runtime/guarded_type.hpp"
 #include "magpie/runtime/qos.hpp"
+#include "magpie/runtime/security.hpp"
 #include "magpie/cdr/cdr_printer.hpp"
 #include "magpie/spy/rate_window.hpp"
 #include "magpie_msgs/msg/agent_state.hpp"
@@ -148,6 +150,7 @@ struct Options {
   int domain = 42;
   std::string qos_file, profile = "magpie_participant";
   std::string server;  // IP:PORT of a discovery server (id 0): the spy is its super client
+  std::string keystore, enclave = "tools";  // DDS Security (docs/security.md); keystore empty: off
   double wait_s = 2.0;
   bool verbose = false, once = false;
   std::string field;
@@ -185,6 +188,11 @@ class Spy {
       auto& discovery = q.wire_protocol().builtin.discovery_config;
       discovery.discoveryProtocol = rtps::DiscoveryProtocol::SUPER_CLIENT;
       discovery.m_DiscoveryServers.push_back(remote);
+    }
+    if (!o.keystore.empty()) {
+      const magpie::runtime::SecurityOptions sec{o.keystore, o.enclave};
+      if (!magpie::runtime::CheckEnclave(sec, static_cast<int64_t>(std::time(nullptr)), error)) return false;
+      magpie::runtime::ApplySecurity(sec, &q);
     }
     participant_ = f->create_participant(o.domain, q, &graph_, fdds::StatusMask::none());
     if (participant_ == nullptr) {
@@ -531,7 +539,8 @@ void Usage(FILE* out) {
       "       magpie_spy bw TOPIC             bandwidth, samples lost\n"
       "       magpie_spy agents [--once]      the team: every AgentState (mode, battery, health, age)\n"
       "options: --domain N (default 42), --qos FILE.xml [--profile NAME], --wait S (discovery, default 2),\n"
-      "         --server IP:PORT (super client of a discovery server with id 0)\n"
+      "         --server IP:PORT (super client of a discovery server with id 0),\n"
+      "         --keystore DIR [--enclave NAME] (DDS Security with that enclave, default tools)\n"
       "Topics are DDS names (rt/mav1/odometry); ROS names (/mav1/odometry) are accepted too.\n");
 }
 
@@ -561,6 +570,10 @@ int main(int argc, char** argv) {
       o.profile = next();
     } else if (a == "--server") {
       o.server = next();
+    } else if (a == "--keystore") {
+      o.keystore = next();
+    } else if (a == "--enclave") {
+      o.enclave = next();
     } else if (a == "--wait") {
       o.wait_s = std::atof(next().c_str());
     } else if (a == "-v" || a == "--verbose") {

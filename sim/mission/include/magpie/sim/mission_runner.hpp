@@ -52,6 +52,7 @@ struct MissionRunOptions {
   // work_dir/keystore (bringup/security/make_keystore.sh), one enclave per agent, "sim" for the
   // simulator and ground station. The scenario's faulty members join without one.
   bool secure = false;
+  std::string keystore;  // --secure: use (or make) the keystore here instead of work_dir/keystore
   // Set to true (e.g. from a SIGINT/SIGTERM handler) to end the run at the next simulated
   // instant: the report is written with outcome "interrupted" and every container stopped.
   const std::atomic<bool>* interrupt = nullptr;
