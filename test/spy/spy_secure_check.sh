@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# magpie_spy against a secure live mission (magpie_mission --secure, real time) on a domain of
-# its own: with the keystore's tools enclave it sees the team; without a certificate it sees
-# nobody; a bad enclave is refused with the file named.
+# magpie_spy and magpie_record against a secure live mission (magpie_mission --secure, real
+# time) on a domain of its own: with the keystore's tools enclave they see the team; without a
+# certificate the spy sees nobody; a bad enclave is refused with the file named.
 #   test/spy/spy_secure_check.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 BUILD="$(cd "$1" && pwd)"
@@ -21,12 +21,20 @@ bash "$SRC/bringup/security/make_keystore.sh" "$OUT/ks" --agents mav1,mav2 > /de
 MISSION=$!
 SPY=("$BUILD/bin/magpie_spy")
 fail=0
-timeout 45 "${SPY[@]}" agents --once --domain "$DOMAIN" --wait 30 --keystore "$OUT/ks" > "$OUT/secure" 2>&1 || true
+# The table every second for 25 s (authentication handshakes take a while on a loaded machine:
+# each agent's participant may be heard seconds after the first).
+timeout 25 "${SPY[@]}" agents --domain "$DOMAIN" --keystore "$OUT/ks" > "$OUT/secure" 2>&1 || true
 for id in mav1 mav2; do
   if ! grep -Eq "^$id " "$OUT/secure"; then
     echo "spy_secure_check: FAIL: the tools enclave does not see $id:"; cat "$OUT/secure"; fail=1
   fi
 done
+# The recorder with the same enclave records the team topic.
+timeout 30 "$BUILD/bin/magpie_record" -o "$OUT/secure.mcap" --domain "$DOMAIN" --keystore "$OUT/ks" \
+  --topics 'rt/swarm/agent_state' --duration 5 > "$OUT/record" 2>&1 || true
+if ! grep -Eq "^ *[1-9][0-9]* recorded .*rt/swarm/agent_state" "$OUT/record"; then
+  echo "spy_secure_check: FAIL: magpie_record with the tools enclave recorded no AgentState:"; cat "$OUT/record"; fail=1
+fi
 timeout 20 "${SPY[@]}" agents --once --domain "$DOMAIN" --wait 8 > "$OUT/plain" 2>&1 || true
 if grep -Eq "^mav[12] " "$OUT/plain"; then
   echo "spy_secure_check: FAIL: a spy without a certificate sees the team:"; cat "$OUT/plain"; fail=1
@@ -39,5 +47,5 @@ fi
 if ! kill -0 "$MISSION" 2> /dev/null; then
   echo "spy_secure_check: the mission ended before the checks did"; cat "$OUT/mission.log"; fail=1
 fi
-[[ "$fail" == 0 ]] && echo "spy_secure_check: tools enclave sees mav1 and mav2, no certificate sees nobody, a bad enclave is named: all good"
+[[ "$fail" == 0 ]] && echo "spy_secure_check: tools enclave sees mav1 and mav2 (spy) and records AgentState (recorder), no certificate sees nobody, a bad enclave is named: all good"
 exit "$fail"

@@ -21,6 +21,7 @@ void Usage(FILE* out) {
       "usage: magpie_record info FILE.mcap\n"
       "       magpie_record [-o FILE.mcap] [--topics REGEX ...] [--exclude REGEX]\n"
       "                     [--agent ID [--all-agents]] [--domain N] [--qos FILE.xml [--profile NAME]]\n"
+      "                     [--keystore DIR [--enclave NAME]]  (a secure team; enclave default tools)\n"
       "                     [--compression zstd|lz4|none] [--split-size MB] [--split-duration S]\n"
       "                     [--queue-mb MB] [--duration S] [--no-crc]\n"
       "\n"
@@ -101,6 +102,11 @@ int main(int argc, char** argv) {
       o.qos_file = next();
     } else if (a == "--profile") {
       o.participant_profile = next();
+    } else if (a == "--keystore") {
+      o.security.keystore = next();
+      if (o.security.enclave.empty()) o.security.enclave = "tools";
+    } else if (a == "--enclave") {
+      o.security.enclave = next();
     } else if (a == "--compression") {
       o.compression = next();
     } else if (a == "--no-crc") {

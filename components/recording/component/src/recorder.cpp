@@ -17,6 +17,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstring>
+#include <ctime>
 #include <deque>
 #include <thread>
 
@@ -267,6 +268,10 @@ bool Recorder::Start(std::string* error) {
     }
   }
   pqos.name("magpie_record");
+  if (options_.security.enabled()) {
+    if (!runtime::CheckEnclave(options_.security, static_cast<int64_t>(std::time(nullptr)), error)) return false;
+    runtime::ApplySecurity(options_.security, &pqos);
+  }
   m.participant = factory->create_participant(options_.domain_id, pqos, &m,
                                               fdds::StatusMask::none());
   if (m.participant == nullptr) {

@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "magpie/runtime/security.hpp"
 #include "magpie/recording/record_queue.hpp"
 #include "magpie/recording/selection.hpp"
 
@@ -29,6 +30,7 @@ struct RecorderOptions {
   int domain_id = 0;
   std::string qos_file;                 // magpie's QoS XML (its participant profile), or empty
   std::string participant_profile = "magpie_participant";
+  runtime::SecurityOptions security;    // a secure team: keystore and enclave (docs/security.md)
   TopicSelection topics;
   std::string compression = "zstd";     // zstd | lz4 | none
   bool crc = true;                      // CRC-32 of every chunk (about 1 GB/s of one core)
