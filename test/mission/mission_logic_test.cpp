@@ -819,6 +819,41 @@ TEST(MissionLogic, YieldsWhileServoingToBetterClaim) {
   }
 }
 
+// Its sweep done, an agent that yielded an object to a peer's claim hovers instead of landing;
+// when the peer goes quiet (it failed, or never meant it), the agent picks the object itself.
+TEST(MissionLogic, WaitsForAnObjectItYieldedThenPicksItWhenTheClaimEnds) {
+  Sim sim;
+  sim.Reach(Mode::kServo);
+  PeerState peer;
+  peer.agent_id = "mav3";
+  peer.claim = sim.out.claim;
+  peer.claim.priority = 0.0;
+  peer.p_WB = peer.claim.p_WO + Eigen::Vector3d(0, 0, 3);  // right above it, where it says
+  bool waited = false;
+  for (int i = 0; i < static_cast<int>(200 / kTickS) && sim.mode() != Mode::kLand; ++i) {
+    peer.stamp_ns = sim.t + kTickNs;
+    sim.peers = {peer};
+    sim.Step();
+    waited = waited || sim.Last().reason == "sweep done: waiting for 1 object(s) other agents claimed";
+    if (waited) break;
+  }
+  ASSERT_TRUE(waited) << sim.Last().reason;
+  // While the claim stands (and counts), it hovers where it began to wait.
+  const Eigen::Vector3d at = sim.p;
+  for (int i = 0; i < static_cast<int>(20 / kTickS); ++i) {
+    peer.stamp_ns = sim.t + kTickNs;
+    sim.peers = {peer};
+    sim.Step();
+  }
+  EXPECT_EQ(sim.mode(), Mode::kExplore);
+  EXPECT_LT((sim.p - at).norm(), 0.2);
+  // The peer falls silent: the yield runs out, the agent revisits the object and delivers it.
+  sim.peers.clear();
+  ASSERT_TRUE(sim.RunUntil(Mode::kDeliver, 120)) << sim.Last().reason;
+  ASSERT_TRUE(sim.RunUntil(Mode::kLanded, 400)) << sim.Last().reason;
+  EXPECT_TRUE(sim.objects[0].delivered);
+}
+
 // ---- Moving objects -----------------------------------------------------------------------------
 
 void PickMoving(double speed_mps) {

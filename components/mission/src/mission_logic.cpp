@@ -727,6 +727,7 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
     case Mode::kExplore: {
       claim_ = Claim();
       target_id_ = -1;
+      waiting_for_claims_ = false;  // a new wait (if any) starts where the vehicle is then
       if (gripper_cmd_.magnet == MagnetCommand::kOn) Pulse(MagnetCommand::kOff);
       // Back to where the sweep broke off (around obstacles if needed).
       route_.clear();
@@ -922,7 +923,9 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
     } else {
       Eigen::Vector3d above = o->last.p_WO;
       above.z() = options_.takeoff_altitude_m;
-      if (Reached(above)) {
+      if (Reached(above) && o->yielded_until_ns > now_ns_) {
+        revisit_id_ = -1;  // seen there, and a peer's claim on it counts: wait for it (below)
+      } else if (Reached(above)) {
         memory_.Remove(revisit_id_);  // not seen where it was: gone (picked by someone, moved)
         revisit_id_ = -1;
         if (retry_round_ > 0) ++retry_unseen_;
