@@ -43,10 +43,11 @@ for n in "${NODES[@]}"; do
   i=$((i + 1))
 done
 
-# The simulator (and the report) in its namespace; each MAV's container in its own.
+# The simulator (and the report) in its namespace; each MAV's container in its own. At 1.5x real
+# time: at 2x one CI run starved the containers (7 failed grasps, one object left).
 status=0
 ip netns exec "${TAG}_sim" "$BUILD/bin/magpie_mission" \
-  --scenario "$SRC/bringup/scenarios/crossing.yaml" --processes --speed 2 --quiet \
+  --scenario "$SRC/bringup/scenarios/crossing.yaml" --processes --speed 1.5 --quiet \
   --launcher "ip netns exec ${TAG}_{id}" --report "$WORK/report.json" || status=$?
 cat "$WORK/report.json" 2> /dev/null || true
 if [[ "$status" != 0 ]]; then
