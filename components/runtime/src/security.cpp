@@ -9,6 +9,7 @@
 #include <openssl/x509v3.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <ctime>
 #include <fstream>
 #include <memory>
@@ -88,7 +89,9 @@ bool VerifySigned(const std::string& path, X509* ca, const std::string& ca_path,
   return true;
 }
 
-std::string FileUri(const std::string& path) { return "file://" + path; }
+// Fast DDS takes file:// URIs of absolute paths (a keystore given relative to the working
+// directory, e.g. on a tool's command line, is made absolute here).
+std::string FileUri(const std::string& path) { return "file://" + std::filesystem::absolute(path).string(); }
 
 }  // namespace
 
