@@ -22,6 +22,7 @@
 #include "magpie/runtime/context.hpp"
 #include "magpie/runtime/entities.hpp"
 #include "magpie/runtime/executor.hpp"
+#include "../cdr/cdr_test_util.hpp"
 #include "magpie_msgs/msg/agent_state.hpp"
 #include "magpie_msgs/msg/object_tracks.hpp"
 #include "test_util.hpp"
@@ -31,15 +32,8 @@ namespace {
 
 namespace dds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
-using Bytes = std::vector<uint8_t>;
-
-template <class T>
-Bytes Serialize(T& msg) {
-  typename msgs::PubSubTypeOf<T>::type type;
-  rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&msg)());
-  EXPECT_TRUE(type.serialize(&msg, &payload));
-  return Bytes(payload.data, payload.data + payload.length);
-}
+using cdr::Bytes;
+using cdr::Serialize;  // the CDR tests' helper: the wire bytes our generated code writes
 
 bool Deserialize(dds::TopicDataType& type, const Bytes& bytes, void* data) {
   rtps::SerializedPayload_t payload(static_cast<uint32_t>(bytes.size()));

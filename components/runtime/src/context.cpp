@@ -186,7 +186,12 @@ void Context::CountRejected(const std::string& topic, uint64_t count, const std:
 
 bool Context::SentBy(const MessageInfo& info, const std::string& enclave, const std::string& topic) {
   if (!options_.security.enabled()) return true;
-  const std::array<uint8_t, 6> expected = AuthenticatedPrefix(enclave);
+  auto it = enclave_prefixes_.find(enclave);
+  if (it == enclave_prefixes_.end()) {
+    if (enclave_prefixes_.size() >= 256) enclave_prefixes_.clear();  // names a peer made up
+    it = enclave_prefixes_.emplace(enclave, AuthenticatedPrefix(enclave)).first;
+  }
+  const std::array<uint8_t, 6>& expected = it->second;
   if (std::equal(expected.begin(), expected.end(), info.writer_prefix.begin())) return true;
   CountRejected(topic, 1, "a sample for " + enclave + " written by another enclave");
   return false;

@@ -113,6 +113,8 @@ class Context {
   int64_t start_ns_ = 0;
   LinkStats link_stats_;
   std::map<std::string, Rejections> rejected_;
+  // SentBy's expected GUID prefixes by enclave (a hash per name, not per sample); bounded.
+  std::map<std::string, std::array<uint8_t, 6>> enclave_prefixes_;
 };
 
 }  // namespace magpie::runtime
