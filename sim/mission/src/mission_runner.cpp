@@ -229,18 +229,23 @@ class Observer : public rt::Component {
 
 // Discovery of participants in one process still runs on DDS threads, in wall time; the lockstep
 // clock would race ahead of it and lose the first samples nondeterministically. So before time
-// starts, wait until every writer has matched every reader of its topic in this process.
+// starts, wait until every writer has matched every reader of its topic in this process, and
+// every reader every writer: both ends discover each other separately, and a reader that has not
+// yet matched a writer drops the samples that writer hands it.
 bool WaitForLocalMatching(const std::vector<rt::Context*>& contexts, double timeout_s,
                           std::string* error) {
   namespace dds = eprosima::fastdds::dds;
-  std::map<std::string, int> readers_per_topic;
+  std::map<std::string, int> readers_per_topic, writers_per_topic;
   std::vector<dds::DataWriter*> writers;
+  std::vector<dds::DataReader*> readers;
   for (rt::Context* c : contexts) {
-    std::vector<dds::DataReader*> readers;
-    c->dds_subscriber()->get_datareaders(readers);
-    for (auto* r : readers) ++readers_per_topic[r->get_topicdescription()->get_name()];
+    std::vector<dds::DataReader*> r;
+    c->dds_subscriber()->get_datareaders(r);
+    for (auto* x : r) ++readers_per_topic[x->get_topicdescription()->get_name()];
+    readers.insert(readers.end(), r.begin(), r.end());
     std::vector<dds::DataWriter*> w;
     c->dds_publisher()->get_datawriters(w);
+    for (auto* x : w) ++writers_per_topic[x->get_topic()->get_name()];
     writers.insert(writers.end(), w.begin(), w.end());
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
@@ -251,6 +256,12 @@ bool WaitForLocalMatching(const std::vector<rt::Context*>& contexts, double time
       w->get_publication_matched_status(st);
       const std::string topic = w->get_topic()->get_name();
       if (st.current_count < readers_per_topic[topic]) missing = topic;
+    }
+    for (auto* r : readers) {
+      dds::SubscriptionMatchedStatus st;
+      r->get_subscription_matched_status(st);
+      const std::string topic = r->get_topicdescription()->get_name();
+      if (st.current_count < writers_per_topic[topic]) missing = topic;
     }
     if (missing.empty()) return true;
     if (std::chrono::steady_clock::now() > deadline) {
