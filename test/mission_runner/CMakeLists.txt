@@ -30,3 +30,12 @@ magpie_add_gtest(magpie_test_faulty_members
   TIMEOUT 600
   LABELS scenario)
 add_dependencies(magpie_test_faulty_members ${magpie_plugins})
+
+# Intruders (no certificate, another CA's, another agent's, forged permissions) against a secure
+# mission: nothing read or accepted, the team completes; without security the same one reads.
+magpie_add_gtest(magpie_test_intruders
+  SOURCES intruder_test.cpp
+  LIBS magpie_mission_runner nlohmann_json::nlohmann_json
+  TIMEOUT 600
+  LABELS scenario)
+add_dependencies(magpie_test_intruders ${magpie_plugins})

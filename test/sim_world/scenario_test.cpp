@@ -293,6 +293,27 @@ TEST(ScenarioErrors, OperatorCommandEventIsValidated) {
               "events[0].agent", "missing, expected the id of the agent");
 }
 
+TEST(Scenario, IntruderEventLoads) {
+  const auto r = Load(std::string(kBase) + "events: [{t_s: 5, agent: mav1, intruder: foreign_certificate, duration_s: 60}]\n");
+  ASSERT_TRUE(r.ok()) << r.ErrorText();
+  ASSERT_EQ(r.scenario->events.size(), 1u);
+  EXPECT_EQ(r.scenario->events[0].type, ScenarioEvent::Type::kIntruder);
+  EXPECT_EQ(r.scenario->events[0].intruder, ScenarioEvent::Intruder::kForeignCertificate);
+  EXPECT_EQ(r.scenario->events[0].agent, 0);
+  EXPECT_EQ(r.scenario->events[0].duration_s, 60.0);
+}
+
+TEST(ScenarioErrors, IntruderEventIsValidated) {
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, agent: mav1, intruder: burglar}]\n"),
+              "events[0].intruder",
+              "expected one of: no_certificate, foreign_certificate, other_agent, forged_permissions");
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, intruder: no_certificate}]\n"),
+              "events[0].agent", "missing, expected the id of the agent");
+  // One agent: there is no other agent whose keys it could borrow.
+  ExpectError(Load(std::string(kBase) + "events: [{t_s: 1, agent: mav1, intruder: other_agent}]\n"),
+              "events[0].intruder", "borrows another agent's identity: expected a scenario with at least 2 agents");
+}
+
 TEST(ScenarioErrors, RegionCountMustMatchAgents) {
   ExpectError(Load(Replace(kBase, "arena: {boundary: [[0, 0], [20, 0], [20, 20], [0, 20]]}",
                            "arena: {boundary: [[0, 0], [20, 0], [20, 20], [0, 20]], regions: "

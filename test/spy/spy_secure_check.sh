@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# magpie_spy and magpie_record against a secure live mission (magpie_mission --secure, real
-# time) on a domain of its own: with the keystore's tools enclave they see the team; without a
-# certificate the spy sees nobody; a bad enclave is refused with the file named.
+# magpie_spy, magpie_record and magpie_bridge against a secure live mission (magpie_mission
+# --secure, real time) on a domain of its own: with the keystore's tools (spy, recorder) and
+# ground (bridge) enclaves they see the team; without a certificate the spy and the bridge see
+# nobody; a bad enclave is refused with the file named.
 #   test/spy/spy_secure_check.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 BUILD="$(cd "$1" && pwd)"
@@ -16,7 +17,7 @@ cleanup() {
 trap cleanup EXIT
 bash "$SRC/bringup/security/make_keystore.sh" "$OUT/ks" --agents mav1,mav2 > /dev/null
 "$BUILD/bin/magpie_mission" --scenario "$SRC/bringup/scenarios/crossing.yaml" --domain "$DOMAIN" \
-  --speed 1 --time-limit 90 --camera 160x120 --quiet --log-level warn --secure --keystore "$OUT/ks" \
+  --speed 1 --time-limit 120 --camera 160x120 --quiet --log-level warn --secure --keystore "$OUT/ks" \
   > "$OUT/mission.log" 2>&1 &
 MISSION=$!
 SPY=("$BUILD/bin/magpie_spy")
@@ -35,6 +36,17 @@ timeout 30 "$BUILD/bin/magpie_record" -o "$OUT/secure.mcap" --domain "$DOMAIN" -
 if ! grep -Eq "^ *[1-9][0-9]* recorded .*rt/swarm/agent_state" "$OUT/record"; then
   echo "spy_secure_check: FAIL: magpie_record with the tools enclave recorded no AgentState:"; cat "$OUT/record"; fail=1
 fi
+# The bridge with the ground enclave offers the team's topics; without one it finds none but its
+# own (rt/swarm/mission_command, the operator page's commands).
+timeout 30 "$BUILD/bin/magpie_bridge" --port 0 --domain "$DOMAIN" --keystore "$OUT/ks" --duration 8 \
+  > "$OUT/bridge" 2>&1 || true
+if ! grep -Eq "^magpie_bridge: [1-9][0-9]+ channels" "$OUT/bridge"; then
+  echo "spy_secure_check: FAIL: magpie_bridge with the ground enclave offers no channel:"; cat "$OUT/bridge"; fail=1
+fi
+timeout 30 "$BUILD/bin/magpie_bridge" --port 0 --domain "$DOMAIN" --duration 6 > "$OUT/bridge_plain" 2>&1 || true
+if ! grep -Eq "^magpie_bridge: [01] channels" "$OUT/bridge_plain"; then
+  echo "spy_secure_check: FAIL: magpie_bridge without a certificate sees the team's topics:"; cat "$OUT/bridge_plain"; fail=1
+fi
 timeout 20 "${SPY[@]}" agents --once --domain "$DOMAIN" --wait 8 > "$OUT/plain" 2>&1 || true
 if grep -Eq "^mav[12] " "$OUT/plain"; then
   echo "spy_secure_check: FAIL: a spy without a certificate sees the team:"; cat "$OUT/plain"; fail=1
@@ -47,5 +59,6 @@ fi
 if ! kill -0 "$MISSION" 2> /dev/null; then
   echo "spy_secure_check: the mission ended before the checks did"; cat "$OUT/mission.log"; fail=1
 fi
-[[ "$fail" == 0 ]] && echo "spy_secure_check: tools enclave sees mav1 and mav2 (spy) and records AgentState (recorder), no certificate sees nobody, a bad enclave is named: all good"
+grep -h "channels" "$OUT/bridge" "$OUT/bridge_plain"
+[[ "$fail" == 0 ]] && echo "spy_secure_check: tools enclave sees mav1 and mav2 (spy) and records AgentState (recorder), ground enclave offers the topics (bridge), no certificate sees nobody, a bad enclave is named: all good"
 exit "$fail"

@@ -40,6 +40,15 @@ class Context::ParticipantListener final : public dds::DomainParticipantListener
     std::lock_guard<std::mutex> lock(owner_->names_mutex_);
     owner_->names_[PrefixKey(info.info.m_guid.guidPrefix)] = info.info.m_participantName.to_string();
   }
+#if HAVE_SECURITY
+  void onParticipantAuthentication(dds::DomainParticipant*,
+                                   eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override {
+    if (info.status != eprosima::fastrtps::rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) return;
+    std::lock_guard<std::mutex> lock(owner_->names_mutex_);
+    ++owner_->authentication_failures_;
+    if (owner_->unauthenticated_.size() < 1024) owner_->unauthenticated_.insert(PrefixKey(info.guid.guidPrefix));
+  }
+#endif
 
  private:
   Context* owner_;
@@ -55,6 +64,16 @@ std::string Context::ParticipantName(const eprosima::fastrtps::rtps::GuidPrefix_
   std::lock_guard<std::mutex> lock(names_mutex_);
   auto it = names_.find(PrefixKey(prefix));
   return it == names_.end() ? std::string() : it->second;
+}
+
+size_t Context::unauthenticated_participants() const {
+  std::lock_guard<std::mutex> lock(names_mutex_);
+  return unauthenticated_.size();
+}
+
+uint64_t Context::authentication_failures() const {
+  std::lock_guard<std::mutex> lock(names_mutex_);
+  return authentication_failures_;
 }
 
 std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor& executor,

@@ -192,4 +192,10 @@ void FaultyMembers::Step(int64_t now_ns) {
   }
 }
 
+std::vector<rt::Context*> FaultyMembers::contexts() const {
+  std::vector<rt::Context*> out;
+  for (const auto& m : members_) out.push_back(m->context.get());
+  return out;
+}
+
 }  // namespace magpie::sim

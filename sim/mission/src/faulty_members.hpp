@@ -35,6 +35,8 @@ class FaultyMembers {
   // Sends what each active member sends at `now_ns` (simulated), at its own rate.
   void Step(int64_t now_ns);
   size_t size() const { return members_.size(); }
+  // Their participants (the runner waits for their matching where it can happen).
+  std::vector<runtime::Context*> contexts() const;
   uint64_t samples_sent() const { return sent_; }
 
  private:

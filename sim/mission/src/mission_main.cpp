@@ -5,13 +5,16 @@
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "magpie/recording/recorder.hpp"
 #include "magpie/runtime/domain.hpp"
 #include "magpie/sim/mission_runner.hpp"
+#include "magpie/sim/scenario.hpp"
 
 namespace {
 std::atomic<bool> g_interrupted{false};
@@ -176,6 +179,28 @@ int main(int argc, char** argv) {
     magpie::recording::RecorderOptions ro;
     ro.output = record_path;
     ro.domain_id = o.domain_id;
+    if (o.secure) {
+      // The recorder joins before the run with the keystore's tools enclave: the keystore must
+      // exist first, so it is one the user names.
+      if (o.keystore.empty()) {
+        std::fprintf(stderr, "magpie_mission: --record with --secure needs --keystore DIR (the recorder joins "
+                             "with its tools enclave before the run starts)\n");
+        return 2;
+      }
+      const magpie::sim::ScenarioLoadResult loaded = magpie::sim::LoadScenarioFile(o.scenario_file);
+      if (!loaded.ok()) {
+        std::fprintf(stderr, "%s\n", loaded.ErrorText().c_str());
+        return 1;
+      }
+      std::vector<std::string> ids;
+      for (const auto& a : loaded.scenario->agents) ids.push_back(a.id);
+      const std::string ks = std::filesystem::absolute(o.keystore).string();
+      if (!magpie::sim::PrepareKeystore(ks, ids, ks + ".log", &error)) {
+        std::fprintf(stderr, "magpie_mission: --secure: %s\n", error.c_str());
+        return 1;
+      }
+      ro.security = {ks, "tools"};
+    }
     recorder = magpie::recording::Recorder::Create(ro, &error);
     if (!recorder || !recorder->Start(&error)) {
       std::fprintf(stderr, "magpie_mission: --record: %s\n", error.c_str());

@@ -30,6 +30,7 @@
 #include <fastdds/dds/topic/TopicDescription.hpp>
 
 #include "faulty_members.hpp"
+#include "intruders.hpp"
 #include "magpie/bridge/bridge.hpp"
 #include "magpie/planning/region_split.hpp"
 #include "magpie/runtime/container.hpp"
@@ -441,6 +442,20 @@ bool WaitForRemoteMatching(rt::Context* sim_ctx, double timeout_s, std::string* 
 
 }  // namespace
 
+bool PrepareKeystore(const std::string& keystore, const std::vector<std::string>& agent_ids,
+                     const std::string& log_file, std::string* error) {
+  if (fs::exists(keystore + "/enclaves")) return true;
+  std::string agents;
+  for (const auto& id : agent_ids) agents += (agents.empty() ? "" : ",") + id;
+  const std::string cmd = "bash '" + std::string(MAGPIE_SOURCE_DIR) + "/bringup/security/make_keystore.sh' '" +
+                          keystore + "' --agents " + agents + " --force > '" + log_file + "' 2>&1";
+  if (std::system(cmd.c_str()) != 0) {
+    if (error) *error = "making the keystore " + keystore + " failed (see " + log_file + ")";
+    return false;
+  }
+  return true;
+}
+
 bool RunMission(const MissionRunOptions& options, MissionReport* report, std::string* error) {
   auto fail = [error](const std::string& m) {
     if (error) *error = m;
@@ -484,20 +499,12 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   rt::SecurityOptions security;
   if (!options.secure && !options.keystore.empty()) return fail("--keystore: only with --secure");
   if (options.secure) {
-    if (options.view_port >= 0) return fail("--secure with --view: the bridge takes no enclave yet");
     security.keystore = options.keystore.empty() ? work + "/keystore" : fs::absolute(options.keystore).string();
     // An existing keystore is used as it is (its enclaves are checked when each participant
     // starts); otherwise a fresh one is made.
-    if (!fs::exists(security.keystore + "/enclaves")) {
-      std::string agents;
-      for (const auto& a : scenario.agents) agents += (agents.empty() ? "" : ",") + a.id;
-      const std::string cmd = "bash '" + std::string(MAGPIE_SOURCE_DIR) + "/bringup/security/make_keystore.sh' '" +
-                              security.keystore + "' --agents " + agents + " --force > '" + work +
-                              "/keystore.log' 2>&1";
-      if (std::system(cmd.c_str()) != 0) {
-        return fail("--secure: making the keystore failed (see " + work + "/keystore.log)");
-      }
-    }
+    std::vector<std::string> ids;
+    for (const auto& a : scenario.agents) ids.push_back(a.id);
+    if (!PrepareKeystore(security.keystore, ids, work + "/keystore.log", &e)) return fail("--secure: " + e);
   }
   // --processes: the simulator's participant talks to other processes (the default profile).
   rt::ContextOptions sim_options{"sim", domain, qos_file,
@@ -630,11 +637,27 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   } catch (const std::exception& ex) {
     return fail(ex.what());
   }
+  // The scenario's intruders: participants that are not (or pose as) team members.
+  std::unique_ptr<Intruders> intruders;
+  try {
+    intruders = std::make_unique<Intruders>(
+        world, domain, qos_file, std::string(options.processes ? "magpie_participant" : kInProcessProfile),
+        options.secure ? security.keystore : std::string(), work,
+        std::string(MAGPIE_SOURCE_DIR) + "/bringup/security/make_keystore.sh", executor);
+  } catch (const std::exception& ex) {
+    return fail(ex.what());
+  }
   if (options.processes) {
     if (!WaitForRemoteMatching(sim_ctx.get(), 60.0, &e)) return fail(e + " in " + work);
   } else {
     std::vector<rt::Context*> contexts = {sim_ctx.get()};
     for (auto& c : containers) contexts.push_back(&c->context());
+    if (!options.secure) {
+      // Faulty members and intruders match the team before time starts too (with security on
+      // they join without the team's certificates, or with bad ones: they never match).
+      for (rt::Context* c : faulty->contexts()) contexts.push_back(c);
+      for (rt::Context* c : intruders->contexts()) contexts.push_back(c);
+    }
     if (!WaitForLocalMatching(contexts, 30.0, &e)) return fail(e);
   }
   // --view: the ground station's bridge on the run's domain, on the simulated clock.
@@ -644,6 +667,8 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     bo.domain_id = domain;
     bo.qos_file = qos_file;
     bo.participant_profile = options.processes ? "magpie_participant" : kInProcessProfile;
+    // The ground station's enclave: reads everything, may publish the mission command.
+    if (options.secure) bo.security = {security.keystore, "ground"};
     bo.server.host = options.view_host;
     bo.server.port = static_cast<uint16_t>(options.view_port);
     bo.server.name = "magpie_mission " + scenario.name;
@@ -768,6 +793,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     }
     apply_faults(now);
     faulty->Step(now);
+    intruders->Step(now);
     if (now >= next_sample_ns) {
       next_sample_ns = now + rt::kNsPerS;
       double min_sep = 1e9;
@@ -863,9 +889,13 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
         agents[i].rejections.push_back(topic + ": " + std::to_string(rej.malformed) + " (last: " +
                                        rej.last_reason + ")");
       }
+      agents[i].unauthenticated_participants =
+          static_cast<int>(containers[i]->context().unauthenticated_participants());
+      agents[i].authentication_failures = containers[i]->context().authentication_failures();
     }
   }
   r.faulty_members = static_cast<int>(faulty->size());
+  r.intruders = intruders->Reports();
   r.faulty_samples = faulty->samples_sent();
   r.agents = agents;
   r.takeovers = observer.takeovers();
@@ -913,6 +943,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     view.reset();
   }
   faulty.reset();
+  intruders.reset();
   for (auto& c : containers) c->Shutdown();
   observer.Shutdown();
   sim.Shutdown();
@@ -978,6 +1009,21 @@ std::string MissionReport::ToJson() const {
     s << "  \"faulty_members\": {\"participants\": " << faulty_members << ", \"samples_sent\": " << faulty_samples
       << "},\n";
   }
+  if (!intruders.empty()) {
+    s << "  \"intruders\": [";
+    for (size_t i = 0; i < intruders.size(); ++i) {
+      const IntruderReport& x = intruders[i];
+      s << (i ? "," : "") << "\n    {\"name\": " << quoted(x.name) << ", \"kind\": " << quoted(x.kind)
+        << ", \"target\": " << quoted(x.target) << ", \"start_s\": " << num(x.start_s)
+        << ", \"end_s\": " << num(x.end_s) << ", \"wall_s\": " << num(x.wall_s)
+        << ", \"images_read\": " << x.images_read << ", \"samples_sent\": " << x.samples_sent
+        << ", \"readers_reached\": " << x.readers_reached << ", \"writers_reached\": " << x.writers_reached
+        << ", \"refused\": [";
+      for (size_t k = 0; k < x.refused.size(); ++k) s << (k ? ", " : "") << quoted(x.refused[k]);
+      s << "]}";
+    }
+    s << "\n  ],\n";
+  }
   if (link.enabled) {
     s << "  \"link_emulation\": {\"loss\": " << link.loss << ", \"latency_ms\": " << link.latency_ms
       << ", \"outages\": " << link.outages;
@@ -1000,7 +1046,9 @@ std::string MissionReport::ToJson() const {
     }
     s << ", \"rejected_samples\": " << a.rejected_samples << ", \"rejections\": [";
     for (size_t k = 0; k < a.rejections.size(); ++k) s << (k ? ", " : "") << quoted(a.rejections[k]);
-    s << "], \"final_mode\": " << quoted(a.final_mode) << ", \"last_command\": " << quoted(a.last_command)
+    s << "], \"unauthenticated_participants\": " << a.unauthenticated_participants
+      << ", \"authentication_failures\": " << a.authentication_failures;
+    s << ", \"final_mode\": " << quoted(a.final_mode) << ", \"last_command\": " << quoted(a.last_command)
       << ", \"last_command_result\": " << quoted(a.last_command_result) << "}"
       << (i + 1 < agents.size() ? "," : "") << "\n";
   }

@@ -788,7 +788,7 @@ private:
       if (!r_.Map(e, path,
                   {"t_s", "agent", "gps_mode", "gps_jump_m", "vio_outage_s", "vio_divergence_s",
                    "kill", "freeze_s", "gripper_failure", "link_loss", "duration_s",
-                   "operator_command", "faulty_member"},
+                   "operator_command", "faulty_member", "intruder"},
                   {"t_s"})) {
         continue;
       }
@@ -816,13 +816,14 @@ private:
                         (e["vio_outage_s"] ? 1 : 0) + (e["vio_divergence_s"] ? 1 : 0) +
                         (e["kill"] ? 1 : 0) + (e["freeze_s"] ? 1 : 0) +
                         (e["gripper_failure"] ? 1 : 0) + (e["link_loss"] ? 1 : 0) +
-                        (e["operator_command"] ? 1 : 0) + (e["faulty_member"] ? 1 : 0);
+                        (e["operator_command"] ? 1 : 0) + (e["faulty_member"] ? 1 : 0) +
+                        (e["intruder"] ? 1 : 0);
       if (kinds != 1) {
         r_.Error(e, path,
                  "has " + std::to_string(kinds) +
                      " fault keys, expected exactly one of: gps_mode, gps_jump_m, "
                      "vio_outage_s, vio_divergence_s, kill, freeze_s, gripper_failure, "
-                     "link_loss, operator_command, faulty_member");
+                     "link_loss, operator_command, faulty_member, intruder");
         continue;
       }
       if (e["duration_s"]) {
@@ -900,6 +901,26 @@ private:
             ok = false;
           } else if (!targeted && e["agent"]) {
             r_.Error(e["agent"], Child(path, "agent"), "got an agent, expected none: " + name + " writes team topics");
+            ok = false;
+          }
+        } else {
+          ok = false;
+        }
+      } else if (e["intruder"]) {
+        ev.type = ScenarioEvent::Type::kIntruder;
+        std::string name;
+        static const char* names[] = {"no_certificate", "foreign_certificate", "other_agent",
+                                      "forged_permissions"};
+        if (r_.Choice(e["intruder"], Child(path, "intruder"), {names[0], names[1], names[2], names[3]},
+                      &name)) {
+          for (int k = 0; k < 4; ++k) {
+            if (name == names[k]) ev.intruder = static_cast<ScenarioEvent::Intruder>(k);
+          }
+          const bool borrows = ev.intruder == ScenarioEvent::Intruder::kOtherAgent ||
+                               ev.intruder == ScenarioEvent::Intruder::kForgedPermissions;
+          if (borrows && s->agents.size() < 2) {
+            r_.Error(e["intruder"], Child(path, "intruder"),
+                     name + " borrows another agent's identity: expected a scenario with at least 2 agents");
             ok = false;
           }
         } else {

@@ -299,6 +299,7 @@ void World::ApplyEvents() {
       case ScenarioEvent::Type::kLinkLoss:
       case ScenarioEvent::Type::kOperatorCommand:
       case ScenarioEvent::Type::kFaultyMember:
+      case ScenarioEvent::Type::kIntruder:
         break;  // the agent's flight stack or its link, not the world: the mission runner's
     }
   }

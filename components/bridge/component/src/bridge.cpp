@@ -18,6 +18,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstring>
+#include <ctime>
 #include <deque>
 #include <map>
 #include <mutex>
@@ -505,9 +506,21 @@ bool Bridge::Start(std::string* error) {
     }
   }
   pqos.name("magpie_bridge");
+  if (options_.security.enabled()) {
+    if (!runtime::CheckEnclave(options_.security, static_cast<int64_t>(std::time(nullptr)), error)) {
+      m.server.reset();
+      return false;
+    }
+    runtime::ApplySecurity(options_.security, &pqos);
+  }
   m.participant = factory->create_participant(options_.domain_id, pqos, &m, fdds::StatusMask::none());
   if (m.participant == nullptr) {
-    if (error) *error = "cannot create a DDS participant on domain " + std::to_string(options_.domain_id);
+    if (error) {
+      *error = "cannot create a DDS participant on domain " + std::to_string(options_.domain_id) +
+               (options_.security.enabled() ? " with enclave " + options_.security.EnclaveDir() +
+                                                  " (Fast DDS refused it: see its log above)"
+                                            : std::string());
+    }
     m.server.reset();
     return false;
   }

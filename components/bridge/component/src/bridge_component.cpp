@@ -62,6 +62,7 @@ CallbackReturn BridgeComponent::OnConfigure() {
   o.domain_id = context().options().domain_id;
   o.qos_file = context().options().qos_file;
   o.participant_profile = context().options().participant_profile;
+  o.security = context().options().security;  // the container's enclave (a ground station's: ground)
   bridge_ = Bridge::Create(o, &error);
   if (!bridge_) throw runtime::ParameterError(error);
   options_ = o;

@@ -22,6 +22,7 @@ void Usage(FILE* out) {
       "usage: magpie_bridge [--port P] [--host ADDR] [--domain N] [--qos FILE.xml [--profile NAME]]\n"
       "                     [--config CONTAINER.yaml] [--drop-size X Y] [--topics REGEX ...]\n"
       "                     [--exclude REGEX] [--issuer NAME] [--duration S]\n"
+      "                     [--keystore DIR [--enclave NAME]]  (a secure team; enclave default ground)\n"
       "\n"
       "Joins DDS domain N (default 42, as bringup/common.yaml) and serves the team on port P\n"
       "(default 8765): a Foxglove WebSocket (foxglove.websocket.v1; in Foxglove or Lichtblick:\n"
@@ -88,6 +89,11 @@ int main(int argc, char** argv) {
       o.qos_file = next();
     } else if (a == "--profile") {
       o.participant_profile = next();
+    } else if (a == "--keystore") {
+      o.security.keystore = next();
+      if (o.security.enclave.empty()) o.security.enclave = "ground";
+    } else if (a == "--enclave") {
+      o.security.enclave = next();
     } else if (a == "--config") {
       config = next();
     } else if (a == "--drop-size") {
@@ -106,6 +112,10 @@ int main(int argc, char** argv) {
       Usage(stderr);
       return 2;
     }
+  }
+  if (!o.security.enclave.empty() && o.security.keystore.empty()) {
+    std::fprintf(stderr, "magpie_bridge: --enclave needs --keystore DIR (the team keystore it is in)\n");
+    return 2;
   }
   if (!config.empty()) {
     magpie::runtime::ContainerConfig c;

@@ -125,6 +125,10 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (!o.security.enclave.empty() && o.security.keystore.empty()) {
+    std::fprintf(stderr, "magpie_record: --enclave needs --keystore DIR (the team keystore it is in)\n");
+    return 2;
+  }
   std::string error;
   auto recorder = magpie::recording::Recorder::Create(o, &error);
   if (!recorder) {

@@ -54,6 +54,9 @@ CallbackReturn RecorderComponent::OnConfigure() {
   o.domain_id = context().options().domain_id;
   o.qos_file = context().options().qos_file;
   o.participant_profile = context().options().participant_profile;
+  // The container's enclave: on an agent it may read that agent's and the team's topics (a
+  // reader its permissions refuse is not opened).
+  o.security = context().options().security;
   std::string error;
   recorder_ = Recorder::Create(o, &error);
   if (!recorder_) {

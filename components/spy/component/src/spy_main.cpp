@@ -553,6 +553,7 @@ int main(int argc, char** argv) {
   }
   const std::string command = argv[1];
   Options o;
+  bool enclave_given = false;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -574,6 +575,7 @@ int main(int argc, char** argv) {
       o.keystore = next();
     } else if (a == "--enclave") {
       o.enclave = next();
+      enclave_given = true;
     } else if (a == "--wait") {
       o.wait_s = std::atof(next().c_str());
     } else if (a == "-v" || a == "--verbose") {
@@ -590,6 +592,10 @@ int main(int argc, char** argv) {
       Usage(stderr);
       return 2;
     }
+  }
+  if (enclave_given && o.keystore.empty()) {
+    std::fprintf(stderr, "magpie_spy: --enclave needs --keystore DIR (the team keystore it is in)\n");
+    return 2;
   }
   static const std::set<std::string> with_topic = {"info", "echo", "hz", "bw"};
   static const std::set<std::string> commands = {"list", "info", "echo", "hz", "bw", "agents"};

@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 
 #include "magpie/runtime/entities.hpp"
@@ -92,6 +93,13 @@ class Context {
   // `topic`. Always true with security off (nothing to check against).
   bool SentBy(const MessageInfo& info, const std::string& enclave, const std::string& topic);
   uint64_t rejected_total() const;
+  // With security on: the remote participants DDS Security refused at authentication (no
+  // certificate of this team's identity CA, a bad handshake), distinct by GUID prefix (at most
+  // 1024 remembered), and how often (Fast DDS retries on each announcement). Thread-safe.
+  // Participants without any security, and authenticated ones whose permissions fail, are
+  // ignored by Fast DDS without a report: they are simply never matched.
+  size_t unauthenticated_participants() const;
+  uint64_t authentication_failures() const;
 
  private:
   class ParticipantListener;
@@ -110,6 +118,8 @@ class Context {
   std::unique_ptr<ParticipantListener> listener_;
   mutable std::mutex names_mutex_;
   std::map<std::string, std::string> names_;  // GUID prefix bytes -> participant name
+  std::set<std::string> unauthenticated_;     // GUID prefix bytes (names_mutex_)
+  uint64_t authentication_failures_ = 0;      // (names_mutex_)
   int64_t start_ns_ = 0;
   LinkStats link_stats_;
   std::map<std::string, Rejections> rejected_;

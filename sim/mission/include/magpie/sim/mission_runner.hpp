@@ -86,6 +86,25 @@ struct AgentReport {
   // (magpie/runtime/guarded_type.hpp), per topic, with the last reason. In-process runs only.
   uint64_t rejected_samples = 0;
   std::vector<std::string> rejections;  // "rt/mav1/odometry: 3001 (last: field pose.pose.position.x is nan)"
+  // With security on: remote participants its DDS Security refused at authentication, and how
+  // often it did (runtime::Context::unauthenticated_participants). In-process runs only.
+  int unauthenticated_participants = 0;
+  uint64_t authentication_failures = 0;
+};
+
+// A scenario `intruder` (sim/mission/src/intruders.hpp): what it tried and what it achieved,
+// counted on its side.
+struct IntruderReport {
+  std::string name;    // intruder1, ...
+  std::string kind;    // no_certificate | foreign_certificate | other_agent | forged_permissions
+  std::string target;  // agent id
+  double start_s = 0.0, end_s = 0.0;  // simulated
+  double wall_s = 0.0;                // wall time it was trying
+  uint64_t images_read = 0;           // of the target's camera
+  uint64_t samples_sent = 0;          // AgentState, attitude commands, gripper pulses
+  int readers_reached = 0;            // most readers any of its writers was matched with at once
+  int writers_reached = 0;            // most writers its camera reader was matched with at once
+  std::vector<std::string> refused;   // endpoints its own participant refused to create
 };
 
 struct ObjectReport {
@@ -127,6 +146,7 @@ struct MissionReport {
   std::vector<CommandReport> commands;    // the scenario's operator commands
   int faulty_members = 0;                 // the scenario's faulty_member events (participants)
   uint64_t faulty_samples = 0;            // what they sent
+  std::vector<IntruderReport> intruders;  // the scenario's intruder events
   // WiFi emulation: what was asked, and (in-process runs) what the agents' readers counted.
   struct Link {
     bool enabled = false;
@@ -147,6 +167,10 @@ struct MissionReport {
   std::string ToJson() const;
 };
 
+// A team keystore for `agent_ids` in `keystore` (bringup/security/make_keystore.sh, its output in
+// `log_file`), unless one is there already (then it is used as it is). False with *error.
+bool PrepareKeystore(const std::string& keystore, const std::vector<std::string>& agent_ids,
+                     const std::string& log_file, std::string* error);
 // Runs the mission; false with *error (one line) on a configuration problem.
 bool RunMission(const MissionRunOptions& options, MissionReport* report, std::string* error);
 // The arena with regions, agent paths, objects (delivered/missed), the drop box and a strip of

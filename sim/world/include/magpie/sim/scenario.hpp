@@ -73,13 +73,19 @@ struct ScenarioEvent {
   // kFaultyMember: an extra participant on the team's domain (the mission runner's) sends what
   // a faulty or malicious team member would, from t_s for duration_s (0: to the end); the
   // behaviour is `faulty` and its target `agent` where it has one (docs/scenarios.md).
+  // kIntruder: a participant that is not a team member (or abuses a member's keys, `intruder`)
+  // tries, from t_s for duration_s, to read `agent`'s camera and to command it (docs/security.md).
   enum class Type { kGpsMode, kGpsJump, kVioOutage, kVioDivergence, kKill, kFreeze,
-                    kGripperFailure, kLinkLoss, kOperatorCommand, kFaultyMember };
+                    kGripperFailure, kLinkLoss, kOperatorCommand, kFaultyMember, kIntruder };
   enum class Faulty { kClaimAll, kParkedOverDrop, kNanOdometry, kLongAgentId, kTrackFlood };
+  // no certificate; a certificate of another team's CA; another agent's genuine enclave; another
+  // agent's identity with a grant for everything signed by a permissions CA of its own making.
+  enum class Intruder { kNoCertificate, kForeignCertificate, kOtherAgent, kForgedPermissions };
   double t_s = 0.0;
   int agent = 0;  // index into agents; -1: every agent (kOperatorCommand), none (kFaultyMember)
   uint8_t command = 0;                                   // kOperatorCommand
   Faulty faulty = Faulty::kClaimAll;                     // kFaultyMember
+  Intruder intruder = Intruder::kNoCertificate;          // kIntruder
   Type type = Type::kGpsMode;
   GpsFixMode gps_mode = GpsFixMode::kFix;                // kGpsMode
   Eigen::Vector3d gps_jump_m = Eigen::Vector3d::Zero();  // kGpsJump

@@ -23,6 +23,7 @@
 #include "magpie/bridge/team_view.hpp"
 #include "magpie/foxglove/server.hpp"
 #include "magpie/recording/selection.hpp"
+#include "magpie/runtime/security.hpp"
 
 namespace magpie::bridge {
 
@@ -30,6 +31,7 @@ struct BridgeOptions {
   int domain_id = 0;
   std::string qos_file;                          // magpie's QoS XML (profiles), or empty
   std::string participant_profile = "magpie_participant";
+  runtime::SecurityOptions security;             // a secure team: keystore and enclave (docs/security.md)
   foxglove::ServerOptions server;                // host, port (0: ephemeral), client queues
   recording::TopicSelection topics;              // DDS topics offered as channels (default all)
   std::string issuer = "operator";               // MissionCommand.issuer of the page's commands
