@@ -80,7 +80,11 @@ class GripperComponentTest : public ::testing::Test {
 protected:
   void SetUp() override {
     std::string error;
-    context_ = runtime::Context::Create({"mav1", UniqueDomain(), QosFile()}, executor_, &error);
+    // The probes stand for publishers elsewhere (a driver process, the network): through DDS,
+    // where the receive-side check runs (intra_process off; the direct path: test/runtime).
+    runtime::ContextOptions options{"mav1", UniqueDomain(), QosFile()};
+    options.intra_process = false;
+    context_ = runtime::Context::Create(options, executor_, &error);
     ASSERT_TRUE(context_) << error;
   }
   void TearDown() override {

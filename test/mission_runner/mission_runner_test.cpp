@@ -82,6 +82,28 @@ TEST(MissionRunner, SameSeedSameOutcome) {
   }
 }
 
+// Components of one container hand samples to each other directly (docs/architecture.md
+// "Intra-container delivery"); through DDS instead, the lockstep run is the same run.
+TEST(MissionRunner, TheDirectPathChangesNoOutcome) {
+  MissionRunOptions o = SmallMission();
+  o.time_limit_s = 60.0;
+  o.trace_first_agent = false;
+  MissionReport direct, dds;
+  std::string error;
+  ASSERT_TRUE(RunMission(o, &direct, &error)) << error;
+  o.intra_process = false;
+  ASSERT_TRUE(RunMission(o, &dds, &error)) << error;
+  EXPECT_EQ(direct.sim_time_s, dds.sim_time_s);
+  EXPECT_EQ(direct.objects_delivered, dds.objects_delivered);
+  EXPECT_EQ(direct.min_separation_m, dds.min_separation_m);
+  ASSERT_EQ(direct.agents.size(), dds.agents.size());
+  for (size_t i = 0; i < direct.agents.size(); ++i) {
+    EXPECT_EQ(direct.agents[i].distance_m, dds.agents[i].distance_m) << direct.agents[i].id;
+    EXPECT_EQ(direct.agents[i].failed_grasps, dds.agents[i].failed_grasps) << direct.agents[i].id;
+    EXPECT_EQ(direct.agents[i].estimation_rmse_m, dds.agents[i].estimation_rmse_m) << direct.agents[i].id;
+  }
+}
+
 // mav2's stack killed at 44 s (the components stopped; in --processes mode a SIGKILL): its FCU
 // lands it, mav1 takes over the rest of its region, and every object is still delivered.
 TEST(MissionRunner, AKilledAgentIsLandedByItsFcuAndItsRegionTakenOver) {

@@ -1,8 +1,10 @@
 // magpie_bench_runtime: the runtime's overhead over raw Fast DDS, measured side by side.
 //
 //   Intra/<Api>/<Payload>: one process, publish one sample and have it delivered to a
-//     subscriber callback (magpie: Publisher::Publish + Executor::SpinSome; raw: DataWriter::write
-//     + DataReader::take_next_sample). Same-process delivery in Fast DDS is synchronous.
+//     subscriber callback (magpie: Publisher::Publish + Executor::SpinSome, publisher and
+//     subscription in one context, i.e. one container: the direct path; MagpieDds the same with
+//     intra_process off; raw: DataWriter::write + DataReader::take_next_sample). Same-process
+//     delivery in Fast DDS is synchronous.
 //   Inter/<Api>/<Payload>: round trip to an echo child process (this binary, re-executed), so
 //     one-way latency ~ half of it. magpie's echo runs the single-threaded executor; the raw echo
 //     answers from the DDS listener thread.
@@ -145,12 +147,17 @@ void BM_Intra_Raw(benchmark::State& state) {
   }
 }
 
-template <class T>
+// magpie inside one container: the direct path (Intra/Magpie; an AgentState published by
+// reference, so copied once; an image lent by the publisher, filled in place and handed over
+// without a copy), or every sample through DDS (Intra/MagpieDds, intra_process off).
+template <class T, bool kDirect = true>
 void BM_Intra_Magpie(benchmark::State& state) {
   rt::SimClock clock;
   rt::Executor executor(clock);
   std::string error;
-  auto ctx = rt::Context::Create({"bench", Domain(), QosFile()}, executor, &error);
+  rt::ContextOptions o{"bench", Domain(kDirect ? 0 : 3), QosFile()};
+  o.intra_process = kDirect;
+  auto ctx = rt::Context::Create(o, executor, &error);
   if (!ctx) {
     state.SkipWithError(error.c_str());
     return;
@@ -162,10 +169,21 @@ void BM_Intra_Magpie(benchmark::State& state) {
                             benchmark::DoNotOptimize(m);
                             ++received;
                           });
+  // Matched (discovery runs on DDS threads) before timing starts.
+  for (int i = 0; i < 1000 && (pub.matched_readers() < 1 || sub.matched_writers() < 1); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
   executor.SpinSome();
   T msg = MakeMessage<T>(state.range(0));
   for (auto _ : state) {
-    pub.Publish(msg);
+    if constexpr (kDirect && std::is_same_v<T, Image>) {
+      auto loan = pub.Loan();
+      if (loan->data().empty()) *loan = msg;  // the first loan; later ones come back filled
+      loan->header().stamp().nanosec(static_cast<uint32_t>(received));
+      pub.Publish(std::move(loan));
+    } else {
+      pub.Publish(msg);
+    }
     executor.SpinSome();
   }
   if (received != static_cast<uint64_t>(state.iterations())) {
@@ -377,6 +395,9 @@ int RunEcho(const std::string& api, int domain) {
 MAGPIE_BENCH_PAIR(Intra, AgentState, 0, "AgentState")
 MAGPIE_BENCH_PAIR(Intra, Image, 1, "Image1024x768")
 MAGPIE_BENCH_PAIR(Intra, Image, 2, "Image2048x1536")
+BENCHMARK(BM_Intra_Magpie<AgentState, false>)->Name("Intra/MagpieDds/AgentState")->Arg(0)->UseRealTime();
+BENCHMARK(BM_Intra_Magpie<Image, false>)->Name("Intra/MagpieDds/Image1024x768")->Arg(1)->UseRealTime();
+BENCHMARK(BM_Intra_Magpie<Image, false>)->Name("Intra/MagpieDds/Image2048x1536")->Arg(2)->UseRealTime();
 MAGPIE_BENCH_PAIR(Inter, AgentState, 0, "AgentState")
 MAGPIE_BENCH_PAIR(Inter, Image, 1, "Image1024x768")
 MAGPIE_BENCH_PAIR(Inter, Image, 2, "Image2048x1536")

@@ -76,6 +76,9 @@ TEST(ContainerConfig, EachMistakeNamesFileKeyAndExpectation) {
   EXPECT_NE(LoadError(dir, "agent_id: m\nqos_profiles: q\nclock: sundial\n")
                 .find("clock: expected wall or sim"),
             std::string::npos);
+  EXPECT_NE(LoadError(dir, "agent_id: m\nqos_profiles: q\nintra_process: maybe\n")
+                .find("intra_process: expected true or false, got 'maybe'"),
+            std::string::npos);
   EXPECT_NE(LoadError(dir, "agent_id: m\nqos_profiles: q\ncomponents:\n  t:\n    plugn: x\n")
                 .find("components.t.plugn: unknown key"),
             std::string::npos);

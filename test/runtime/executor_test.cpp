@@ -159,8 +159,11 @@ void RunForeignPublisher(bool inline_dispatch, int n, InlineRun& run) {
   Executor executor(clock);
   executor.SetInlineDispatch(inline_dispatch);
   std::string error;
-  auto ctx = Context::Create({"mav1", testing::UniqueDomain(inline_dispatch ? 2 : 3), testing::QosFile()},
-                             executor, &error);
+  // Through DDS, as from another container: samples handed over directly within one are queued
+  // for the executor, never dispatched inline (intra_process off here).
+  ContextOptions options{"mav1", testing::UniqueDomain(inline_dispatch ? 2 : 3), testing::QosFile()};
+  options.intra_process = false;
+  auto ctx = Context::Create(options, executor, &error);
   ASSERT_TRUE(ctx) << error;
   std::atomic<int> concurrent{0};
   auto enter = [&] {

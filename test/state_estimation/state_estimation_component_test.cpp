@@ -99,7 +99,10 @@ TEST(StateEstimationComponent, StatusReportsHealthBeforeAndAfterInitialisationAn
   runtime::SimClock clock;
   runtime::Executor executor(clock);
   std::string error;
-  auto context = runtime::Context::Create({"mav1", UniqueDomain(), QosFile()}, executor, &error);
+  // The sensors stand for publishers elsewhere: through DDS, where the receive-side check runs.
+  runtime::ContextOptions options{"mav1", UniqueDomain(), QosFile()};
+  options.intra_process = false;
+  auto context = runtime::Context::Create(options, executor, &error);
   ASSERT_TRUE(context) << error;
   StateEstimationComponent estimator;
   Drivers drivers;

@@ -165,14 +165,15 @@ void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::st
   };
   static const std::set<std::string> kKeys = {
       "include", "agent_id",    "domain_id",   "qos_profiles", "participant_profile",
-      "clock",   "log_level",   "plugin_path", "components", "link_emulation", "security"};
+      "clock",   "log_level",   "plugin_path", "components", "link_emulation", "security",
+      "intra_process"};
   for (const auto& kv : root) {
     const std::string key = kv.first.Scalar();
     if (!kKeys.count(key)) {
       throw ConfigError(Where(path, kv.first, key) +
                         ": unknown key; expected one of include, agent_id, domain_id, "
                         "qos_profiles, participant_profile, clock, log_level, plugin_path, "
-                        "components, link_emulation, security");
+                        "components, link_emulation, security, intra_process");
     }
   }
   if (root["include"]) {
@@ -226,6 +227,11 @@ void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::st
     if (!n["keystore"]) Fail(path, n, "security.keystore", "the keystore directory (bringup/security/make_keystore.sh)");
     config->security.keystore = resolve(Scalar(path, n["keystore"], "security.keystore", "a directory"));
     if (auto e = n["enclave"]) config->security.enclave = Scalar(path, e, "security.enclave", "an enclave name");
+  }
+  if (auto n = root["intra_process"]) {
+    const std::string v = Scalar(path, n, "intra_process", "true or false");
+    if (v != "true" && v != "false") Fail(path, n, "intra_process", "true or false");
+    config->intra_process = v == "true";
   }
   if (auto n = root["components"]) {
     if (!n.IsMap()) Fail(path, n, "components", "a map of component name -> settings");
@@ -359,6 +365,8 @@ std::unique_ptr<Container> Container::Create(const ContainerConfig& config, Exec
   options.participant_profile = config.participant_profile;
   options.link = config.link_emulation;
   options.security = config.security;
+  options.intra_process = config.intra_process;
+  options.intra_group = config.intra_group;
   if (options.security.enabled() && options.security.enclave.empty()) options.security.enclave = config.agent_id;
   std::string context_error;
   container->context_ = Context::Create(options, executor, &context_error);

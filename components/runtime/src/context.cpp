@@ -110,6 +110,12 @@ std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor
                                                   " (Fast DDS refused it: see its log above)"
                                             : std::string()));
   }
+  // Registry scopes of direct delivery: this context, and its group (never with security on:
+  // the direct path would bypass the permissions between participants).
+  ctx->own_scope_ = "context " + std::to_string(reinterpret_cast<uintptr_t>(ctx.get()));
+  if (!options.intra_group.empty() && !options.security.enabled()) {
+    ctx->group_scope_ = "group " + std::to_string(options.domain_id) + " " + options.intra_group;
+  }
   ctx->publisher_ = ctx->participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
   ctx->subscriber_ = ctx->participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (ctx->publisher_ == nullptr || ctx->subscriber_ == nullptr) {
@@ -214,6 +220,54 @@ bool Context::SentBy(const MessageInfo& info, const std::string& enclave, const 
   if (std::equal(expected.begin(), expected.end(), info.writer_prefix.begin())) return true;
   CountRejected(topic, 1, "a sample for " + enclave + " written by another enclave");
   return false;
+}
+
+namespace {
+// Every context's subscriptions open to direct delivery, by "<scope>|<topic>".
+struct IntraRegistry {
+  std::mutex mutex;
+  std::map<std::string, std::vector<SubscriptionBase*>> subscriptions;
+  std::atomic<uint64_t> version{0};
+  std::atomic<uint64_t> tickets{0};
+};
+IntraRegistry& Registry() {
+  static IntraRegistry r;
+  return r;
+}
+}  // namespace
+
+std::mutex& Context::intra_mutex() { return Registry().mutex; }
+uint64_t Context::intra_version() { return Registry().version.load(); }
+uint64_t Context::NextTicket() { return Registry().tickets.fetch_add(1) + 1; }
+
+void Context::IntraSubscriptions(const std::string& topic, std::vector<SubscriptionBase*>* out) const {
+  const auto& subs = Registry().subscriptions;
+  for (const std::string* scope : {&own_scope_, &group_scope_}) {
+    if (scope->empty()) continue;
+    auto it = subs.find(*scope + "|" + topic);
+    if (it != subs.end()) out->insert(out->end(), it->second.begin(), it->second.end());
+  }
+}
+
+void Context::RegisterIntra(const std::string& topic, SubscriptionBase* s, bool groupable) {
+  IntraRegistry& r = Registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  const std::string& scope = groupable && !group_scope_.empty() ? group_scope_ : own_scope_;
+  r.subscriptions[scope + "|" + topic].push_back(s);
+  r.version.fetch_add(1);
+}
+
+void Context::UnregisterIntra(const std::string& topic, SubscriptionBase* s) {
+  IntraRegistry& r = Registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  for (const std::string* scope : {&own_scope_, &group_scope_}) {
+    if (scope->empty()) continue;
+    auto it = r.subscriptions.find(*scope + "|" + topic);
+    if (it == r.subscriptions.end()) continue;
+    it->second.erase(std::remove(it->second.begin(), it->second.end(), s), it->second.end());
+    if (it->second.empty()) r.subscriptions.erase(it);
+  }
+  r.version.fetch_add(1);
 }
 
 uint64_t Context::rejected_total() const {

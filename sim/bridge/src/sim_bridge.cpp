@@ -177,11 +177,6 @@ CallbackReturn SimBridge::OnConfigure() {
     if (camera_rate_hz_ > 0.0) {
       a.image = CreatePublisher<sensor_msgs::msg::Image>(ns + "camera/image_raw", "sensor");
       a.camera_info = CreatePublisher<sensor_msgs::msg::CameraInfo>(ns + "camera/camera_info", "latched");
-      a.image_msg.width(camera_.width);
-      a.image_msg.height(camera_.height);
-      a.image_msg.encoding("rgb8");
-      a.image_msg.step(static_cast<uint32_t>(camera_.width * 3));
-      a.image_msg.data().resize(static_cast<size_t>(camera_.width) * camera_.height * 3);
     }
     if (px4_mode_) {
       // The vehicle is a PX4: px4_msgs in and out, no attitude_thrust_command (sim.md PX4 mode).
@@ -448,8 +443,14 @@ void SimBridge::RenderCameras() {
     // Retraction rounded to 5 mm: the renderer caches the gripper's image per value.
     f.gripper_retraction_m =
         std::clamp(std::round(world_->gripper_retraction_m(i) / 0.005) * 0.005, 0.0, 0.5);
-    // Rendered straight into the message's buffer (no copy).
-    f.image = cv::Mat(camera_.height, camera_.width, CV_8UC3, a.image_msg.data().data());
+    // Rendered straight into the buffer of the message to publish (no copy).
+    a.frame = a.image->Loan();
+    a.frame->width(camera_.width);
+    a.frame->height(camera_.height);
+    a.frame->encoding("rgb8");
+    a.frame->step(static_cast<uint32_t>(camera_.width * 3));
+    a.frame->data().resize(static_cast<size_t>(camera_.width) * camera_.height * 3);
+    f.image = cv::Mat(camera_.height, camera_.width, CV_8UC3, a.frame->data().data());
   }
   frame_stamp_ns_ = world_->now_ns();
   // Bands go to the pool's workers at once; the executor thread steps the world meanwhile and
@@ -480,9 +481,13 @@ void SimBridge::PublishFrame(int agent, int64_t stamp_ns) {
     info.p() = {camera_.fx, 0.0, camera_.cx, 0.0, 0.0, camera_.fy, camera_.cy, 0.0, 0.0, 0.0, 1.0, 0.0};
     a.camera_info->Publish(info);
   }
-  SetHeader(a.image_msg.header(), stamp_ns, a.id + "/camera");
-  // Frames nobody subscribed to are rendered (the camera runs) but not serialised.
-  if (a.image->matched_readers() > 0) a.image->Publish(a.image_msg);
+  SetHeader(a.frame->header(), stamp_ns, a.id + "/camera");
+  // Frames nobody subscribed to are rendered (the camera runs) but not handed over.
+  if (a.image->matched_readers() > 0) {
+    a.image->Publish(std::move(a.frame));
+  } else {
+    a.frame.reset();  // back to the publisher's pool
+  }
   ++a.counters.images;
   ++frames_rendered_;
 }

@@ -27,6 +27,7 @@ void Usage(FILE* out) {
       "                      [--log-level debug|info|warn|error] [--processes [--launcher CMD]]\n"
       "                      [--link-loss P] [--link-latency-ms MS] [--record FILE.mcap]\n"
       "                      [--view PORT [--view-host ADDR]] [--fcu direct|px4] [--secure [--keystore DIR]]\n"
+      "                      [--no-intra-process]\n"
       "\n"
       "Flies the scenario with the simulator and every agent's full stack (plugins loaded from the\n"
       "agent container config, default bringup/common.yaml) in one process, on a lockstep\n"
@@ -46,6 +47,8 @@ void Usage(FILE* out) {
       "--secure: DDS Security on every participant (authenticated, encrypted, per-agent permissions)\n"
       "  with a fresh team keystore in the work directory, or the one in --keystore DIR (made there\n"
       "  if it does not exist) (docs/security.md).\n"
+      "--no-intra-process: every sample between the components of an agent's container goes\n"
+      "  through DDS (serialised), as between containers: the comparison for the direct path.\n"
       "--fcu px4: the simulator presents each vehicle as a PX4 v1.15 over uXRCE-DDS (px4_msgs on\n"
       "  rt/px4_<i+1>/fmu/..., arming and offboard with acks, PX4's offboard-loss failsafe) and every\n"
       "  agent's container also runs px4_bridge (docs/sim.md PX4 mode). Default direct. In-process only.\n"
@@ -132,6 +135,8 @@ int main(int argc, char** argv) {
       o.view_port = static_cast<int>(port);
     } else if (a == "--view-host") {
       o.view_host = next();
+    } else if (a == "--no-intra-process") {
+      o.intra_process = false;
     } else if (a == "--secure") {
       o.secure = true;
     } else if (a == "--keystore") {

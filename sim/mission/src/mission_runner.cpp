@@ -510,6 +510,8 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   rt::ContextOptions sim_options{"sim", domain, qos_file,
                                  std::string(options.processes ? "magpie_participant" : kInProcessProfile)};
   if (options.secure) sim_options.security = {security.keystore, "sim"};
+  sim_options.intra_process = options.intra_process;
+  if (!options.processes) sim_options.intra_group = "mission";
   auto sim_ctx = rt::Context::Create(sim_options, executor, &e);
   if (!sim_ctx) return fail(e);
   SimBridge sim(scenario);
@@ -580,6 +582,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
                                                             : "log_level: " + options.log_level + "\n")
                               << link_yaml.str()
                               << (options.secure ? "security: {keystore: " + security.keystore + "}\n" : "")
+                              << (options.intra_process ? "" : "intra_process: false\n")
                               << OverridesYaml(overrides);
       rt::ContainerConfig check;  // fail here, with the file and key, not in a child process
       if (!rt::LoadContainerConfig(cfg_path, &check, &e)) return fail(e);
@@ -598,6 +601,8 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     config.clock = "wall";  // in-process: the shared executor's SimClock is the clock already
     config.participant_profile = kInProcessProfile;
     if (options.secure) config.security = {security.keystore, id};
+    config.intra_process = options.intra_process;
+    if (!options.processes) config.intra_group = "mission";  // the simulator's sensors as drivers
     if (!options.log_level.empty()) config.log_level = options.log_level;
     for (const auto& o : overrides) SetParameter(&config, o.component, o.key, o.value);
     if (px4) {

@@ -117,13 +117,17 @@ void CameraComponent::Tick() {
     }
   }
   const int64_t now = NowNs();
-  runtime::SetStampNs(image_.header().stamp(), now);
+  // The image is filled in a sample lent by the publisher: the detector in this container gets
+  // it without another copy, and its buffer comes back for a later frame.
+  auto out = image_pub_->Loan();
+  if (out->data().size() != image_.data().size()) *out = image_;  // sizes, encoding, frame id
+  runtime::SetStampNs(out->header().stamp(), now);
   runtime::SetStampNs(info_.header().stamp(), now);
   const cv::Mat& m = frame->image;
-  const size_t row = image_.step();
-  for (int y = 0; y < m.rows; ++y) std::memcpy(image_.data().data() + y * row, m.ptr(y), row);
+  const size_t row = out->step();
+  for (int y = 0; y < m.rows; ++y) std::memcpy(out->data().data() + y * row, m.ptr(y), row);
   info_pub_->Publish(info_);
-  image_pub_->Publish(image_);
+  image_pub_->Publish(std::move(out));
   std::lock_guard<std::mutex> lock(mutex_);
   ++counters_.published;
 }

@@ -36,6 +36,8 @@ struct ContainerConfig {
   std::vector<ComponentConfig> components;  // in load order
   LinkEmulationOptions link_emulation;   // WiFi emulation of team traffic (off by default)
   SecurityOptions security;              // DDS Security (off by default; enclave: agent_id if empty)
+  bool intra_process = true;             // direct hand-over between its components (entities.hpp)
+  std::string intra_group;               // in-process hosts only (ContextOptions::intra_group)
 };
 
 // Reads a container YAML (see docs/architecture.md, "Container configuration"), following

@@ -3,12 +3,14 @@
 // and subscriber, the executor and clock the participant's callbacks run on.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "magpie/runtime/entities.hpp"
 #include "magpie/runtime/link_emulation.hpp"
@@ -41,6 +43,14 @@ struct ContextOptions {
   LinkEmulationOptions link{};
   // DDS Security from a team keystore (security.hpp); off when security.keystore is empty.
   SecurityOptions security{};
+  // Samples between publishers and subscriptions of this context are handed over directly,
+  // without serialisation (entities.hpp); DDS carries them only to readers elsewhere.
+  bool intra_process = true;
+  // Contexts of one process with the same non-empty group (and domain, none with security on)
+  // share that direct path as one container would, on topics outside the WiFi emulation: the
+  // in-process simulation's simulator and agents (a simulated sensor reaches the stack as its
+  // driver in the agent's container would hand it over). Empty: this context only.
+  std::string intra_group{};
 };
 
 class Context {
@@ -101,6 +111,19 @@ class Context {
   size_t unauthenticated_participants() const;
   uint64_t authentication_failures() const;
 
+  // Intra-container delivery (entities.hpp), process-wide registry: the subscriptions a
+  // publisher of this context may hand samples to directly (its own context's, and its group's),
+  // and a version that changes with them. Publishers read it holding intra_mutex().
+  static std::mutex& intra_mutex();
+  static uint64_t intra_version();
+  // Appends the subscriptions of `topic` reachable from this context (holding intra_mutex()).
+  void IntraSubscriptions(const std::string& topic, std::vector<SubscriptionBase*>* out) const;
+  // `groupable`: reachable from the context's group too (false: its own context only).
+  void RegisterIntra(const std::string& topic, SubscriptionBase* s, bool groupable);
+  void UnregisterIntra(const std::string& topic, SubscriptionBase* s);
+  // Arrival order of samples across subscriptions (both paths), process-wide. Thread-safe.
+  static uint64_t NextTicket();
+
  private:
   class ParticipantListener;
   Context(const ContextOptions& options, Executor& executor);
@@ -123,6 +146,7 @@ class Context {
   int64_t start_ns_ = 0;
   LinkStats link_stats_;
   std::map<std::string, Rejections> rejected_;
+  std::string own_scope_, group_scope_;  // registry keys of this context and of its group
   // SentBy's expected GUID prefixes by enclave (a hash per name, not per sample); bounded.
   std::map<std::string, std::array<uint8_t, 6>> enclave_prefixes_;
 };

@@ -110,8 +110,9 @@ class SimBridge : public runtime::Component {
     std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleStatus>> px4_status_pub;
     std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleCommandAck>> px4_ack_pub;
     std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleOdometry>> px4_odometry_pub;
-    // Reused messages (an image keeps its buffer).
-    sensor_msgs::msg::Image image_msg;
+    // The frame being rendered: lent by the image publisher (its buffer comes back after the
+    // subscribers are done with it), handed over without a copy.
+    runtime::Publisher<sensor_msgs::msg::Image>::Loaned frame;
   };
 
   void Tick();

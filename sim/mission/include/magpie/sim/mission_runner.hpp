@@ -51,6 +51,9 @@ struct MissionRunOptions {
   // DDS Security on every participant (docs/security.md): a fresh team keystore in
   // work_dir/keystore (bringup/security/make_keystore.sh), one enclave per agent, "sim" for the
   // simulator and ground station. The scenario's faulty members join without one.
+  // Components of one agent's container hand samples to each other directly (the runtime's
+  // intra-container path, docs/architecture.md); false: every sample through DDS.
+  bool intra_process = true;
   bool secure = false;
   std::string keystore;  // --secure: use (or make) the keystore here instead of work_dir/keystore
   // Set to true (e.g. from a SIGINT/SIGTERM handler) to end the run at the next simulated

@@ -55,7 +55,7 @@ class CameraComponent : public runtime::Component {
   std::shared_ptr<runtime::Publisher<sensor_msgs::msg::CameraInfo>> info_pub_;
   std::shared_ptr<runtime::Timer> timer_;
   sensor_msgs::msg::CameraInfo info_;
-  sensor_msgs::msg::Image image_;
+  sensor_msgs::msg::Image image_;  // the frame's fields (sizes, encoding, frame id): copied into the first loan
 
   mutable std::mutex mutex_;
   std::condition_variable cv_;
