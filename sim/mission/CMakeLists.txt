@@ -1,7 +1,8 @@
 # The full simulated mission in one process (magpie_mission) and its report/plot.
 magpie_add_library(magpie_mission_runner
   SOURCES src/mission_runner.cpp src/mission_plot.cpp src/faulty_members.cpp src/intruders.cpp
-  PUBLIC_LIBS magpie_sim_bridge magpie_coverage_planning magpie_bridge_dds ${OpenCV_LIBS})
+  PUBLIC_LIBS magpie_sim_bridge magpie_coverage_planning magpie_bridge_dds ${OpenCV_LIBS}
+  PRIVATE_LIBS magpie_position_control)
 target_compile_definitions(magpie_mission_runner PRIVATE MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}")
 magpie_add_executable(magpie_mission SOURCES src/mission_main.cpp
                       LIBS magpie_mission_runner magpie_recorder_lib)

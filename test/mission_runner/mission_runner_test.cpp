@@ -36,8 +36,14 @@ TEST(MissionRunner, TwoAgentsCompleteASmallMissionWithoutCollision) {
   EXPECT_EQ(r.collisions, 0);
   EXPECT_EQ(r.crashes, 0);
   EXPECT_GE(r.min_separation_m, 1.0);
+  // A bound below the run, and every agent's time accounted for.
+  EXPECT_GT(r.lower_bound_s, 30.0);
+  EXPECT_GT(r.efficiency, 0.0);
+  EXPECT_LE(r.efficiency, 1.0);
   ASSERT_EQ(r.agents.size(), 2u);
   for (const auto& a : r.agents) {
+    EXPECT_NEAR(a.time_budget.total(), r.sim_time_s, 0.5) << a.id;  // from its first status on
+    EXPECT_GT(a.time_budget.sweep_s, 0.0) << a.id;
     EXPECT_EQ(a.final_mode, "landed") << a.id;
     EXPECT_GT(a.distance_m, 20.0) << a.id;
     EXPECT_LT(a.estimation_rmse_m, 0.5) << a.id;  // GPS faults are scheduled in this scenario
@@ -64,6 +70,52 @@ TEST(MissionRunner, AgentsWhoseRegionsForceThemToCrossKeepTheirSeparation) {
   for (const auto& p : r.agents[1].path) mav2_max_x = std::max(mav2_max_x, p.x());
   EXPECT_LT(mav1_min_x, 10.0);
   EXPECT_GT(mav2_max_x, 20.0);
+}
+
+TEST(TimeBudget, AttemptsThatEndInRecoverCountAsFailedGraspsTheOthersAsServoAndGrasp) {
+  const std::vector<std::pair<double, std::string>> modes = {
+      {0.0, "idle"},     {2.0, "take_off"},      {9.0, "explore"},  {10.0, "servo"},
+      {19.0, "grasp"},   {20.0, "verify_grasp"}, {21.0, "recover"}, {22.0, "servo"},
+      {24.0, "grasp"},   {26.0, "verify_grasp"}, {28.0, "deliver"}, {37.0, "release"},
+      {38.0, "explore"}, {40.0, "servo"},        {43.0, "explore"}, {50.0, "land"},
+      {60.0, "landed"}};
+  const TimeBudget b = ComputeTimeBudget(modes, 65.0);
+  EXPECT_DOUBLE_EQ(b.idle_s, 2.0 + 5.0);              // before the start, landed before the end
+  EXPECT_DOUBLE_EQ(b.take_off_land_s, 7.0 + 10.0);
+  EXPECT_DOUBLE_EQ(b.sweep_s, 1.0 + 2.0 + 7.0);
+  EXPECT_DOUBLE_EQ(b.failed_grasps_s, 9.0 + 1.0 + 1.0 + 1.0);  // servo, grasp, verify, recover
+  EXPECT_DOUBLE_EQ(b.servo_s, 2.0 + 3.0);             // the successful approach, one given up
+  EXPECT_DOUBLE_EQ(b.grasp_s, 2.0 + 2.0);
+  EXPECT_DOUBLE_EQ(b.deliver_s, 9.0 + 1.0);
+  EXPECT_DOUBLE_EQ(b.total(), 65.0);
+  // An attempt under way when the run ends: servo and grasp so far.
+  const TimeBudget open = ComputeTimeBudget({{0.0, "explore"}, {5.0, "servo"}, {8.0, "grasp"}}, 10.0);
+  EXPECT_DOUBLE_EQ(open.servo_s, 3.0);
+  EXPECT_DOUBLE_EQ(open.grasp_s, 2.0);
+  EXPECT_TRUE(ComputeTimeBudget({}, 10.0).total() == 0.0);
+}
+
+TEST(LowerBound, SumsClimbsSweepAndTripsPerRegionAndTakesTheLargest) {
+  planning::Region a, b;
+  using V = Eigen::Vector2d;
+  a.cells = {{V(0, 0), V(20, 0), V(20, 10), V(0, 10)}};
+  b.cells = {{V(20, 0), V(40, 0), V(40, 10), V(20, 10)}};
+  ObjectSpec still, moving, elsewhere;
+  still.position = V(10, 5);
+  moving.kind = ObjectKind::kMoving;
+  moving.position = V(5, 5);
+  elsewhere.position = V(30, 5);
+  const Eigen::Vector2d drop(0, -5);
+  BoundLimits l;
+  l.sweep.altitude_m = 8.0;
+  const LowerBound bound = ComputeLowerBound({still, moving, elsewhere}, drop, {a, b}, {2.0, 2.0}, {l, l});
+  ASSERT_EQ(bound.agent_s.size(), 2u);
+  const double sweep_a = planning::PlanSweep(a, drop, l.sweep).length_m / 3.0;
+  const double pick = 2.0 * 7.0 / 1.0;  // sink to 1 m and climb back at 1 m/s
+  EXPECT_NEAR(bound.agent_s[0], 2.0 + 16.0 + sweep_a + 2 * pick + 2.0 * std::hypot(10.0, 10.0) / 3.0, 1e-9);
+  const double sweep_b = planning::PlanSweep(b, drop, l.sweep).length_m / 3.0;
+  EXPECT_NEAR(bound.agent_s[1], 2.0 + 16.0 + sweep_b + pick + 2.0 * std::hypot(30.0, 10.0) / 3.0, 1e-9);
+  EXPECT_EQ(bound.total_s, std::max(bound.agent_s[0], bound.agent_s[1]));
 }
 
 TEST(MissionRunner, SameSeedSameOutcome) {

@@ -4,6 +4,7 @@
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <memory>
 #include <string>
@@ -197,6 +198,38 @@ TEST_F(IntraProcess, ALateJoinerGetsTheLatchedSampleAndNothingTwice) {
   EXPECT_EQ(got, (std::vector<int>{1, 2}));
   EXPECT_EQ(late.intra_received(), 1u);
   EXPECT_EQ(late.dds_duplicates(), 1u);
+}
+
+// Someone polling the writer's matched status (the mission runner's wait for matching does)
+// resets Fast DDS's count change under the listener: no subscription may be lost for it.
+TEST_F(IntraProcess, MatchingPolledConcurrentlyLosesNoSubscription) {
+  auto ctx = Make("mav1");
+  auto other = Make("mav2");
+  Publisher<AgentState> pub(*ctx, "rt/swarm/agent_state", "command", nullptr);
+  std::atomic<bool> stop{false};
+  std::thread poller([&] {
+    while (!stop.load()) pub.matched_readers();
+  });
+  std::vector<int> got(8, 0);
+  std::vector<std::unique_ptr<Subscription<AgentState>>> subs;
+  for (size_t i = 0; i < got.size(); ++i) {
+    subs.push_back(std::make_unique<Subscription<AgentState>>(
+        i % 2 ? *other : *ctx, "rt/swarm/agent_state", "command", nullptr,
+        [&got, i](const AgentState&, const MessageInfo&) { ++got[i]; }));
+  }
+  const bool matched = Until([&] {
+    if (pub.matched_readers() != static_cast<int>(subs.size())) return false;
+    for (const auto& s : subs) {
+      if (s->matched_writers() != 1) return false;
+    }
+    return true;
+  });
+  stop.store(true);
+  poller.join();
+  ASSERT_TRUE(matched);
+  pub.Publish(State("mav1", 1));
+  executor_.SpinSome();
+  for (size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i], 1) << "subscription " << i;
 }
 
 TEST_F(IntraProcess, OffEverySampleGoesThroughDds) {

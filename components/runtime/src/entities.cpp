@@ -55,20 +55,29 @@ int64_t WallNs() {
 
 // The readers DDS matched with a writer (runs on DDS threads): the route of intra delivery
 // follows DDS's matching, so QoS compatibility and permissions decide as they do on the wire.
+// Fast DDS calls this once per match or unmatch, with that reader's handle. The status's
+// current_count_change is not used: any get_publication_matched_status() on another thread
+// (matched_readers(), the mission runner's matching wait) resets it, so a match could read as
+// no change. The absolute current_count is never reset: it says which way this event went.
 class PublisherBase::Listener final : public dds::DataWriterListener {
  public:
   void on_publication_matched(dds::DataWriter*, const dds::PublicationMatchedStatus& status) override {
     std::lock_guard<std::mutex> lock(mutex);
     const auto reader = HandleBytes(status.last_subscription_handle);
-    if (status.current_count_change > 0) {
-      if (std::find(matched.begin(), matched.end(), reader) == matched.end()) matched.push_back(reader);
-    } else if (status.current_count_change < 0) {
-      matched.erase(std::remove(matched.begin(), matched.end(), reader), matched.end());
+    const auto it = std::find(matched.begin(), matched.end(), reader);
+    const int delta = status.current_count - last_count;
+    last_count = status.current_count;
+    const bool add = delta > 0 || (delta == 0 && it == matched.end());
+    if (add && it == matched.end()) {
+      matched.push_back(reader);
+    } else if (!add && it != matched.end()) {
+      matched.erase(it);
     }
     version.fetch_add(1);
   }
   std::mutex mutex;
   std::vector<std::array<uint8_t, 16>> matched;
+  int last_count = 0;
   std::atomic<uint64_t> version{0};
 };
 
@@ -136,9 +145,11 @@ void PublisherBase::Reroute() {
   matched_version_seen_ = matched_version;
   registry_version_seen_ = registry_version;
   std::vector<std::array<uint8_t, 16>> matched;
+  size_t matched_count = 0;
   {
     std::lock_guard<std::mutex> lock(listener_->mutex);
     matched = listener_->matched;
+    matched_count = static_cast<size_t>(std::max(0, listener_->last_count));
   }
   route_local_.clear();
   std::vector<SubscriptionBase*> subs;
@@ -153,7 +164,9 @@ void PublisherBase::Reroute() {
       sub->AddIntraWriter(writer_guid, dds_writes_ + 1);
     }
   }
-  route_remote_ = matched.size() > route_local_.size();
+  // DDS's count decides whether anyone is elsewhere: were a handle ever missed, the reader it
+  // belongs to still gets the DDS copy.
+  route_remote_ = std::max(matched.size(), matched_count) > route_local_.size();
 }
 
 bool PublisherBase::Begin() {

@@ -232,6 +232,10 @@ int main(int argc, char** argv) {
               r.scenario.c_str(), static_cast<unsigned long long>(r.seed), r.outcome.c_str(),
               r.objects_delivered, r.objects_total, r.sim_time_s, r.wall_time_s, r.collisions,
               r.crashes, r.min_separation_m > 1e8 ? -1.0 : r.min_separation_m);
+  if (r.efficiency > 0.0) {
+    std::printf("lower bound %.1f s, efficiency %.2f (docs/mission.md §9)\n", r.lower_bound_s,
+                r.efficiency);
+  }
   std::printf("%-8s %9s %13s %10s %14s  %s\n", "agent", "delivered", "failed_grasps",
               "distance_m", "est_rmse_m", "final_mode");
   for (const auto& a : r.agents) {

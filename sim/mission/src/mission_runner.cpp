@@ -32,6 +32,8 @@
 #include "faulty_members.hpp"
 #include "intruders.hpp"
 #include "magpie/bridge/bridge.hpp"
+#include "magpie/planning/polygon.hpp"
+#include "magpie/position_control/options_yaml.hpp"
 #include "magpie/planning/region_split.hpp"
 #include "magpie/runtime/container.hpp"
 #include "magpie/runtime/context.hpp"
@@ -440,6 +442,112 @@ bool WaitForRemoteMatching(rt::Context* sim_ctx, double timeout_s, std::string* 
   }
 }
 
+}  // namespace
+
+LowerBound ComputeLowerBound(const std::vector<ObjectSpec>& objects, const Eigen::Vector2d& drop_W,
+                             const std::vector<planning::Region>& regions, const std::vector<double>& start_s,
+                             const std::vector<BoundLimits>& limits) {
+  LowerBound b;
+  for (size_t i = 0; i < regions.size() && i < limits.size(); ++i) {
+    const BoundLimits& l = limits[i];
+    const double z = l.sweep.altitude_m;
+    double t = (i < start_s.size() ? start_s[i] : 0.0) + 2.0 * z / l.vertical_speed_mps;  // take-off, landing
+    const planning::SweepPlan plan = planning::PlanSweep(regions[i], drop_W, l.sweep);
+    if (plan.ok) t += plan.length_m / l.cruise_speed_mps;
+    for (const ObjectSpec& o : objects) {
+      bool inside = false;
+      for (const auto& cell : regions[i].cells) inside = inside || planning::Contains(cell, o.position);
+      if (!inside) continue;
+      t += 2.0 * std::max(0.0, z - 1.0) / l.vertical_speed_mps;  // sink to it, climb back
+      if (o.kind != ObjectKind::kMoving) t += 2.0 * (o.position - drop_W).norm() / l.cruise_speed_mps;
+    }
+    b.agent_s.push_back(t);
+    b.total_s = std::max(b.total_s, t);
+  }
+  return b;
+}
+
+TimeBudget ComputeTimeBudget(const std::vector<std::pair<double, std::string>>& modes, double end_s) {
+  TimeBudget b;
+  double attempt_servo = 0.0, attempt_grasp = 0.0;  // the pick-up attempt under way
+  bool in_attempt = false;
+  auto settle = [&](double* servo_to, double* grasp_to) {
+    *servo_to += attempt_servo;
+    *grasp_to += attempt_grasp;
+    attempt_servo = attempt_grasp = 0.0;
+    in_attempt = false;
+  };
+  for (size_t k = 0; k < modes.size(); ++k) {
+    const std::string& state = modes[k].second;
+    const double t0 = modes[k].first;
+    const double t1 = k + 1 < modes.size() ? modes[k + 1].first : end_s;
+    const double dt = std::max(0.0, std::min(t1, end_s) - t0);
+    if (in_attempt && state != "servo" && state != "grasp" && state != "verify_grasp") {
+      if (state == "recover") {
+        settle(&b.failed_grasps_s, &b.failed_grasps_s);
+      } else if (state == "deliver") {
+        settle(&b.servo_s, &b.grasp_s);
+      } else {
+        settle(&b.servo_s, &b.servo_s);  // given up (object lost, paused, a command)
+      }
+    }
+    if (state == "servo") {
+      in_attempt = true;
+      attempt_servo += dt;
+    } else if (state == "grasp" || state == "verify_grasp") {
+      in_attempt = true;
+      attempt_grasp += dt;
+    } else if (state == "recover") {
+      b.failed_grasps_s += dt;
+    } else if (state == "explore") {
+      b.sweep_s += dt;
+    } else if (state == "deliver" || state == "release") {
+      b.deliver_s += dt;
+    } else if (state == "take_off" || state == "return" || state == "land") {
+      b.take_off_land_s += dt;
+    } else {
+      b.idle_s += dt;
+    }
+  }
+  if (in_attempt) settle(&b.servo_s, &b.grasp_s);  // under way at the end of the run
+  return b;
+}
+
+namespace {
+// The stack's limits the lower bound assumes, from an agent's container config (defaults: the
+// components' own).
+BoundLimits LimitsOf(const rt::ContainerConfig& config) {
+  BoundLimits l;
+  l.sweep.altitude_m = 8.0;
+  l.sweep.fov_x_rad = 1.5708;
+  l.sweep.fov_y_rad = 1.287;
+  l.sweep.overlap = 0.3;
+  for (const auto& c : config.components) {
+    auto number = [&c](const char* key, double* out) {
+      auto it = c.parameters.find(key);
+      if (it == c.parameters.end() || it->second.is_sequence) return;
+      try {
+        *out = std::stod(it->second.scalar);
+      } catch (const std::exception&) {
+      }  // the component refuses it at configure, with the file and key
+    };
+    if (c.plugin == "magpie_mission_component") {
+      number("cruise_speed_mps", &l.cruise_speed_mps);
+      number("sweep_altitude_m", &l.sweep.altitude_m);
+      number("camera_fov_x_rad", &l.sweep.fov_x_rad);
+      number("camera_fov_y_rad", &l.sweep.fov_y_rad);
+      number("overlap", &l.sweep.overlap);
+    } else if (c.plugin == "magpie_position_control_component") {
+      auto it = c.parameters.find("options_file");
+      control::PositionControllerOptions po;
+      if (it != c.parameters.end() && control::LoadPositionControllerYaml(it->second.scalar, &po).empty() &&
+          po.max_vertical_speed_mps > 0.0) {
+        l.vertical_speed_mps = po.max_vertical_speed_mps;
+      }
+    }
+  }
+  return l;
+}
 }  // namespace
 
 bool PrepareKeystore(const std::string& keystore, const std::vector<std::string>& agent_ids,
@@ -886,6 +994,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
       agents[i].last_command_result = observer.status(i).command_result();
     }
     agents[i].modes = observer.modes(i);
+    agents[i].time_budget = ComputeTimeBudget(agents[i].modes, world.now_s());
     agents[i].fcu_failsafes = static_cast<int>(sim.counters(i).command_timeouts);
     agents[i].fcu_resumptions = static_cast<int>(sim.counters(i).failsafe_resumptions);
     if (!options.processes && !lost[i]) {
@@ -898,6 +1007,29 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
           static_cast<int>(containers[i]->context().unauthenticated_participants());
       agents[i].authentication_failures = containers[i]->context().authentication_failures();
     }
+  }
+  {
+    // The bound for this scenario and split, with each agent's own limits (docs/mission.md).
+    std::vector<BoundLimits> limits;
+    std::vector<double> start_s;
+    for (int i = 0; i < n; ++i) {
+      rt::ContainerConfig c;
+      std::string ignored;
+      limits.push_back(rt::LoadContainerConfig(work + "/" + ids[i] + ".yaml", &c, &ignored) ? LimitsOf(c) : BoundLimits());
+      double start = 0.0;  // the start command (the first take-off)
+      for (const auto& [t, state] : agents[i].modes) {
+        if (state == "take_off") {
+          start = t;
+          break;
+        }
+      }
+      start_s.push_back(start);
+    }
+    std::vector<ObjectSpec> specs;
+    for (const auto& o : world.objects()) specs.push_back(o.spec);
+    const LowerBound bound = ComputeLowerBound(specs, scenario.drop_zone.center.head<2>(), split.regions, start_s, limits);
+    r.lower_bound_s = bound.total_s;
+    r.efficiency = outcome == "all_delivered" && world.now_s() > 0.0 ? bound.total_s / world.now_s() : 0.0;
   }
   r.faulty_members = static_cast<int>(faulty->size());
   r.intruders = intruders->Reports();
@@ -986,6 +1118,12 @@ std::string MissionReport::ToJson() const {
   s << "{\n  \"scenario\": " << quoted(scenario) << ",\n  \"seed\": " << seed << ",\n";
   s << "  \"outcome\": " << quoted(outcome) << ",\n";
   s << "  \"sim_time_s\": " << num(sim_time_s) << ",\n  \"wall_time_s\": " << num(wall_time_s) << ",\n";
+  s << "  \"lower_bound_s\": " << num(lower_bound_s) << ",\n  \"efficiency\": ";
+  if (efficiency > 0.0) {
+    s << num(efficiency) << ",\n";
+  } else {
+    s << "null,\n  \"efficiency_reason\": \"not every object was delivered\",\n";
+  }
   s << "  \"objects_total\": " << objects_total << ",\n  \"objects_delivered\": " << objects_delivered << ",\n";
   s << "  \"collisions\": " << collisions << ",\n  \"crashes\": " << crashes << ",\n";
   s << "  \"min_separation_m\": " << (min_separation_m > 1e8 ? std::string("-1") : num(min_separation_m)) << ",\n";
@@ -1051,7 +1189,12 @@ std::string MissionReport::ToJson() const {
     }
     s << ", \"rejected_samples\": " << a.rejected_samples << ", \"rejections\": [";
     for (size_t k = 0; k < a.rejections.size(); ++k) s << (k ? ", " : "") << quoted(a.rejections[k]);
-    s << "], \"unauthenticated_participants\": " << a.unauthenticated_participants
+    const TimeBudget& tb = a.time_budget;
+    s << "], \"time_budget_s\": {\"sweep\": " << num(tb.sweep_s) << ", \"servo\": " << num(tb.servo_s)
+      << ", \"grasp\": " << num(tb.grasp_s) << ", \"failed_grasp_attempts\": " << num(tb.failed_grasps_s)
+      << ", \"deliver\": " << num(tb.deliver_s) << ", \"take_off_land\": " << num(tb.take_off_land_s)
+      << ", \"idle\": " << num(tb.idle_s) << "}";
+    s << ", \"unauthenticated_participants\": " << a.unauthenticated_participants
       << ", \"authentication_failures\": " << a.authentication_failures;
     s << ", \"final_mode\": " << quoted(a.final_mode) << ", \"last_command\": " << quoted(a.last_command)
       << ", \"last_command_result\": " << quoted(a.last_command_result) << "}"

@@ -492,12 +492,12 @@ int Agents(Spy& spy, const Options& o) {
   if (o.once) {
     // Each agent's writer is discovered on its own, so the first state says nothing about the
     // rest of the team. Printed once a state came from every discovered writer of the topic and
-    // discovery has been quiet for 2 s (a participant found late announces its writers after
-    // it). Nothing after --wait: nothing printed; otherwise at the latest 5 s after --wait,
-    // with what arrived by then.
+    // discovery has been quiet for 5 s (a participant found late announces its writers after
+    // it, seconds later on a loaded machine). Nothing after --wait: nothing printed; otherwise
+    // at the latest 5 s after --wait, with what arrived by then.
     const int64_t start = NowNs();
     const int64_t wait_ns = static_cast<int64_t>(o.wait_s * 1e9);
-    const int64_t quiet_ns = 2'000'000'000;
+    const int64_t quiet_ns = 5'000'000'000;
     while (!g_stop.load()) {
       SleepUntilStop(0.1);
       take();

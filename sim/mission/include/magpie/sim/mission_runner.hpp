@@ -12,6 +12,10 @@
 
 #include <Eigen/Core>
 
+#include "magpie/planning/region_split.hpp"
+#include "magpie/planning/sweep_planner.hpp"
+#include "magpie/sim/objects.hpp"
+
 namespace magpie::sim {
 
 struct MissionRunOptions {
@@ -69,6 +73,48 @@ struct TraceSample {
   std::string mode;            // mission state
 };
 
+// What the mission's lower bound assumes of the stack (the agents' container config: mission and
+// position_control parameters).
+struct BoundLimits {
+  double cruise_speed_mps = 3.0;    // mission cruise_speed_mps: sweep and transit
+  double vertical_speed_mps = 1.0;  // position_control max_vertical_speed_mps: climb and sink
+  planning::SweepOptions sweep;     // as the mission plans its sweep (altitude, FOV, overlap)
+};
+// A lower bound on the mission time of this stack's strategy (each agent sweeps the region the
+// split gives it, picks up what is in it and lands): per agent, its start plus the climb to the
+// sweep altitude, the sweep path at cruise speed, for every object starting in its region the
+// shortest trips (to the drop box and back, horizontally at cruise speed; none for a moving
+// object, which may come to the box) and the sink to 1 m above the ground and the climb back at
+// the vertical limit, and the landing; the bound is the largest (docs/mission.md §9). Not a
+// bound of every strategy: an agent that stopped searching once every object was found could be
+// faster.
+struct LowerBound {
+  double total_s = 0.0;
+  std::vector<double> agent_s;  // per region
+};
+LowerBound ComputeLowerBound(const std::vector<ObjectSpec>& objects, const Eigen::Vector2d& drop_W,
+                             const std::vector<planning::Region>& regions, const std::vector<double>& start_s,
+                             const std::vector<BoundLimits>& limits);
+
+// Where an agent's time went, in simulated seconds, from its mission states (AgentReport::modes)
+// up to the end of the run. A pick-up attempt runs from entering servo to leaving verify_grasp:
+// it counts as servo + grasp (grasp, verify_grasp) when it ends in deliver, and wholly as
+// failed_grasps, with the recover that follows, when it ends in recover; an approach given up
+// (back to explore) counts as servo.
+struct TimeBudget {
+  double sweep_s = 0.0;          // explore
+  double servo_s = 0.0;          // approach and centring of attempts that succeeded or were given up
+  double grasp_s = 0.0;          // grasp and verify of attempts that succeeded
+  double failed_grasps_s = 0.0;  // attempts that ended in recover, and the recovering
+  double deliver_s = 0.0;        // deliver, release
+  double take_off_land_s = 0.0;  // take_off, return, land
+  double idle_s = 0.0;           // idle, paused, landed (before the end of the run)
+  double total() const {
+    return sweep_s + servo_s + grasp_s + failed_grasps_s + deliver_s + take_off_land_s + idle_s;
+  }
+};
+TimeBudget ComputeTimeBudget(const std::vector<std::pair<double, std::string>>& modes, double end_s);
+
 struct AgentReport {
   std::string id;
   int delivered = 0;
@@ -81,6 +127,7 @@ struct AgentReport {
   std::string last_command, last_command_result;
   std::vector<Eigen::Vector3d> path;      // truth, sampled at 1 Hz (for the plot)
   std::vector<std::pair<double, std::string>> modes;  // (t, state) at each change of state
+  TimeBudget time_budget;                 // from modes, to the end of the run
   // The FCU's offboard-loss failsafe (direct: FcuFailsafe; --fcu px4: the emulated PX4's):
   // times it took the vehicle, and times the stack got it back.
   int fcu_failsafes = 0;
@@ -149,6 +196,8 @@ struct MissionReport {
   std::vector<CommandReport> commands;    // the scenario's operator commands
   int faulty_members = 0;                 // the scenario's faulty_member events (participants)
   uint64_t faulty_samples = 0;            // what they sent
+  double lower_bound_s = 0.0;             // ComputeLowerBound for this scenario and split
+  double efficiency = 0.0;                // lower_bound_s / sim_time_s when all_delivered, else 0
   std::vector<IntruderReport> intruders;  // the scenario's intruder events
   // WiFi emulation: what was asked, and (in-process runs) what the agents' readers counted.
   struct Link {
