@@ -89,6 +89,12 @@ TEST_F(IntraProcess, ASampleIsSharedReadOnlyByEverySubscriptionAndNotCopiedWhenM
   EXPECT_EQ(seen_a[1], seen_b[1]);
   EXPECT_EQ(a.received(), 2u);
   EXPECT_EQ(a.intra_received(), 2u);
+  // Nothing to send: refused and counted, nothing delivered.
+  EXPECT_FALSE(pub.Publish(std::unique_ptr<Image>()));
+  EXPECT_FALSE(pub.Publish(Publisher<Image>::Loaned()));
+  executor_.SpinSome();
+  EXPECT_EQ(pub.dropped(), 2u);
+  EXPECT_EQ(a.received(), 2u);
 }
 
 TEST_F(IntraProcess, ALoanedSampleKeepsItsBufferFromOnePublicationToTheNext) {

@@ -127,7 +127,8 @@ class PublisherBase : public EntityBase {
   const std::string& topic_name() const { return topic_name_; }
   const std::string& qos_profile() const { return qos_profile_; }
   uint64_t published() const { return published_; }
-  // Samples not sent: the owner was not active, the writer was destroyed, or write() failed.
+  // Samples not sent: the owner was not active, the writer was destroyed, write() failed, or
+  // a null sample was given.
   uint64_t dropped() const { return dropped_; }
   // Readers currently matched (local and remote).
   int matched_readers() const;
@@ -150,6 +151,11 @@ class PublisherBase : public EntityBase {
   // releases the lock, then writes `sample` to DDS if a reader outside the container needs it.
   // Returns false if the DDS write failed (counted as dropped; the local ones have it).
   bool Finish(const void* sample, std::shared_ptr<const void> shared);
+  // A sample that cannot be sent (a null pointer): counted as dropped.
+  bool Drop() {
+    ++dropped_;
+    return false;
+  }
 
  private:
   class Listener;
@@ -195,6 +201,7 @@ class Publisher final : public PublisherBase {
   // The same without a copy: the sample itself is shared with the subscriptions of this
   // container (and must not be touched afterwards: it is theirs).
   bool Publish(std::unique_ptr<T> message) {
+    if (!message) return Drop();
     if (!Begin()) return false;
     std::shared_ptr<const T> shared(std::move(message));
     return Finish(shared.get(), HasLocal() ? shared : nullptr);
@@ -202,6 +209,7 @@ class Publisher final : public PublisherBase {
   // A sample to fill in place (buffers kept from an earlier loan), then Publish(std::move(it)).
   Loaned Loan() { return pool_->Take(); }
   bool Publish(Loaned message) {
+    if (!message) return Drop();
     if (!Begin()) return false;
     std::shared_ptr<const T> shared(message.release(), pool_->Returner());
     return Finish(shared.get(), HasLocal() ? shared : nullptr);
