@@ -669,6 +669,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   MissionReport::Link link_counted;
   link_counted.counted = !options.processes;
 
+  std::vector<BoundLimits> limits;  // each agent's, for the lower bound (read with its config)
   std::vector<std::string> ids;
   std::vector<std::unique_ptr<rt::Container>> containers;
   std::vector<pid_t> pids;
@@ -694,6 +695,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
                               << OverridesYaml(overrides);
       rt::ContainerConfig check;  // fail here, with the file and key, not in a child process
       if (!rt::LoadContainerConfig(cfg_path, &check, &e)) return fail(e);
+      limits.push_back(LimitsOf(check));
       const std::string exe = (fs::path(rt::ExecutableDir()) / "magpie_container").string();
       const pid_t pid = SpawnContainer(options.launcher, id, exe, cfg_path,
                                        work + "/" + id + ".log", &e);
@@ -705,6 +707,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
                             << "\nagent_id: " << id << "\n" << link_yaml.str();
     rt::ContainerConfig config;
     if (!rt::LoadContainerConfig(cfg_path, &config, &e)) return fail(e);
+    limits.push_back(LimitsOf(config));
     config.domain_id = domain;
     config.clock = "wall";  // in-process: the shared executor's SimClock is the clock already
     config.participant_profile = kInProcessProfile;
@@ -1010,12 +1013,8 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   }
   {
     // The bound for this scenario and split, with each agent's own limits (docs/mission.md).
-    std::vector<BoundLimits> limits;
     std::vector<double> start_s;
     for (int i = 0; i < n; ++i) {
-      rt::ContainerConfig c;
-      std::string ignored;
-      limits.push_back(rt::LoadContainerConfig(work + "/" + ids[i] + ".yaml", &c, &ignored) ? LimitsOf(c) : BoundLimits());
       double start = 0.0;  // the start command (the first take-off)
       for (const auto& [t, state] : agents[i].modes) {
         if (state == "take_off") {
