@@ -1312,5 +1312,56 @@ TEST(McapWriter, MetadataOnAClosedWriterFails) {
   EXPECT_NE(error.find("no file open"), std::string::npos) << error;
 }
 
+// WriteInPlace: the data is written straight into the chunk (zeroed bytes handed to the filler),
+// the record's length is the filler's; a filler that fails adds nothing and leaves the writer
+// usable; both kinds of message read back as written, in order, CRCs checked.
+TEST(McapWriter, MessagesWrittenInPlaceReadBackLikeCopiedOnes) {
+  const std::string path = TempPath("in_place.mcap");
+  McapWriter w;
+  std::string error;
+  McapWriterOptions o;
+  o.compression = McapWriterOptions::Compression::kNone;
+  ASSERT_TRUE(w.Open(path, o, &error)) << error;
+  const uint16_t c = w.AddChannel("/a", "cdr", 0, {});
+  const Bytes copied = {1, 2, 3};
+  ASSERT_TRUE(w.Write(c, 1, 10, 10, copied.data(), copied.size(), &error)) << error;
+  bool all_zero = true;
+  ASSERT_TRUE(w.WriteInPlace(
+      c, 2, 20, 20, 64,
+      [&](uint8_t* out, size_t max, size_t* length) {
+        for (size_t i = 0; i < max; ++i) all_zero = all_zero && out[i] == 0;
+        out[0] = 9;
+        out[1] = 8;
+        *length = 2;  // fewer than offered
+        return true;
+      },
+      &error))
+      << error;
+  EXPECT_TRUE(all_zero) << "the filler gets zeroed bytes";
+  EXPECT_FALSE(w.WriteInPlace(
+      c, 3, 30, 30, 16, [](uint8_t*, size_t, size_t*) { return false; }, &error));
+  EXPECT_NE(error.find("could not be written in place"), std::string::npos) << error;
+  EXPECT_FALSE(w.WriteInPlace(
+      c, 3, 30, 30, 4,
+      [](uint8_t*, size_t, size_t* length) {
+        *length = 5;  // more than it was given: refused
+        return true;
+      },
+      &error));
+  ASSERT_TRUE(w.Write(c, 4, 40, 40, copied.data(), copied.size(), &error)) << error;
+  EXPECT_EQ(w.message_count(), 3u);
+  ASSERT_TRUE(w.Close(&error)) << error;
+  const Bytes file = ReadFile(path);
+  std::filesystem::remove(path);
+  const StreamResult res = StreamRead(file);
+  EXPECT_EQ(res.error, "");
+  ASSERT_EQ(res.messages.size(), 3u);
+  EXPECT_EQ(res.messages[0].data, copied);
+  EXPECT_EQ(res.messages[1].sequence, 2u);
+  EXPECT_EQ(res.messages[1].data, (Bytes{9, 8}));
+  EXPECT_EQ(res.messages[2].sequence, 4u);
+  EXPECT_EQ(res.messages[2].data, copied);
+}
+
 }  // namespace
 }  // namespace magpie::recording

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -23,6 +24,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/rtps/common/SerializedPayload.h>
 
+#include <map>
 #include <set>
 
 #include "magpie/msgs/schemas.hpp"
@@ -305,6 +307,143 @@ std::vector<uint8_t> Cdr(T& msg) {
   eprosima::fastrtps::rtps::SerializedPayload_t payload(type.getSerializedSizeProvider(&msg)());
   EXPECT_TRUE(type.serialize(&msg, &payload));
   return std::vector<uint8_t>(payload.data, payload.data + payload.length);
+}
+
+// What the recorder in a container files, tapping that container's publishers or not.
+struct TapRun {
+  uint64_t image_dds_writes = 0;  // images the publisher wrote to DDS
+  uint64_t tapped = 0;
+  std::map<std::string, std::vector<std::vector<uint8_t>>> messages;  // by channel
+  std::map<std::string, std::string> qos;                             // by channel
+};
+
+TapRun RecordAContainer(bool tap) {
+  TapRun run;
+  std::string error;
+  const int domain = runtime::ReserveLocalDomain(11, &error);
+  EXPECT_GE(domain, 0) << error;
+  const std::string qos = std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml";
+  runtime::SimClock clock;
+  runtime::Executor executor(clock);
+  auto mav1 = runtime::Context::Create({"mav1", domain, qos}, executor, &error);
+  runtime::SimClock clock2;
+  runtime::Executor executor2(clock2);
+  auto mav2 = runtime::Context::Create({"mav2", domain, qos}, executor2, &error);
+  EXPECT_TRUE(mav1 && mav2) << error;
+  runtime::Publisher<sensor_msgs::msg::Image> images(*mav1, "rt/mav1/camera/image_raw", "sensor", nullptr);
+  runtime::Publisher<magpie_msgs::msg::AgentState> state1(*mav1, "rt/swarm/agent_state", "state", nullptr);
+  runtime::Publisher<magpie_msgs::msg::AgentState> state2(*mav2, "rt/swarm/agent_state", "state", nullptr);
+
+  const std::string file = std::string(MAGPIE_BINARY_DIR) + "/tmp_tap_" + std::to_string(getpid()) +
+                           (tap ? "_tap" : "_dds") + ".mcap";
+  RecorderOptions o;
+  o.output = file;
+  o.domain_id = domain;
+  o.qos_file = qos;
+  o.compression = "none";
+  o.topics.agent = "mav1";
+  if (tap) o.tap_context = mav1.get();
+  auto recorder = Recorder::Create(o, &error);
+  EXPECT_TRUE(recorder) << error;
+  EXPECT_TRUE(recorder->Start(&error)) << error;
+  std::string missing;
+  EXPECT_TRUE(recorder->WaitForTopics({"rt/mav1/camera/image_raw", "rt/swarm/agent_state"}, 10.0, &missing))
+      << missing;
+  // The recorder's agent_state reader and both agents' writers (mav1's and mav2's) have matched
+  // each other, on both sides (a best-effort sample to a reader not yet matched is lost); without
+  // the tap, its image reader and the camera's writer too.
+  auto matched = [&] {
+    return state1.matched_readers() == 1 && state2.matched_readers() == 1 &&
+           recorder->matched_writers("rt/swarm/agent_state") == 2 &&
+           (tap || (images.matched_readers() == 1 &&
+                    recorder->matched_writers("rt/mav1/camera/image_raw") == 1));
+  };
+  for (int i = 0; i < 1000 && !matched(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_TRUE(matched());
+  constexpr int kN = 20;
+  for (int i = 0; i < kN; ++i) {
+    auto img = images.Loan();
+    img->header().stamp().sec(i);
+    img->width(64);
+    img->height(48);
+    img->encoding("mono8");
+    img->step(64);
+    img->data().assign(64 * 48, static_cast<uint8_t>(i));
+    EXPECT_TRUE(images.Publish(std::move(img)));
+    magpie_msgs::msg::AgentState s;
+    s.agent_id("mav1");
+    s.battery_percentage(1.0f - 0.01f * i);
+    EXPECT_TRUE(state1.Publish(s));
+    s.agent_id("mav2");
+    EXPECT_TRUE(state2.Publish(s));
+  }
+  const uint64_t expected = 3 * kN;
+  for (int i = 0; i < 1000 && recorder->stats().recorded < expected; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_TRUE(recorder->Stop(&error)) << error;
+  const RecorderStats st = recorder->stats();
+  EXPECT_EQ(st.recorded, expected);
+  EXPECT_EQ(st.dropped, 0u);
+  EXPECT_EQ(st.unserialisable, 0u);
+  run.tapped = st.tapped;
+  run.image_dds_writes = images.published() - images.dds_skipped();
+  McapReader reader;
+  EXPECT_TRUE(reader.Open(file, &error)) << error;
+  McapMessage m;
+  while (reader.Next(&m)) {
+    const McapChannel& c = reader.channels().at(m.channel_id);
+    run.messages[c.topic].push_back(m.data);
+    run.qos[c.topic] = c.metadata.count("offered_qos_profiles") ? c.metadata.at("offered_qos_profiles") : "";
+  }
+  EXPECT_TRUE(reader.error().empty()) << reader.error();
+  std::remove(file.c_str());
+  return run;
+}
+
+size_t Count(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// In a container, the recorder takes the container's own samples from its publishers: the
+// camera's images are never written to DDS, each sample is in the file once (the team topic's
+// DDS reader skips the tapped writer, keeps the other agent's), and the bytes are the ones the
+// wire would carry. The negative control records the same through DDS only.
+TEST(Recorder, TapsTheContainersPublishersWithoutDdsAndWithoutDuplicates) {
+  const TapRun dds = RecordAContainer(false);
+  const TapRun tapped = RecordAContainer(true);
+  EXPECT_EQ(dds.image_dds_writes, 20u) << "through DDS, every image is written for the recorder";
+  EXPECT_EQ(dds.tapped, 0u);
+  EXPECT_EQ(tapped.image_dds_writes, 0u) << "tapped, no image goes on DDS";
+  EXPECT_EQ(tapped.tapped, 40u) << "mav1's 20 images and 20 states";
+  for (const TapRun* run : {&dds, &tapped}) {
+    ASSERT_EQ(run->messages.count("/mav1/camera/image_raw"), 1u);
+    const auto& images = run->messages.at("/mav1/camera/image_raw");
+    ASSERT_EQ(images.size(), 20u);
+    for (int i = 0; i < 20; ++i) {
+      sensor_msgs::msg::Image img;
+      img.header().stamp().sec(i);
+      img.width(64);
+      img.height(48);
+      img.encoding("mono8");
+      img.step(64);
+      img.data().assign(64 * 48, static_cast<uint8_t>(i));
+      EXPECT_EQ(images[i], Cdr(img)) << "image " << i;
+    }
+    const auto& states = run->messages.at("/swarm/agent_state");
+    EXPECT_EQ(states.size(), 40u) << "20 of each agent, none twice";
+    EXPECT_EQ(std::set<std::vector<uint8_t>>(states.begin(), states.end()).size(), 40u);
+    EXPECT_EQ(Count(run->qos.at("/mav1/camera/image_raw"), "- history"), 1u) << "one writer";
+    EXPECT_EQ(Count(run->qos.at("/swarm/agent_state"), "- history"), 2u) << "two writers";
+  }
+  auto sorted = [](std::map<std::string, std::vector<std::vector<uint8_t>>> m) {
+    for (auto& [channel, v] : m) std::sort(v.begin(), v.end());  // two writers interleave
+    return m;
+  };
+  EXPECT_EQ(sorted(dds.messages), sorted(tapped.messages));
+  EXPECT_EQ(dds.qos, tapped.qos) << "the same offered QoS from discovery and from the writer";
 }
 
 TEST(Replay, RemapAndQosParsing) {

@@ -4,6 +4,8 @@
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <memory>
@@ -236,6 +238,61 @@ TEST_F(IntraProcess, MatchingPolledConcurrentlyLosesNoSubscription) {
   pub.Publish(State("mav1", 1));
   executor_.SpinSome();
   for (size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i], 1) << "subscription " << i;
+}
+
+// A publication tap gets the published object itself, for the topics it wants, only from a
+// volatile writer, without being a DDS reader (no DDS write for it), and nothing once removed.
+// TapReaches says which participants' publishers reach it.
+TEST_F(IntraProcess, ATapGetsThePublishedObjectItselfAndMakesNoDdsWrite) {
+  struct Tap final : PublicationTap {
+    bool Wants(const std::string& topic, const std::string& writer_agent) override {
+      asked.push_back(topic + " " + writer_agent);
+      return topic != "rt/mav1/not_wanted";
+    }
+    void Take(const TapSample& s) override {
+      taken.push_back(s.sample.get());
+      topics.push_back(*s.topic);
+      EXPECT_TRUE(s.type);
+      EXPECT_NE(s.writer, nullptr);
+    }
+    std::vector<std::string> asked, topics;
+    std::vector<const void*> taken;
+  } tap;
+  auto ctx = Make("mav1");
+  auto other = Make("mav2");
+  auto off = Make("mav3", /*intra=*/false);
+  Publisher<Image> images(*ctx, "rt/mav1/camera/image_raw", "sensor", nullptr);
+  Publisher<AgentState> unwanted(*ctx, "rt/mav1/not_wanted", "sensor", nullptr);
+  Publisher<AgentState> latched(*ctx, "rt/mav1/latched_test", "latched", nullptr);
+  Publisher<AgentState> elsewhere(*other, "rt/mav2/state_test", "sensor", nullptr);
+  ctx->AddTap(&tap, /*groupable=*/false);
+  auto image = std::make_unique<Image>();
+  image->data().assign(1000, 3);
+  const Image* published = image.get();
+  EXPECT_TRUE(images.Publish(std::move(image)));
+  EXPECT_TRUE(unwanted.Publish(State("mav1", 1.0)));
+  EXPECT_TRUE(latched.Publish(State("mav1", 2.0)));
+  EXPECT_TRUE(elsewhere.Publish(State("mav2", 3.0)));
+  ASSERT_EQ(tap.taken.size(), 1u) << "the image only";
+  EXPECT_EQ(tap.taken[0], published) << "no copy";
+  EXPECT_EQ(tap.topics[0], "rt/mav1/camera/image_raw");
+  EXPECT_EQ(images.dds_skipped(), 1u) << "a tap is not a DDS reader";
+  EXPECT_EQ(std::count(tap.asked.begin(), tap.asked.end(), "rt/mav1/camera/image_raw mav1"), 1)
+      << "asked once per route, with the writer's agent";
+  std::string agent;
+  std::array<uint8_t, 12> prefix{};
+  auto prefix_of = [&](Context& c) {
+    const auto& p = c.participant()->guid().guidPrefix.value;
+    std::copy(std::begin(p), std::end(p), prefix.begin());
+    return prefix;
+  };
+  EXPECT_TRUE(ctx->TapReaches(prefix_of(*ctx), false, &agent));
+  EXPECT_EQ(agent, "mav1");
+  EXPECT_FALSE(ctx->TapReaches(prefix_of(*other), true, &agent)) << "another container, no group";
+  EXPECT_FALSE(ctx->TapReaches(prefix_of(*off), true, &agent));
+  ctx->RemoveTap(&tap);
+  EXPECT_TRUE(images.Publish(Image()));
+  EXPECT_EQ(tap.taken.size(), 1u) << "removed: nothing more";
 }
 
 TEST_F(IntraProcess, OffEverySampleGoesThroughDds) {

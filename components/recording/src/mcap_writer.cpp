@@ -294,6 +294,50 @@ struct McapWriter::Impl {
     c.written = true;
   }
 
+  // A Message record's header in the chunk (its channel and schema first, once per chunk), for
+  // `size` bytes of data that the caller appends; message_at is where the record starts.
+  bool BeginMessage(uint16_t channel_id, uint32_t sequence, uint64_t log_time_ns,
+                    uint64_t publish_time_ns, size_t size, std::string* error) {
+    if (!Usable(error)) return false;
+    if (channel_id == 0 || channel_id > channels.size()) {
+      return Fail("MCAP file '" + path + "': unknown channel id " + std::to_string(channel_id) +
+                      " (" + std::to_string(channels.size()) + " channels added)",
+                  error);
+    }
+    PutChannelOnce(chunk, channel_id);
+    message_at = chunk.size();
+    PutU8(chunk, kOpMessage);
+    PutU64(chunk, 2 + 4 + 8 + 8 + static_cast<uint64_t>(size));
+    PutU16(chunk, channel_id);
+    PutU32(chunk, sequence);
+    PutU64(chunk, log_time_ns);
+    PutU64(chunk, publish_time_ns);
+    return true;
+  }
+
+  // After the data: the message index, times and counts; the chunk is written once full.
+  bool EndMessage(uint16_t channel_id, uint64_t log_time_ns, std::string* error) {
+    chunk_message_index[channel_id].emplace_back(log_time_ns, message_at);
+    if (chunk_messages == 0) {
+      chunk_start_time = chunk_end_time = log_time_ns;
+    } else {
+      chunk_start_time = std::min(chunk_start_time, log_time_ns);
+      chunk_end_time = std::max(chunk_end_time, log_time_ns);
+    }
+    if (message_count == 0) {
+      start_time = end_time = log_time_ns;
+    } else {
+      start_time = std::min(start_time, log_time_ns);
+      end_time = std::max(end_time, log_time_ns);
+    }
+    ++chunk_messages;
+    ++message_count;
+    ++channels[channel_id - 1u].message_count;
+    if (chunk.size() >= options.chunk_size) return WriteChunk(error);
+    return true;
+  }
+  size_t message_at = 0;
+
   // Compresses `chunk` into `out` after `header_size` bytes; returns the compressed size.
   bool Compress(size_t header_size, size_t* compressed_size, std::string* error) {
     const size_t size = chunk.size();
@@ -638,52 +682,39 @@ bool McapWriter::Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time
                        uint64_t publish_time_ns, const uint8_t* data, size_t size,
                        std::string* error) {
   Impl& m = *impl_;
-  if (!m.Usable(error)) {
-    return false;
-  }
-  if (channel_id == 0 || channel_id > m.channels.size()) {
-    return m.Fail("MCAP file '" + m.path + "': unknown channel id " + std::to_string(channel_id) +
-                      " (" + std::to_string(m.channels.size()) + " channels added)",
-                  error);
-  }
   if (data == nullptr && size > 0) {
     return m.Fail("MCAP file '" + m.path + "': message without data on channel " +
                       std::to_string(channel_id),
                   error);
   }
-  m.PutChannelOnce(m.chunk, channel_id);
-
-  // Message record: channel_id, sequence, log_time, publish_time, data.
-  const uint64_t record_offset = m.chunk.size();
-  PutU8(m.chunk, kOpMessage);
-  PutU64(m.chunk, 2 + 4 + 8 + 8 + static_cast<uint64_t>(size));
-  PutU16(m.chunk, channel_id);
-  PutU32(m.chunk, sequence);
-  PutU64(m.chunk, log_time_ns);
-  PutU64(m.chunk, publish_time_ns);
+  if (!m.BeginMessage(channel_id, sequence, log_time_ns, publish_time_ns, size, error)) return false;
   PutRaw(m.chunk, data, size);
-  m.chunk_message_index[channel_id].emplace_back(log_time_ns, record_offset);
+  return m.EndMessage(channel_id, log_time_ns, error);
+}
 
-  if (m.chunk_messages == 0) {
-    m.chunk_start_time = m.chunk_end_time = log_time_ns;
-  } else {
-    m.chunk_start_time = std::min(m.chunk_start_time, log_time_ns);
-    m.chunk_end_time = std::max(m.chunk_end_time, log_time_ns);
+bool McapWriter::WriteInPlace(uint16_t channel_id, uint32_t sequence, uint64_t log_time_ns,
+                              uint64_t publish_time_ns, size_t max_size, const FillMessage& fill,
+                              std::string* error) {
+  Impl& m = *impl_;
+  // The record's length is written for max_size and corrected once fill() says how much it wrote.
+  if (!m.BeginMessage(channel_id, sequence, log_time_ns, publish_time_ns, max_size, error)) {
+    return false;
   }
-  if (m.message_count == 0) {
-    m.start_time = m.end_time = log_time_ns;
-  } else {
-    m.start_time = std::min(m.start_time, log_time_ns);
-    m.end_time = std::max(m.end_time, log_time_ns);
+  const size_t data_at = m.chunk.size();
+  m.chunk.resize(data_at + max_size);  // value-initialised: fill() gets zeroed bytes
+  size_t length = 0;
+  if (!fill(m.chunk.data() + data_at, max_size, &length) || length > max_size) {
+    m.chunk.resize(m.message_at);  // the message was never added (its channel's records stay)
+    return m.Fail("MCAP file '" + m.path + "': a message on channel " + std::to_string(channel_id) +
+                      " could not be written in place",
+                  error);
   }
-  ++m.chunk_messages;
-  ++m.message_count;
-  ++m.channels[channel_id - 1u].message_count;
-
-  if (m.chunk.size() >= m.options.chunk_size) {
-    return m.WriteChunk(error);
+  m.chunk.resize(data_at + length);
+  const uint64_t record_length = 2 + 4 + 8 + 8 + static_cast<uint64_t>(length);
+  for (int i = 0; i < 8; ++i) {
+    m.chunk[m.message_at + 1 + i] = static_cast<uint8_t>(record_length >> (8 * i));
   }
-  return true;
+  return m.EndMessage(channel_id, log_time_ns, error);
 }
 
 bool McapWriter::WriteMetadata(const std::string& name,

@@ -10,7 +10,7 @@ void RecordQueue::DropLocked(const std::string& topic) {
 }
 
 bool RecordQueue::Push(RecordedSample&& s) {
-  const size_t size = s.data.size();
+  const size_t size = s.bytes();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (closed_) {
@@ -23,7 +23,7 @@ bool RecordQueue::Push(RecordedSample&& s) {
         ++it;
         continue;
       }
-      bytes_ -= it->data.size();
+      bytes_ -= it->bytes();
       --bulk_;
       DropLocked(it->topic);
       it = queue_.erase(it);
@@ -48,7 +48,7 @@ bool RecordQueue::Pop(RecordedSample* out, std::chrono::milliseconds timeout) {
   if (queue_.empty()) return false;
   *out = std::move(queue_.front());
   queue_.pop_front();
-  bytes_ -= out->data.size();
+  bytes_ -= out->bytes();
   bulk_ -= out->bulk ? 1 : 0;
   return true;
 }

@@ -1,6 +1,5 @@
 #include "magpie/recording/record_writer.hpp"
 
-#include <algorithm>
 #include <chrono>
 #include <filesystem>
 
@@ -128,8 +127,24 @@ bool RecordWriter::Write(const RecordedSample& s, std::string* error) {
     std::lock_guard<std::mutex> lock(mutex_);
     stats_.type_by_topic[s.topic] = d.type;
   }
-  if (!writer_->Write(it->second, s.sequence, s.log_time_ns, s.publish_time_ns, s.data.data(),
-                      s.data.size(), error)) {
+  if (s.deferred) {
+    // Serialised straight into the chunk: the published object's only copy in the recorder.
+    bool serialised = true;
+    const bool ok = writer_->WriteInPlace(
+        it->second, s.sequence, s.log_time_ns, s.publish_time_ns, s.deferred->size(),
+        [&](uint8_t* out, size_t capacity, size_t* length) {
+          serialised = s.deferred->Serialize(out, capacity, length);
+          return serialised;
+        },
+        error);
+    if (!ok && !serialised) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++stats_.unserialisable;
+      return true;  // this sample is lost (counted); the file is fine
+    }
+    if (!ok) return false;
+  } else if (!writer_->Write(it->second, s.sequence, s.log_time_ns, s.publish_time_ns,
+                             s.data.data(), s.data.size(), error)) {
     return false;
   }
   ++file_written_[s.topic];

@@ -116,6 +116,12 @@ std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor
   if (!options.intra_group.empty() && !options.security.enabled()) {
     ctx->group_scope_ = "group " + std::to_string(options.domain_id) + " " + options.intra_group;
   }
+  if (options.intra_process) {
+    std::array<uint8_t, 12> prefix{};
+    const auto& p = ctx->participant_->guid().guidPrefix.value;
+    std::copy(std::begin(p), std::end(p), prefix.begin());
+    ctx->RegisterContext(prefix);
+  }
   ctx->publisher_ = ctx->participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
   ctx->subscriber_ = ctx->participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (ctx->publisher_ == nullptr || ctx->subscriber_ == nullptr) {
@@ -126,6 +132,7 @@ std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor
 
 Context::~Context() {
   if (participant_ == nullptr) return;
+  UnregisterContext();
   // Entities of components are gone by now (Component::Cleanup); delete whatever is left
   // (topics, publisher, subscriber) before the participant.
   for (auto& [name, entry] : topics_) {
@@ -227,6 +234,11 @@ namespace {
 struct IntraRegistry {
   std::mutex mutex;
   std::map<std::string, std::vector<SubscriptionBase*>> subscriptions;
+  std::map<std::string, std::vector<PublicationTap*>> taps;  // by scope
+  struct Entry {
+    std::string own_scope, group_scope, agent_id;
+  };
+  std::map<std::array<uint8_t, 12>, Entry> contexts;  // with intra_process on, by GUID prefix
   std::atomic<uint64_t> version{0};
   std::atomic<uint64_t> tickets{0};
 };
@@ -268,6 +280,61 @@ void Context::UnregisterIntra(const std::string& topic, SubscriptionBase* s) {
     if (it->second.empty()) r.subscriptions.erase(it);
   }
   r.version.fetch_add(1);
+}
+
+void Context::RegisterContext(const std::array<uint8_t, 12>& prefix) {
+  IntraRegistry& r = Registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.contexts[prefix] = IntraRegistry::Entry{own_scope_, group_scope_, options_.agent_id};
+  registered_prefix_ = prefix;
+}
+
+void Context::UnregisterContext() {
+  if (!registered_prefix_) return;
+  IntraRegistry& r = Registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.contexts.erase(*registered_prefix_);
+  registered_prefix_.reset();
+}
+
+void Context::AddTap(PublicationTap* tap, bool groupable) {
+  IntraRegistry& r = Registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  r.taps[groupable && !group_scope_.empty() ? group_scope_ : own_scope_].push_back(tap);
+  r.version.fetch_add(1);
+}
+
+void Context::RemoveTap(PublicationTap* tap) {
+  IntraRegistry& r = Registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  for (const std::string* scope : {&own_scope_, &group_scope_}) {
+    auto it = r.taps.find(*scope);
+    if (scope->empty() || it == r.taps.end()) continue;
+    it->second.erase(std::remove(it->second.begin(), it->second.end(), tap), it->second.end());
+    if (it->second.empty()) r.taps.erase(it);
+  }
+  r.version.fetch_add(1);
+}
+
+void Context::IntraTaps(std::vector<PublicationTap*>* out) const {
+  const auto& taps = Registry().taps;
+  for (const std::string* scope : {&own_scope_, &group_scope_}) {
+    if (scope->empty()) continue;
+    auto it = taps.find(*scope);
+    if (it != taps.end()) out->insert(out->end(), it->second.begin(), it->second.end());
+  }
+}
+
+bool Context::TapReaches(const std::array<uint8_t, 12>& prefix, bool groupable,
+                         std::string* writer_agent) const {
+  IntraRegistry& r = Registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  auto it = r.contexts.find(prefix);
+  if (it == r.contexts.end()) return false;
+  const bool reaches = it->second.own_scope == own_scope_ ||
+                       (groupable && !group_scope_.empty() && it->second.group_scope == group_scope_);
+  if (reaches && writer_agent != nullptr) *writer_agent = it->second.agent_id;
+  return reaches;
 }
 
 uint64_t Context::rejected_total() const {

@@ -113,7 +113,8 @@ PublisherBase::PublisherBase(Context& context, const std::string& topic_name,
     throw std::runtime_error("cannot create a writer on " + topic_name + " with profile '" +
                              qos_profile + "'");
   }
-  type_ = context.participant()->find_type(topic_->get_type_name()).get();
+  type_holder_ = context.participant()->find_type(topic_->get_type_name());
+  type_ = type_holder_.get();
   keyed_ = type_ != nullptr && type_->m_isGetKeyDefined;
 }
 
@@ -127,6 +128,7 @@ void PublisherBase::Destroy() {
   context_->ReleaseTopic(topic_);
   topic_ = nullptr;
   route_local_.clear();
+  route_taps_.clear();
 }
 
 int PublisherBase::matched_readers() const {
@@ -164,6 +166,16 @@ void PublisherBase::Reroute() {
       sub->AddIntraWriter(writer_guid, dds_writes_ + 1);
     }
   }
+  // Taps see volatile topics only: a transient-local history is written to DDS anyway, and a
+  // tap registered late would miss what was published before it.
+  route_taps_.clear();
+  if (!transient_local_ && type_ != nullptr) {
+    std::vector<PublicationTap*> taps;
+    context_->IntraTaps(&taps);
+    for (PublicationTap* tap : taps) {
+      if (tap->Wants(topic_name_, context_->agent_id())) route_taps_.push_back(tap);
+    }
+  }
   // DDS's count decides whether anyone is elsewhere: were a handle ever missed, the reader it
   // belongs to still gets the DDS copy.
   route_remote_ = std::max(matched.size(), matched_count) > route_local_.size();
@@ -179,6 +191,7 @@ bool PublisherBase::Begin() {
     Reroute();
   } else {
     route_local_.clear();
+    route_taps_.clear();
     route_remote_ = true;
   }
   return true;
@@ -187,7 +200,7 @@ bool PublisherBase::Begin() {
 bool PublisherBase::Finish(const void* sample, std::shared_ptr<const void> shared) {
   if (!route_local_.empty() && shared) {
     IntraSample s;
-    s.sample = std::move(shared);
+    s.sample = shared;  // taps below may share it too
     s.info.source_timestamp_ns = WallNs();
     s.info.reception_timestamp_ns = s.info.source_timestamp_ns;
     const auto& prefix = context_->participant()->guid().guidPrefix.value;
@@ -202,6 +215,16 @@ bool PublisherBase::Finish(const void* sample, std::shared_ptr<const void> share
       route_local_[i]->EnqueueIntra(std::move(copy));
       ++intra_delivered_;
     }
+  }
+  if (!route_taps_.empty() && shared) {
+    TapSample t;
+    t.topic = &topic_name_;
+    t.sample = std::move(shared);
+    t.type = type_holder_;
+    t.writer = writer_;
+    t.writer_guid = GuidBytes(writer_->guid());
+    t.source_timestamp_ns = WallNs();
+    for (PublicationTap* tap : route_taps_) tap->Take(t);
   }
   if (intra_lock_.owns_lock()) intra_lock_.unlock();
   // DDS: for readers elsewhere, and for late joiners when the writer keeps a history.

@@ -12,6 +12,8 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TopicDataType.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/rtps/common/SerializedPayload.h>
 
 #include <chrono>
@@ -19,11 +21,13 @@
 #include <cstring>
 #include <ctime>
 #include <deque>
+#include <set>
 #include <thread>
 
 #include "magpie/msgs/schemas.hpp"
 #include "magpie/msgs/type_registry.hpp"
 #include "magpie/recording/record_writer.hpp"
+#include "magpie/runtime/context.hpp"
 #include "magpie/runtime/qos.hpp"
 #include "magpie/recording/raw_type.hpp"
 
@@ -44,10 +48,66 @@ double Seconds(const eprosima::fastrtps::Duration_t& d) {
   return static_cast<double>(d.seconds) + 1e-9 * d.nanosec;
 }
 
+using Guid = std::array<uint8_t, 16>;
+
+Guid GuidBytes(const rtps::GUID_t& g) {
+  Guid b{};
+  std::copy(std::begin(g.guidPrefix.value), std::end(g.guidPrefix.value), b.begin());
+  std::copy(std::begin(g.entityId.value), std::end(g.entityId.value), b.begin() + 12);
+  return b;
+}
+
+// The rosbag2 QoS fields of a discovered writer (WriterQos) or of a local one (DataWriterQos).
+using Duration = eprosima::fastrtps::Duration_t;
+OfferedQos ToOfferedQos(fdds::ReliabilityQosPolicyKind reliability,
+                        fdds::DurabilityQosPolicyKind durability, const Duration& deadline,
+                        const Duration& lifespan, fdds::LivelinessQosPolicyKind liveliness,
+                        const Duration& lease) {
+  OfferedQos q;
+  q.reliable = reliability == fdds::RELIABLE_RELIABILITY_QOS;
+  q.transient_local = durability != fdds::VOLATILE_DURABILITY_QOS;
+  q.deadline_s = Seconds(deadline);
+  q.lifespan_s = Seconds(lifespan);
+  q.manual_by_topic = liveliness == fdds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
+  q.lease_s = Seconds(lease);
+  return q;
+}
+
 struct Discovered {
   std::string topic, type;
   bool keyed = false;
+  Guid guid{};
   OfferedQos qos;
+};
+
+// A sample taken from a publisher of the container: the published object, serialised by its
+// registered type when the writer thread writes it.
+class TappedPayload final : public DeferredPayload {
+ public:
+  TappedPayload(std::shared_ptr<const void> sample, std::shared_ptr<fdds::TopicDataType> type)
+      : sample_(std::move(sample)), type_(std::move(type)) {
+    size_ = type_->getSerializedSizeProvider(const_cast<void*>(sample_.get()))();
+  }
+  size_t size() const override { return size_; }
+  bool Serialize(uint8_t* out, size_t capacity, size_t* length) const override {
+    if (capacity < size_) return false;
+    // `out` is zeroed (McapWriter::WriteInPlace): the alignment padding CDR leaves unwritten is
+    // zero, so the file's bytes depend on the sample only (a replay compares them).
+    rtps::SerializedPayload_t payload;
+    payload.data = out;  // borrowed: handed back before the payload's destructor frees it
+    payload.max_size = static_cast<uint32_t>(capacity);
+    // TopicDataType::serialize takes a non-const pointer but does not modify the sample.
+    const bool ok = type_->serialize(const_cast<void*>(sample_.get()), &payload);
+    *length = payload.length;
+    payload.data = nullptr;
+    payload.max_size = 0;
+    return ok;
+  }
+
+ private:
+  std::shared_ptr<const void> sample_;
+  std::shared_ptr<fdds::TopicDataType> type_;
+  size_t size_ = 0;
 };
 
 // "rt/mav1/odometry" -> "/mav1/odometry": channels carry ROS 2 names, as rosbag2 writes them.
@@ -59,7 +119,7 @@ std::string RosName(const std::string& dds_topic) {
 
 class Recorder::Impl final : public fdds::DomainParticipantListener {
  public:
-  explicit Impl(const RecorderOptions& o) : options(o), queue(o.queue_bytes) {
+  explicit Impl(const RecorderOptions& o) : options(o), queue(o.queue_bytes), tap(this) {
     RecordWriterOptions w;
     w.output = o.output;
     w.compression = o.compression == "lz4"    ? McapWriterOptions::Compression::kLz4
@@ -84,6 +144,11 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
       fdds::SampleInfo info;
       while (reader->take_next_sample(&raw, &info) == ReturnCode_t::RETCODE_OK) {
         if (!info.valid_data) continue;
+        // The tap has it already (a writer of the container on a topic other writers share).
+        if (impl_->options.tap_context != nullptr &&
+            impl_->TappedWriter(topic_, GuidBytes(info.sample_identity.writer_guid()))) {
+          continue;
+        }
         RecordedSample s;
         s.topic = topic_->name;
         s.sequence = ++topic_->sequence;
@@ -103,7 +168,11 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
   struct TopicState {
     std::string name, type;
     bool keyed = false, bulk = false;
-    std::vector<OfferedQos> writers;
+    std::vector<OfferedQos> writers;  // one per writer (writer_guids), for the channel metadata
+    std::set<Guid> writer_guids;
+    std::map<Guid, bool> tapped;      // whether the tap takes a writer's samples (DDS skips them)
+    bool has_tapped_writer = false;   // some writer's samples come through the tap
+    bool reader_requested = false;    // a DDS reader is (being) created
     fdds::Topic* topic = nullptr;
     fdds::DataReader* reader = nullptr;
     std::unique_ptr<ReaderListener> listener;
@@ -118,15 +187,14 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
     d.topic = topic;
     d.type = info.info.typeName().to_string();
     d.keyed = info.info.topicKind() == rtps::WITH_KEY;
+    d.guid = GuidBytes(info.info.guid());
     const auto& q = info.info.m_qos;
-    d.qos.reliable = q.m_reliability.kind == fdds::RELIABLE_RELIABILITY_QOS;
-    d.qos.transient_local = q.m_durability.kind != fdds::VOLATILE_DURABILITY_QOS;
-    d.qos.deadline_s = Seconds(q.m_deadline.period);
-    d.qos.lifespan_s = Seconds(q.m_lifespan.duration);
-    d.qos.manual_by_topic = q.m_liveliness.kind == fdds::MANUAL_BY_TOPIC_LIVELINESS_QOS;
-    d.qos.lease_s = Seconds(q.m_liveliness.lease_duration);
+    d.qos = ToOfferedQos(q.m_reliability.kind, q.m_durability.kind, q.m_deadline.period,
+                         q.m_lifespan.duration, q.m_liveliness.kind,
+                         q.m_liveliness.lease_duration);
     {
       std::lock_guard<std::mutex> lock(mutex);
+      writer_transient_local[d.guid] = d.qos.transient_local;
       pending.push_back(std::move(d));
     }
     setup_cv.notify_one();  // entities are created on the setup thread, not in this callback
@@ -143,20 +211,20 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
       while (!stopping && !pending.empty()) {
         Discovered d = std::move(pending.front());
         pending.pop_front();
-        auto it = topics.find(d.topic);
-        if (it != topics.end()) {
-          it->second->writers.push_back(d.qos);
-          continue;
-        }
+        // Not holding `mutex`: the tap's registry lock is taken before it on publishing threads.
+        lock.unlock();
+        const bool tapped = Tapped(d.guid, d.topic, d.qos.transient_local);
+        lock.lock();
         // In the map before its reader exists: the writer thread looks samples' topics up there.
-        auto owned = std::make_unique<TopicState>();
-        TopicState* t = owned.get();
-        t->name = d.topic;
-        t->type = d.type;
-        t->keyed = d.keyed;
-        t->bulk = IsBulkType(d.type);
-        t->writers.push_back(d.qos);
-        topics[d.topic] = std::move(owned);
+        TopicState* t = FindOrAddTopicLocked(d.topic, d.type, d.keyed);
+        if (t->writer_guids.insert(d.guid).second) t->writers.push_back(d.qos);
+        t->tapped[d.guid] = tapped;
+        if (tapped) {
+          t->has_tapped_writer = true;
+          continue;  // its samples come through the tap: no DDS reader for it
+        }
+        if (t->reader_requested) continue;
+        t->reader_requested = true;
         lock.unlock();
         CreateReader(t, d);
         lock.lock();
@@ -185,6 +253,97 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
     std::lock_guard<std::mutex> lock(mutex);  // WaitForTopics reads it
     t->reader = reader;
   }
+
+  // Holding `mutex`.
+  TopicState* FindOrAddTopicLocked(const std::string& name, const std::string& type, bool keyed) {
+    auto it = topics.find(name);
+    if (it != topics.end()) return it->second.get();
+    auto owned = std::make_unique<TopicState>();
+    TopicState* t = owned.get();
+    t->name = name;
+    t->type = type;
+    t->keyed = keyed;
+    t->bulk = IsBulkType(type);
+    topics[name] = std::move(owned);
+    return t;
+  }
+
+  // The tap's rule (RecorderOptions::tap_context): a selected topic of the tapped context's own
+  // publishers, or one in this agent's namespace from its group.
+  bool TapWants(const std::string& topic, const std::string& writer_agent) const {
+    if (!filter.Selected(topic) || options.tap_context == nullptr) return false;
+    const std::string& agent = options.tap_context->agent_id();
+    return writer_agent == agent ||
+           (!agent.empty() && topic.compare(0, agent.size() + 4, "rt/" + agent + "/") == 0);
+  }
+
+  // Whether the writer `guid`'s samples reach the recorder through the tap (not holding `mutex`).
+  bool Tapped(const Guid& guid, const std::string& topic, bool transient_local) const {
+    if (options.tap_context == nullptr || transient_local) return false;
+    std::array<uint8_t, 12> prefix{};
+    std::copy(guid.begin(), guid.begin() + 12, prefix.begin());
+    std::string writer_agent;
+    return options.tap_context->TapReaches(prefix, options.tap_group, &writer_agent) &&
+           TapWants(topic, writer_agent);
+  }
+
+  // DDS listener threads: a sample from a writer the tap takes is a duplicate.
+  bool TappedWriter(TopicState* t, const Guid& guid) {
+    bool transient_local = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      auto it = t->tapped.find(guid);
+      if (it != t->tapped.end()) return it->second;
+      auto d = writer_transient_local.find(guid);
+      // Not discovered (cannot happen for a matched writer): keep the sample; a duplicate
+      // rather than a loss.
+      if (d == writer_transient_local.end()) return false;
+      transient_local = d->second;
+    }
+    const bool tapped = Tapped(guid, t->name, transient_local);
+    std::lock_guard<std::mutex> lock(mutex);
+    t->tapped.emplace(guid, tapped);
+    return tapped;
+  }
+
+  // The container's publishers call this (PublicationTap::Take), holding its intra lock.
+  void TakeTapped(const runtime::TapSample& ts) {
+    if (!ts.sample || !ts.type) return;
+    RecordedSample s;
+    s.topic = *ts.topic;
+    TopicState* t = nullptr;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      t = FindOrAddTopicLocked(s.topic, ts.type->getName(), ts.type->m_isGetKeyDefined);
+      if (t->writer_guids.insert(ts.writer_guid).second) {
+        const fdds::DataWriterQos& q = ts.writer->get_qos();
+        t->writers.push_back(ToOfferedQos(q.reliability().kind, q.durability().kind,
+                                          q.deadline().period, q.lifespan().duration,
+                                          q.liveliness().kind, q.liveliness().lease_duration));
+      }
+      t->tapped[ts.writer_guid] = true;
+      t->has_tapped_writer = true;
+    }
+    s.sequence = ++t->sequence;
+    s.log_time_ns = LogTimeNs();
+    s.publish_time_ns = static_cast<uint64_t>(std::max<int64_t>(0, ts.source_timestamp_ns));
+    s.deferred = std::make_shared<TappedPayload>(ts.sample, ts.type);
+    s.bulk = t->bulk;
+    tapped_count.fetch_add(1);
+    queue.Push(std::move(s));
+  }
+
+  class Tap final : public runtime::PublicationTap {
+   public:
+    explicit Tap(Impl* impl) : impl_(impl) {}
+    bool Wants(const std::string& topic, const std::string& writer_agent) override {
+      return impl_->TapWants(topic, writer_agent);
+    }
+    void Take(const runtime::TapSample& sample) override { impl_->TakeTapped(sample); }
+
+   private:
+    Impl* impl_;
+  };
 
   // The writer thread's description of a topic: channel name, schema, QoS metadata.
   ChannelDescription Describe(const std::string& topic) {
@@ -223,8 +382,12 @@ class Recorder::Impl final : public fdds::DomainParticipantListener {
   std::deque<Discovered> pending;
   bool stopping = false;
   std::map<std::string, std::unique_ptr<TopicState>> topics;
+  std::map<Guid, bool> writer_transient_local;  // every discovered writer's durability
   std::thread setup_thread;
   std::unique_ptr<RecordWriter> writer;  // the writer thread
+  Tap tap;
+  bool tap_added = false;
+  std::atomic<uint64_t> tapped_count{0};
 };
 
 std::unique_ptr<Recorder> Recorder::Create(const RecorderOptions& options, std::string* error) {
@@ -256,6 +419,12 @@ Recorder::~Recorder() { Stop(); }
 bool Recorder::Start(std::string* error) {
   Impl& m = *impl_;
   if (!m.writer->Start(error)) return false;
+  // Before the participant: a tapped writer's samples reach the tap from its next publication
+  // on, before any DDS reader of ours could match it.
+  if (options_.tap_context != nullptr) {
+    options_.tap_context->AddTap(&m.tap, options_.tap_group);
+    m.tap_added = true;
+  }
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos pqos = fdds::PARTICIPANT_QOS_DEFAULT;
   if (!options_.qos_file.empty()) {
@@ -286,6 +455,10 @@ bool Recorder::Start(std::string* error) {
 bool Recorder::Stop(std::string* error) {
   if (!impl_) return true;
   Impl& m = *impl_;
+  if (m.tap_added) {
+    options_.tap_context->RemoveTap(&m.tap);  // no publisher is inside Take once this returns
+    m.tap_added = false;
+  }
   if (m.participant != nullptr) {
     {
       std::lock_guard<std::mutex> lock(m.mutex);
@@ -310,6 +483,8 @@ RecorderStats Recorder::stats() const {
   s.recorded = w.written;
   s.dropped = q.dropped;
   s.discarded = w.discarded;
+  s.unserialisable = w.unserialisable;
+  s.tapped = m.tapped_count.load();
   s.files = w.files;
   s.bytes = w.bytes;
   for (const auto& [topic, n] : w.written_by_topic) s.topics[topic].recorded = n;
@@ -331,10 +506,12 @@ bool Recorder::WaitForTopics(const std::vector<std::string>& wanted, double time
       for (const std::string& topic : wanted) {
         auto it = m.topics.find(topic);
         fdds::SubscriptionMatchedStatus st;
-        const bool matched = it != m.topics.end() && it->second->reader != nullptr &&
-                             it->second->reader->get_subscription_matched_status(st) ==
-                                 ReturnCode_t::RETCODE_OK &&
-                             st.current_count > 0;
+        const bool matched =
+            it != m.topics.end() &&
+            (it->second->has_tapped_writer ||
+             (it->second->reader != nullptr &&
+              it->second->reader->get_subscription_matched_status(st) == ReturnCode_t::RETCODE_OK &&
+              st.current_count > 0));
         if (!matched) not_matched += (not_matched.empty() ? "" : ", ") + topic;
       }
     }
@@ -345,6 +522,17 @@ bool Recorder::WaitForTopics(const std::vector<std::string>& wanted, double time
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+}
+
+int Recorder::matched_writers(const std::string& topic) const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  auto it = impl_->topics.find(topic);
+  fdds::SubscriptionMatchedStatus st;
+  if (it == impl_->topics.end() || it->second->reader == nullptr ||
+      it->second->reader->get_subscription_matched_status(st) != ReturnCode_t::RETCODE_OK) {
+    return 0;
+  }
+  return st.current_count;
 }
 
 size_t Recorder::subscribed() const {

@@ -51,6 +51,14 @@ CallbackReturn RecorderComponent::OnConfigure() {
   }
   wait_for_topics_s_ = DeclareParameter<double>(
       "wait_for_topics_s", 10.0, {"how long activation waits for wait_for_topics", "s", 0.0, 600.0, {}});
+  if (DeclareParameter<bool>(
+          "tap_container", true,
+          {"take the samples this container's publishers publish (and, in an in-process "
+           "simulation, the simulator's of this agent) directly, without DDS and without a copy "
+           "(docs/recording.md); false: every topic through a DDS reader", "", {}, {}, {}})) {
+    o.tap_context = &context();
+    o.tap_group = true;
+  }
   o.domain_id = context().options().domain_id;
   o.qos_file = context().options().qos_file;
   o.participant_profile = context().options().participant_profile;
@@ -103,8 +111,12 @@ CallbackReturn RecorderComponent::OnDeactivate() {
   std::string error;
   const bool ok = recorder_->Stop(&error);
   const RecorderStats s = recorder_->stats();
-  log().Info() << "recorded " << s.recorded << " samples on " << s.topics.size() << " topics, "
-               << s.dropped << " dropped, " << s.bytes << " bytes in " << s.files.size() << " file(s)";
+  log().Info() << "recorded " << s.recorded << " samples on " << s.topics.size() << " topics ("
+               << s.tapped << " taken from this container's publishers), " << s.dropped
+               << " dropped, " << s.bytes << " bytes in " << s.files.size() << " file(s)";
+  if (s.unserialisable > 0) {
+    log().Error() << s.unserialisable << " samples of this container could not be serialised";
+  }
   if (!ok) log().Error() << error;
   return ok ? CallbackReturn::kSuccess : CallbackReturn::kFailure;
 }

@@ -27,6 +27,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -99,6 +100,13 @@ public:
   // failed write; after a failed write every later call fails with the same error.
   bool Write(uint16_t channel_id, uint32_t sequence, uint64_t log_time_ns,
              uint64_t publish_time_ns, const uint8_t* data, size_t size, std::string* error);
+  // Writes a message's data in place, without a copy: `fill` gets `max_size` zeroed bytes of the
+  // chunk, writes the data there and sets *length (<= max_size). If it returns false, the message
+  // is not added and false is returned with *error set; the writer stays usable.
+  using FillMessage = std::function<bool(uint8_t* out, size_t max_size, size_t* length)>;
+  bool WriteInPlace(uint16_t channel_id, uint32_t sequence, uint64_t log_time_ns,
+                    uint64_t publish_time_ns, size_t max_size, const FillMessage& fill,
+                    std::string* error);
 
   // Writes a Metadata record (a name and string key/value pairs) into the data section now,
   // after the current chunk (which it closes: a Metadata record cannot be inside a chunk), and

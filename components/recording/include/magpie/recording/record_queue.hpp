@@ -12,11 +12,25 @@
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
 
 namespace magpie::recording {
+
+// A sample serialised only when the writer thread writes it: the recorder's tap on a container's
+// publishers queues the published object itself (shared, no copy) instead of its bytes.
+class DeferredPayload {
+ public:
+  virtual ~DeferredPayload() = default;
+  // The bytes it needs at most (the queue's bound counts this).
+  virtual size_t size() const = 0;
+  // Writes the CDR (encapsulation header included) into `out`, `capacity` (>= size()) zeroed
+  // bytes, and sets *length; false if the sample cannot be serialised. Called on the writer
+  // thread.
+  virtual bool Serialize(uint8_t* out, size_t capacity, size_t* length) const = 0;
+};
 
 struct RecordedSample {
   std::string topic;
@@ -24,7 +38,9 @@ struct RecordedSample {
   uint64_t log_time_ns = 0;      // when the recorder received it (system clock)
   uint64_t publish_time_ns = 0;  // the writer's source timestamp
   std::vector<uint8_t> data;     // serialized CDR, encapsulation header included
+  std::shared_ptr<const DeferredPayload> deferred;  // or: serialised when written (data empty)
   bool bulk = false;             // dropped first when the queue is full
+  size_t bytes() const { return deferred ? deferred->size() : data.size(); }
 };
 
 struct RecordQueueStats {

@@ -52,6 +52,7 @@ struct RecordWriterOptions {
 struct RecordWriterStats {
   uint64_t written = 0;                      // messages written, every file
   uint64_t discarded = 0;                    // taken from the queue after a write failure
+  uint64_t unserialisable = 0;               // deferred samples whose serialisation failed
   uint64_t bytes = 0;                        // handed to the sinks, every file
   std::vector<std::string> files;
   std::map<std::string, uint64_t> written_by_topic;  // by queue topic (DDS name)

@@ -3,11 +3,13 @@
 // and subscriber, the executor and clock the participant's callbacks run on.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -123,10 +125,26 @@ class Context {
   void UnregisterIntra(const std::string& topic, SubscriptionBase* s);
   // Arrival order of samples across subscriptions (both paths), process-wide. Thread-safe.
   static uint64_t NextTicket();
+  // Publication taps (entities.hpp): from the next publication on, this context's publishers
+  // (and with `groupable`, its group's: ContextOptions::intra_group) hand the samples a tap wants
+  // to it. Not while intra_process is off. RemoveTap returns once no publisher is inside Take.
+  void AddTap(PublicationTap* tap, bool groupable);
+  void RemoveTap(PublicationTap* tap);
+  // Appends the taps this context's publishers reach (holding intra_mutex()).
+  void IntraTaps(std::vector<PublicationTap*>* out) const;
+  // Whether the publishers of the participant with GUID prefix `prefix` (a context of this
+  // process with intra_process on) reach a tap this context registers with `groupable`, and the
+  // agent id of that context (for PublicationTap::Wants). Thread-safe.
+  bool TapReaches(const std::array<uint8_t, 12>& prefix, bool groupable,
+                  std::string* writer_agent) const;
 
  private:
   class ParticipantListener;
   Context(const ContextOptions& options, Executor& executor);
+  // This context in the process-wide registry TapReaches looks in (intra_process on only).
+  void RegisterContext(const std::array<uint8_t, 12>& prefix);
+  void UnregisterContext();
+  std::optional<std::array<uint8_t, 12>> registered_prefix_;
   struct TopicEntry {
     eprosima::fastdds::dds::Topic* topic = nullptr;
     int refs = 0;

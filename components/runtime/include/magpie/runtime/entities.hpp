@@ -61,6 +61,33 @@ struct MessageInfo {
 
 class SubscriptionBase;
 
+// What a publication tap gets (PublicationTap): a published sample, shared and never mutated,
+// with the registered type that serialises it.
+struct TapSample {
+  const std::string* topic = nullptr;   // DDS topic name
+  std::shared_ptr<const void> sample;   // the sample itself: no copy was made for the tap
+  // The topic's registered type: serialize() and getSerializedSizeProvider() may be called on
+  // any thread (shared: it outlives the publisher and the participant while the tap holds it).
+  std::shared_ptr<eprosima::fastdds::dds::TopicDataType> type;
+  eprosima::fastdds::dds::DataWriter* writer = nullptr;  // valid during Take() only (its QoS)
+  std::array<uint8_t, 16> writer_guid{};
+  int64_t source_timestamp_ns = 0;      // wall clock when published
+};
+
+// Sees every sample the publishers of a context publish on the volatile topics it wants, as a
+// subscription of the container would, without DDS and without a copy: the recorder component's
+// zero-copy path (docs/recording.md). Registered with Context::AddTap. Both calls run on the
+// publishing thread holding the container's intra-delivery lock: they must be quick (O(1), no
+// I/O) and must not call back into any context.
+class PublicationTap {
+ public:
+  virtual ~PublicationTap() = default;
+  // Whether the tap takes what a publisher of `writer_agent`'s context publishes on `topic`
+  // (asked again whenever publishers re-route: keep the answer the same for the same input).
+  virtual bool Wants(const std::string& topic, const std::string& writer_agent) = 0;
+  virtual void Take(const TapSample& sample) = 0;
+};
+
 // A sample handed over inside a container: shared, never mutated after publication.
 struct IntraSample {
   std::shared_ptr<const void> sample;
@@ -145,8 +172,9 @@ class PublisherBase : public EntityBase {
   // Where the next sample goes: false (counted as dropped) if nowhere (inactive, destroyed).
   // Holds the container's intra-delivery lock until Finish().
   bool Begin();
-  // True if some subscription of this container takes the sample directly (then share it).
-  bool HasLocal() const { return !route_local_.empty(); }
+  // True if some subscription or tap of this container takes the sample directly (then share
+  // it).
+  bool HasLocal() const { return !route_local_.empty() || !route_taps_.empty(); }
   // Hands `shared` (the sample, or null when HasLocal() is false) to the local subscriptions,
   // releases the lock, then writes `sample` to DDS if a reader outside the container needs it.
   // Returns false if the DDS write failed (counted as dropped; the local ones have it).
@@ -168,10 +196,12 @@ class PublisherBase : public EntityBase {
   eprosima::fastdds::dds::Topic* topic_ = nullptr;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
   eprosima::fastdds::dds::TopicDataType* type_ = nullptr;  // registered (for keys)
+  std::shared_ptr<eprosima::fastdds::dds::TopicDataType> type_holder_;  // keeps it for taps
   std::unique_ptr<Listener> listener_;
   bool transient_local_ = false;
   bool keyed_ = false;
   std::vector<SubscriptionBase*> route_local_;
+  std::vector<PublicationTap*> route_taps_;
   bool route_remote_ = true;
   uint64_t matched_version_seen_ = ~0ull;   // the writer's matching when the route was made
   uint64_t registry_version_seen_ = ~0ull;  // the container's subscriptions then

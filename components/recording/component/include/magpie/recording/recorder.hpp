@@ -4,9 +4,15 @@
 //
 // DDS listener threads only copy the bytes into a bounded queue (RecordQueue: images dropped
 // first when it is full, every drop counted) and never wait for the disk; the writer thread
-// (RecordWriter, the pure library's) owns the file and closes each file with the drop counts. Loaded into a MAV's container (RecorderComponent) it runs in the container's
-// process: samples of the container's own topics arrive by Fast DDS intra-process delivery, no
-// second network hop.
+// (RecordWriter, the pure library's) owns the file and closes each file with the drop counts.
+//
+// Loaded into a MAV's container (RecorderComponent) it also taps the container's publishers
+// (RecorderOptions::tap_context, runtime::PublicationTap): what they publish on volatile topics
+// reaches the queue as the published object itself, shared, and is serialised once, on the
+// writer thread, into the file. No DDS write is made for it, no copy is queued, and a topic no
+// reader outside the container wants (a camera) never goes on DDS at all. Those writers get no
+// DDS reader; on a topic that also has other writers (the team's rt/swarm/...), the DDS reader
+// skips the tapped writers' samples, so each sample is in the file once.
 #pragma once
 
 #include <atomic>
@@ -20,6 +26,10 @@
 #include <vector>
 
 #include "magpie/runtime/security.hpp"
+
+namespace magpie::runtime {
+class Context;
+}
 #include "magpie/recording/record_queue.hpp"
 #include "magpie/recording/selection.hpp"
 
@@ -44,6 +54,12 @@ struct RecorderOptions {
   // component gives its container's clock (simulated time under clock: sim). Called on DDS
   // listener threads: must be thread-safe.
   std::function<uint64_t()> log_clock;
+  // Non-null: the publishers of this context (and with tap_group, of its intra group) hand the
+  // samples they publish on selected volatile topics to the recorder directly (see above): any
+  // selected topic of that context's own publishers, and the topics in this recorder's agent
+  // namespace (rt/<agent>/...) of the group's. Must outlive Stop().
+  runtime::Context* tap_context = nullptr;
+  bool tap_group = false;
 };
 
 struct TopicStats {
@@ -55,6 +71,8 @@ struct TopicStats {
 struct RecorderStats {
   uint64_t recorded = 0, dropped = 0, bytes = 0;
   uint64_t discarded = 0;  // taken from the queue after a write failure (in no file)
+  uint64_t tapped = 0;     // samples taken from the container's publishers (no DDS)
+  uint64_t unserialisable = 0;  // tapped samples whose serialisation failed (in no file)
   std::vector<std::string> files;
   std::map<std::string, TopicStats> topics;
 };
@@ -77,6 +95,9 @@ class Recorder {
   // *missing naming those that are not (yet) matched.
   bool WaitForTopics(const std::vector<std::string>& topics, double timeout_s,
                      std::string* missing) const;
+  // Writers the DDS reader of `topic` has matched (0: no reader); tapped writers it skips count
+  // too once matched. Thread-safe.
+  int matched_writers(const std::string& topic) const;
 
  private:
   explicit Recorder(const RecorderOptions& options);
