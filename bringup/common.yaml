@@ -41,3 +41,6 @@ components:
       drop_zone_m: [45.0, -4.0, 0.5]                    # m, box centre x, y and top z
       drop_size_m: [3.0, 3.0]                           # m, box x and y extent
       sweep_altitude_m: 8.0                             # m
+      transit_speed_mps: 6.0                            # m/s: deliveries and the way back
+                                                        # (the sweep stays at 3 m/s)
+      land_fast_speed_mps: 1.5                          # m/s above 2 m, then 0.5 m/s

@@ -561,6 +561,49 @@ TEST(MissionLogic, DeliverContinuesOnLowBatteryThenLands) {
   EXPECT_EQ(sim.logic->status().objects_delivered, 1);
 }
 
+// The sweep flies at the cruise speed (the camera searches); the delivery and the way back to
+// where the sweep broke off at the transit speed.
+TEST(MissionLogic, TransitFlightsUseTheTransitSpeedAndTheSweepTheCruiseSpeed) {
+  MissionOptions o = Defaults();
+  o.cruise_speed_mps = 2.0;
+  o.transit_speed_mps = 4.0;
+  Sim sim(o);
+  sim.objects.push_back(FakeObject{Eigen::Vector3d(16, 14, 0.1)});
+  auto horizontal = [&] { return sim.out.reference.v_W.head<2>().norm(); };
+  double sweep = 0, deliver = 0, back = 0;
+  sim.Step(Command::kStart);
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 60));
+  while (sim.Step().mode == Mode::kExplore) sweep = std::max(sweep, horizontal());
+  ASSERT_TRUE(sim.RunUntil(Mode::kDeliver, 120));
+  while (sim.Step().mode == Mode::kDeliver) deliver = std::max(deliver, horizontal());
+  ASSERT_TRUE(sim.RunUntil(Mode::kExplore, 10));
+  EXPECT_EQ(sim.Last().reason, "released into the drop box");
+  for (int i = 0; i < 400 && sim.logic->status().objects_delivered == 1; ++i) {
+    sim.Step();
+    if (sim.mode() == Mode::kExplore) back = std::max(back, horizontal());
+    if (back > 0 && horizontal() < 0.05) break;  // at the break-off point
+  }
+  EXPECT_GT(sweep, 1.5);
+  EXPECT_LE(sweep, 2.0 + 1e-9) << "the sweep searches at the cruise speed";
+  EXPECT_GT(deliver, 3.5) << "the delivery transits at the transit speed";
+  EXPECT_LE(deliver, 4.0 + 1e-9);
+  EXPECT_GT(back, 3.5) << "back to where the sweep broke off at the transit speed";
+  // Without a transit speed (0), every flight is at the cruise speed.
+  o.transit_speed_mps = 0.0;
+  Sim same(o);
+  same.objects.push_back(FakeObject{Eigen::Vector3d(16, 14, 0.1)});
+  same.Reach(Mode::kDeliver);
+  double max_speed = 0;
+  while (same.Step().mode == Mode::kDeliver) {
+    max_speed = std::max(max_speed, same.out.reference.v_W.head<2>().norm());
+  }
+  EXPECT_LE(max_speed, 2.0 + 1e-9);
+  o.transit_speed_mps = -1.0;
+  std::string error;
+  EXPECT_EQ(MissionLogic::Create(o, SmallPlan(), nullptr, &error), nullptr);
+  EXPECT_NE(error.find("transit_speed_mps"), std::string::npos) << error;
+}
+
 // ---- Release ------------------------------------------------------------------------------------
 
 TEST(MissionLogic, ReleaseDeliversAndExploresAgain) {
@@ -714,6 +757,45 @@ TEST(MissionLogic, LandTimeout) {
   sim.follow = true;
   sim.Step(Command::kStart);
   EXPECT_EQ(sim.mode(), Mode::kTakeOff);
+}
+
+// A landing descends at land_fast_speed_mps down to land_slow_height_m over the ground, then at
+// land_speed_mps; without a fast speed (0) at land_speed_mps all the way.
+TEST(MissionLogic, LandingIsFastHighAndSlowNearTheGround) {
+  auto land = [](double fast, double* high_vz, double* low_vz) {
+    MissionOptions o = Defaults();
+    o.land_fast_speed_mps = fast;
+    o.land_slow_height_m = 2.0;
+    Sim sim(o);
+    sim.Reach(Mode::kExplore);
+    sim.Step(Command::kLand);
+    EXPECT_EQ(sim.mode(), Mode::kLand);
+    double t = 0;
+    *high_vz = *low_vz = 0;
+    while (sim.mode() == Mode::kLand && t < 60) {
+      sim.Step();
+      t += kTickS;
+      const double vz = sim.out.reference.v_W.z();
+      if (sim.out.reference.p_W.z() > 3.0) *high_vz = std::min(*high_vz, vz);
+      if (sim.out.reference.p_W.z() < 1.5 && sim.out.reference.p_W.z() > 0.1) *low_vz = std::min(*low_vz, vz);
+    }
+    EXPECT_EQ(sim.mode(), Mode::kLanded);
+    return t;
+  };
+  double high = 0, low = 0;
+  const double slow_s = land(0.0, &high, &low);
+  EXPECT_DOUBLE_EQ(high, -0.5);
+  EXPECT_DOUBLE_EQ(low, -0.5);
+  const double fast_s = land(1.5, &high, &low);
+  EXPECT_DOUBLE_EQ(high, -1.5) << "fast while high";
+  EXPECT_DOUBLE_EQ(low, -0.5) << "slow near the ground";
+  // From 10 m: 8 m at 1.5 m/s and 2 m at 0.5 m/s instead of 10 m at 0.5 m/s.
+  EXPECT_LT(fast_s, slow_s - 10.0) << fast_s << " s vs " << slow_s << " s";
+  MissionOptions bad = Defaults();
+  bad.land_fast_speed_mps = 4.0;
+  std::string error;
+  EXPECT_EQ(MissionLogic::Create(bad, SmallPlan(), nullptr, &error), nullptr);
+  EXPECT_NE(error.find("land_fast_speed_mps"), std::string::npos) << error;
 }
 
 TEST(MissionLogic, LandsWithTheObjectAndReleasesOnTheGround) {

@@ -100,6 +100,8 @@ std::string MissionOptions::Validate() const {
     bad("climb_speed_mps", climb_speed_mps, "(0, 5] m/s");
   } else if (!open_lo(cruise_speed_mps, 0.0, 15.0)) {
     bad("cruise_speed_mps", cruise_speed_mps, "(0, 15] m/s");
+  } else if (!(transit_speed_mps >= 0.0 && transit_speed_mps <= 15.0)) {
+    bad("transit_speed_mps", transit_speed_mps, "[0, 15] m/s (0: cruise_speed_mps)");
   } else if (!open_lo(cruise_accel_mps2, 0.0, 10.0)) {
     bad("cruise_accel_mps2", cruise_accel_mps2, "(0, 10] m/s^2");
   } else if (!open_lo(lookahead_m, 0.0, 50.0)) {
@@ -110,6 +112,10 @@ std::string MissionOptions::Validate() const {
     bad("ground_z_m", ground_z_m, "[-1e4, 1e4] m");
   } else if (!open_lo(land_speed_mps, 0.0, 3.0)) {
     bad("land_speed_mps", land_speed_mps, "(0, 3] m/s");
+  } else if (!(land_fast_speed_mps >= 0.0 && land_fast_speed_mps <= 3.0)) {
+    bad("land_fast_speed_mps", land_fast_speed_mps, "[0, 3] m/s (0: land_speed_mps)");
+  } else if (!(land_slow_height_m >= 0.0 && land_slow_height_m <= 100.0)) {
+    bad("land_slow_height_m", land_slow_height_m, "[0, 100] m");
   } else if (!open_lo(landed_height_m, 0.0, 2.0)) {
     bad("landed_height_m", landed_height_m, "(0, 2] m");
   } else if (!in(battery_low_v, 0.0, 100.0)) {
@@ -665,8 +671,18 @@ void MissionLogic::AdvanceExplore() {
   }
 }
 
+double MissionLogic::LandSpeed() const {
+  const bool high = z_ramp_ - options_.ground_z_m > options_.land_slow_height_m;
+  return high && options_.land_fast_speed_mps > 0.0 ? options_.land_fast_speed_mps
+                                                    : options_.land_speed_mps;
+}
+
+double MissionLogic::TransitSpeed() const {
+  return options_.transit_speed_mps > 0.0 ? options_.transit_speed_mps : options_.cruise_speed_mps;
+}
+
 PositionReference MissionLogic::Carrot(const Eigen::Vector3d& from, const Eigen::Vector3d& to,
-                                       double yaw) {
+                                       double yaw, double cruise_speed) {
   PositionReference ref;
   ref.valid = true;
   ref.stamp_ns = now_ns_;
@@ -684,9 +700,15 @@ PositionReference MissionLogic::Carrot(const Eigen::Vector3d& from, const Eigen:
     carrot_from_ = from;
     carrot_to_ = to;
     carrot_s_ = s_vehicle;
+    // Up to the sweep's cruise speed at once (a step the controller is known to take), faster
+    // only as the vehicle gets there: from the vehicle's own speed along the segment, at
+    // cruise_accel_mps2. A transit leg does not start with a 0 -> transit-speed step.
+    carrot_v_ = std::max(std::min(cruise_speed, options_.cruise_speed_mps),
+                         std::min(cruise_speed, vehicle_.v_WB_W.dot(dir)));
   }
-  const double speed = std::min(options_.cruise_speed_mps,
-                                std::sqrt(2.0 * options_.cruise_accel_mps2 * (len - carrot_s_)));
+  carrot_v_ = std::min(cruise_speed, carrot_v_ + options_.cruise_accel_mps2 * dt_s_);
+  const double speed =
+      std::min(carrot_v_, std::sqrt(2.0 * options_.cruise_accel_mps2 * (len - carrot_s_)));
   carrot_s_ = std::min({len, carrot_s_ + speed * dt_s_, s_vehicle + options_.lookahead_m});
   ref.p_W = from + carrot_s_ * dir;
   ref.v_W = carrot_s_ < len ? Eigen::Vector3d(speed * dir) : Eigen::Vector3d::Zero();
@@ -1276,7 +1298,7 @@ void MissionLogic::StepReturn() {
 void MissionLogic::StepLand() {
   // Over the landing spot first (it may have moved away from an obstacle), then down.
   const bool over = (vehicle_.p_WB.head<2>() - hold_W_.head<2>()).norm() <= options_.waypoint_tolerance_m;
-  if (over) z_ramp_ = std::max(options_.ground_z_m, z_ramp_ - options_.land_speed_mps * dt_s_);
+  if (over) z_ramp_ = std::max(options_.ground_z_m, z_ramp_ - LandSpeed() * dt_s_);
   const bool down = vehicle_.p_WB.z() - options_.ground_z_m <= options_.landed_height_m &&
                     vehicle_.v_WB_W.norm() < 0.3;
   if (down) {
@@ -1309,12 +1331,16 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
       Eigen::Vector3d target;
       double yaw;
       if (ExploreTarget(&target, &yaw)) {
-        out.reference = Carrot(segment_start_, target, yaw);
+        // Searching along the sweep (own or a lost member's piece) at the cruise speed; routes
+        // and the way back to where the sweep broke off at the transit speed.
+        const bool transit = route_index_ < route_.size() || progress_.has_resume_point;
+        out.reference = Carrot(segment_start_, target, yaw,
+                               transit ? TransitSpeed() : options_.cruise_speed_mps);
         yaw_hold_ = yaw;
       } else if (const KnownObject* o = revisit_id_ >= 0 ? memory_.Find(revisit_id_) : nullptr) {
         Eigen::Vector3d above = o->last.p_WO;
         above.z() = options_.takeoff_altitude_m;
-        out.reference = Carrot(segment_start_, above, yaw_hold_);
+        out.reference = Carrot(segment_start_, above, yaw_hold_, TransitSpeed());
       } else if (waiting_for_claims_) {
         out.reference = Hold(wait_W_, yaw_hold_);
       } else {
@@ -1351,7 +1377,7 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
     }
     case Mode::kDeliver: {
       if (route_index_ < route_.size()) {
-        out.reference = Carrot(segment_start_, route_[route_index_], yaw_hold_);
+        out.reference = Carrot(segment_start_, route_[route_index_], yaw_hold_, TransitSpeed());
       } else if (!route_.empty()) {
         out.reference = Hold(route_.back(), yaw_hold_);
       } else {
@@ -1365,7 +1391,7 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
       break;
     case Mode::kReturn:
       if (route_index_ < route_.size()) {
-        out.reference = Carrot(segment_start_, route_[route_index_], yaw_hold_);
+        out.reference = Carrot(segment_start_, route_[route_index_], yaw_hold_, TransitSpeed());
       } else {
         out.reference = Hold(vehicle_.p_WB, yaw_hold_);
       }
@@ -1375,7 +1401,7 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
       break;
     case Mode::kLand: {
       out.reference = Hold(Eigen::Vector3d(hold_W_.x(), hold_W_.y(), z_ramp_), yaw_hold_);
-      if (z_ramp_ > options_.ground_z_m) out.reference.v_W.z() = -options_.land_speed_mps;
+      if (z_ramp_ > options_.ground_z_m) out.reference.v_W.z() = -LandSpeed();
       break;
     }
   }

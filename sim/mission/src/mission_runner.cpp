@@ -459,7 +459,8 @@ LowerBound ComputeLowerBound(const std::vector<ObjectSpec>& objects, const Eigen
       for (const auto& cell : regions[i].cells) inside = inside || planning::Contains(cell, o.position);
       if (!inside) continue;
       t += 2.0 * std::max(0.0, z - 1.0) / l.vertical_speed_mps;  // sink to it, climb back
-      if (o.kind != ObjectKind::kMoving) t += 2.0 * (o.position - drop_W).norm() / l.cruise_speed_mps;
+      const double trip_speed = l.transit_speed_mps > 0.0 ? l.transit_speed_mps : l.cruise_speed_mps;
+      if (o.kind != ObjectKind::kMoving) t += 2.0 * (o.position - drop_W).norm() / trip_speed;
     }
     b.agent_s.push_back(t);
     b.total_s = std::max(b.total_s, t);
@@ -533,6 +534,7 @@ BoundLimits LimitsOf(const rt::ContainerConfig& config) {
     };
     if (c.plugin == "magpie_mission_component") {
       number("cruise_speed_mps", &l.cruise_speed_mps);
+      number("transit_speed_mps", &l.transit_speed_mps);
       number("sweep_altitude_m", &l.sweep.altitude_m);
       number("camera_fov_x_rad", &l.sweep.fov_x_rad);
       number("camera_fov_y_rad", &l.sweep.fov_y_rad);

@@ -78,7 +78,23 @@ CallbackReturn MissionComponent::OnConfigure() {
       "pick_clearance_m", o.pick_clearance_m,
       {"descent column above an object kept this far from obstacles, else no pick-up (0: no check)", "m", 0.0, 20.0, {}});
   o.cruise_speed_mps = DeclareParameter<double>(
-      "cruise_speed_mps", 3.0, {"sweep and transit speed", "m/s", 0.1, 15.0, {}});
+      "cruise_speed_mps", 3.0, {"sweep speed (the camera searches)", "m/s", 0.1, 15.0, {}});
+  o.transit_speed_mps = DeclareParameter<double>(
+      "transit_speed_mps", 0.0,
+      {"deliveries, the way back to the sweep, routes, revisits and the return home (0: "
+       "cruise_speed_mps)", "m/s", 0.0, 15.0, {}});
+  o.land_fast_speed_mps = DeclareParameter<double>(
+      "land_fast_speed_mps", 0.0,
+      {"a landing's descent above land_slow_height_m (0: land_speed_mps all the way)", "m/s",
+       0.0, 3.0, {}});
+  o.land_slow_height_m = DeclareParameter<double>(
+      "land_slow_height_m", o.land_slow_height_m,
+      {"height above the ground below which a landing descends at land_speed_mps", "m", 0.0,
+       100.0, {}});
+  o.drop_height_m = DeclareParameter<double>(
+      "drop_height_m", o.drop_height_m,
+      {"gripper height above the drop box's top at release (the object falls the rest)", "m", 0.3,
+       20.0, {}});
   o.battery_low_v = DeclareParameter<double>(
       "battery_low_v", o.battery_low_v, {"land below this unless delivering", "V", 0.0, 100.0, {}});
   o.battery_critical_v = DeclareParameter<double>(

@@ -43,12 +43,20 @@ struct MissionOptions {
   double takeoff_altitude_m = 10.0;     // body z after take-off and for recover, (0.5, 200] m
   double transit_altitude_m = 10.0;     // body z for delivery transit, (0.5, 200] m
   double climb_speed_mps = 1.0;         // take-off / recover / verify climb, (0, 5] m/s
-  double cruise_speed_mps = 3.0;        // sweep and transit speed, (0, 15] m/s
+  double cruise_speed_mps = 3.0;        // sweep speed (the camera searches), (0, 15] m/s
+  // Flights that do not search: deliveries, the way back to where the sweep broke off, the
+  // routes around obstacles, revisits of remembered objects and the return home. 0: the cruise
+  // speed. [0, 15] m/s.
+  double transit_speed_mps = 0.0;
   double cruise_accel_mps2 = 1.0;       // slows down before waypoints, (0, 10] m/s^2
   double lookahead_m = 3.0;             // carrot distance along the path, (0, 50] m
   double waypoint_tolerance_m = 0.5;    // waypoint / altitude reached, (0, 10] m
   double ground_z_m = 0.0;              // ground height (body z when landed), [-1e4, 1e4] m
-  double land_speed_mps = 0.5;          // (0, 3] m/s
+  double land_speed_mps = 0.5;          // the last land_slow_height_m of a landing, (0, 3] m/s
+  // Above land_slow_height_m over the ground a landing descends this fast (as PX4 lands: fast,
+  // then slow near the ground). 0: land_speed_mps all the way. [0, 3] m/s.
+  double land_fast_speed_mps = 0.0;
+  double land_slow_height_m = 2.0;      // [0, 100] m
   double landed_height_m = 0.2;         // landed when body z - ground_z below this, (0, 2] m
   double battery_low_v = 21.0;          // land below this unless delivering, [0, 100] V
   double battery_critical_v = 19.8;     // land below this even when delivering, [0, low] V
@@ -200,7 +208,11 @@ class MissionLogic {
   void AdvanceExplore();
   // Reference moving along the segment from -> to at cruise speed (slowing down with
   // cruise_accel_mps2 towards `to`), never more than lookahead_m ahead of the vehicle's projection.
-  PositionReference Carrot(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double yaw);
+  // `speed`: the segment's cruise speed (the sweep's or the transit's).
+  PositionReference Carrot(const Eigen::Vector3d& from, const Eigen::Vector3d& to, double yaw,
+                           double speed);
+  double TransitSpeed() const;
+  double LandSpeed() const;  // at the reference's height z_ramp_
   PositionReference Hold(const Eigen::Vector3d& p, double yaw) const;
 
   MissionOptions options_;
@@ -253,6 +265,7 @@ class MissionLogic {
   Eigen::Vector3d carrot_from_ = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Vector3d carrot_to_ = Eigen::Vector3d::Constant(std::nan(""));
   double carrot_s_ = 0.0;  // arc length of the reference along the current segment, m
+  double carrot_v_ = 0.0;  // the reference's speed along it, m/s
   int revisit_id_ = -1;
   int sweep_pass_ = 1;  // the pass being flown
   int retry_round_ = 0;  // blacklist rounds used

@@ -76,7 +76,8 @@ struct TraceSample {
 // What the mission's lower bound assumes of the stack (the agents' container config: mission and
 // position_control parameters).
 struct BoundLimits {
-  double cruise_speed_mps = 3.0;    // mission cruise_speed_mps: sweep and transit
+  double cruise_speed_mps = 3.0;    // mission cruise_speed_mps: the sweep
+  double transit_speed_mps = 0.0;   // mission transit_speed_mps: trips (0: cruise_speed_mps)
   double vertical_speed_mps = 1.0;  // position_control max_vertical_speed_mps: climb and sink
   planning::SweepOptions sweep;     // as the mission plans its sweep (altitude, FOV, overlap)
 };
