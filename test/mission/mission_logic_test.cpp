@@ -115,7 +115,7 @@ class Sim {
     in.stamp_ns = t;
     if (odometry) {
       in.vehicle.stamp_ns = t;
-      in.vehicle.p_WB = p;
+      in.vehicle.p_WB = p + Eigen::Vector3d(0, 0, z_bias);
       in.vehicle.v_WB_W = v;
     }
     in.gripper.stamp_ns = t;
@@ -176,6 +176,7 @@ class Sim {
   bool paint_blocks_grip = false;
   int forced_contacts = -1;
   int contacts = 0;
+  double z_bias = 0.0;          // the odometry's vertical error, m (the fake vehicle rests at 0)
   double hidden_below_m = 0.0;  // the camera loses the object when the gripper is this low
   double arena_min = -1e9;      // square arena for moving objects, m (default: unbounded)
   double arena_max = 1e9;
@@ -796,6 +797,24 @@ TEST(MissionLogic, LandingIsFastHighAndSlowNearTheGround) {
   std::string error;
   EXPECT_EQ(MissionLogic::Create(bad, SmallPlan(), nullptr, &error), nullptr);
   EXPECT_NE(error.find("land_fast_speed_mps"), std::string::npos) << error;
+}
+
+// A vehicle resting on its gear whose odometry reads a few centimetres high is landed by the
+// default landed_height_m; with the threshold at the resting height it would never be.
+TEST(MissionLogic, ALandedVehicleWithAHighHeightEstimateCountsAsLanded) {
+  auto land = [](double landed_height_m) {
+    MissionOptions o = Defaults();
+    o.landed_height_m = landed_height_m;
+    o.timeouts.land_s = 40.0;
+    Sim sim(o);
+    sim.z_bias = 0.25;  // resting at 0.2 m, estimated 0.45 m: here, resting at 0, read 0.25 m
+    sim.Reach(Mode::kExplore);
+    sim.Step(Command::kLand);
+    EXPECT_TRUE(sim.RunUntil(Mode::kLanded, 60));
+    return sim.Last().reason;
+  };
+  EXPECT_EQ(land(MissionOptions().landed_height_m), "touchdown");
+  EXPECT_EQ(land(0.2), "land timeout") << "negative control: the threshold below the estimate";
 }
 
 TEST(MissionLogic, LandsWithTheObjectAndReleasesOnTheGround) {

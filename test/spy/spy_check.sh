@@ -8,16 +8,8 @@ BUILD="$(cd "$1" && pwd)"
 SRC="$(cd "$2" && pwd)"
 # A DDS domain no other test holds.
 source "$SRC/test/lib/reserve_domain.sh"
-OUT="$(mktemp -d)"
-MISSION=""
-cleanup() {
-  [[ -n "$MISSION" ]] && kill -9 "$MISSION" 2> /dev/null || true
-  rm -rf "$OUT"
-}
-trap cleanup EXIT
-"$BUILD/bin/magpie_mission" --scenario "$SRC/bringup/scenarios/crossing.yaml" --domain "$DOMAIN" \
-  --speed 1 --time-limit 90 --camera 160x120 --quiet --log-level warn > "$OUT/mission.log" 2>&1 &
-MISSION=$!
+source "$SRC/test/lib/live_mission.sh"
+start_live_mission --time-limit 120
 SPY=("$BUILD/bin/magpie_spy")
 fail=0
 expect() {  # expect NAME FILE REGEX

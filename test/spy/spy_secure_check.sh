@@ -8,18 +8,9 @@ set -euo pipefail
 BUILD="$(cd "$1" && pwd)"
 SRC="$(cd "$2" && pwd)"
 source "$SRC/test/lib/reserve_domain.sh"
-OUT="$(mktemp -d)"
-MISSION=""
-cleanup() {
-  [[ -n "$MISSION" ]] && kill -9 "$MISSION" 2> /dev/null || true
-  rm -rf "$OUT"
-}
-trap cleanup EXIT
+source "$SRC/test/lib/live_mission.sh"
 bash "$SRC/bringup/security/make_keystore.sh" "$OUT/ks" --agents mav1,mav2 > /dev/null
-"$BUILD/bin/magpie_mission" --scenario "$SRC/bringup/scenarios/crossing.yaml" --domain "$DOMAIN" \
-  --speed 1 --time-limit 120 --camera 160x120 --quiet --log-level warn --secure --keystore "$OUT/ks" \
-  > "$OUT/mission.log" 2>&1 &
-MISSION=$!
+start_live_mission --time-limit 150 --secure --keystore "$OUT/ks"
 SPY=("$BUILD/bin/magpie_spy")
 fail=0
 # The table every second for 25 s (authentication handshakes take a while on a loaded machine:

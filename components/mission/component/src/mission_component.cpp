@@ -83,6 +83,10 @@ CallbackReturn MissionComponent::OnConfigure() {
       "transit_speed_mps", 0.0,
       {"deliveries, the way back to the sweep, routes, revisits and the return home (0: "
        "cruise_speed_mps)", "m/s", 0.0, 15.0, {}});
+  o.landed_height_m = DeclareParameter<double>(
+      "landed_height_m", o.landed_height_m,
+      {"landed below this body height above the ground (and |v| < 0.3 m/s): the vehicle's "
+       "resting height plus the estimator's vertical error", "m", 0.01, 2.0, {}});
   o.land_fast_speed_mps = DeclareParameter<double>(
       "land_fast_speed_mps", 0.0,
       {"a landing's descent above land_slow_height_m (0: land_speed_mps all the way)", "m/s",

@@ -57,7 +57,11 @@ struct MissionOptions {
   // then slow near the ground). 0: land_speed_mps all the way. [0, 3] m/s.
   double land_fast_speed_mps = 0.0;
   double land_slow_height_m = 2.0;      // [0, 100] m
-  double landed_height_m = 0.2;         // landed when body z - ground_z below this, (0, 2] m
+  // Landed when body z - ground_z is below this (and |v| < 0.3 m/s): the vehicle's resting CoM
+  // height (0.2 m for the simulated one) plus the estimator's vertical error, (0, 2] m. At the
+  // resting height itself a few centimetres of estimate bias kept a landed vehicle "landing"
+  // until land_s ran out.
+  double landed_height_m = 0.4;
   double battery_low_v = 21.0;          // land below this unless delivering, [0, 100] V
   double battery_critical_v = 19.8;     // land below this even when delivering, [0, low] V
   double odometry_timeout_s = 0.5;      // vehicle state older than this: land, (0, 10] s
