@@ -39,3 +39,8 @@ magpie_add_gtest(magpie_test_intruders
   TIMEOUT 600
   LABELS scenario)
 add_dependencies(magpie_test_intruders ${magpie_plugins})
+
+# Bad command-line values are refused before any simulation, naming the option.
+add_test(NAME MissionCli.BadValuesAreRefusedBeforeTheRunNamingTheOption
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_check.sh ${CMAKE_BINARY_DIR} ${MAGPIE_SOURCE_DIR})
+set_tests_properties(MissionCli.BadValuesAreRefusedBeforeTheRunNamingTheOption PROPERTIES TIMEOUT 120)

@@ -3,6 +3,9 @@
 #include <signal.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <limits>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -11,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "magpie/common/cli.hpp"
 #include "magpie/recording/recorder.hpp"
 #include "magpie/runtime/domain.hpp"
 #include "magpie/sim/mission_runner.hpp"
@@ -72,18 +76,30 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
+    // A strict value for option `a`, or a usage error naming what was expected.
+    auto number = [&](const std::string& v, long long lo, long long hi, long long* out, const char* what) {
+      if (magpie::common::ParseIntArg(v, lo, hi, out)) return true;
+      std::fprintf(stderr, "magpie_mission: %s: expected %s, got '%s'\n", a.c_str(), what, v.c_str());
+      return false;
+    };
+    auto real = [&](const std::string& v, double lo, double hi, double* out, const char* what) {
+      if (magpie::common::ParseDoubleArg(v, lo, hi, out)) return true;
+      std::fprintf(stderr, "magpie_mission: %s: expected %s, got '%s'\n", a.c_str(), what, v.c_str());
+      return false;
+    };
     if (a == "--help" || a == "-h") {
       Usage(stdout);
       return 0;
     } else if (a == "--scenario") {
       o.scenario_file = next();
     } else if (a == "--seed") {
-      o.seed = std::strtoull(next().c_str(), nullptr, 10);
+      long long seed = 0;
+      if (!number(next(), 0, std::numeric_limits<long long>::max(), &seed, "a seed, an integer >= 0")) return 2;
+      o.seed = static_cast<uint64_t>(seed);
     } else if (a == "--speed") {
       speed_given = true;
       const std::string v = next();
-      o.speed = v == "max" ? 0.0 : std::atof(v.c_str());
-      if (v != "max" && !(o.speed > 0)) {
+      if (v != "max" && (!magpie::common::ParseDoubleArg(v, 0.0, 1e6, &o.speed) || !(o.speed > 0))) {
         std::fprintf(stderr, "magpie_mission: --speed: expected max or a factor > 0, got '%s'\n", v.c_str());
         return 2;
       }
@@ -92,7 +108,9 @@ int main(int argc, char** argv) {
     } else if (a == "--plot") {
       plot_path = next();
     } else if (a == "--time-limit") {
-      o.time_limit_s = std::atof(next().c_str());
+      double limit = 0.0;
+      if (!real(next(), 1e-3, 1e6, &limit, "a simulated time in [0.001, 1e6] s")) return 2;
+      o.time_limit_s = limit;
     } else if (a == "--agent-config") {
       o.agent_config = next();
     } else if (a == "--camera") {
@@ -102,9 +120,11 @@ int main(int argc, char** argv) {
         return 2;
       }
     } else if (a == "--camera-rate") {
-      o.camera_rate_hz = std::atof(next().c_str());
+      if (!real(next(), 0.0, 1000.0, &o.camera_rate_hz, "a rate in [0, 1000] Hz")) return 2;
     } else if (a == "--domain") {
-      o.domain_id = std::atoi(next().c_str());
+      long long d = 0;
+      if (!number(next(), 0, 232, &d, "a DDS domain id in [0, 232]")) return 2;
+      o.domain_id = static_cast<int>(d);
     } else if (a == "--quiet") {
       o.progress_period_s = 0.0;
     } else if (a == "--processes") {
@@ -163,6 +183,16 @@ int main(int argc, char** argv) {
   if (!o.launcher.empty() && !o.processes) {
     std::fprintf(stderr, "magpie_mission: --launcher needs --processes\n");
     return 2;
+  }
+  // The report's and the plot's files must be writable before the run, not found out after it.
+  for (const std::string* path : {&report_path, &plot_path}) {
+    if (path->empty()) continue;
+    std::ofstream probe(*path, std::ios::app);
+    if (!probe) {
+      std::fprintf(stderr, "magpie_mission: %s %s: cannot write there (%s)\n",
+                   path == &report_path ? "--report" : "--plot", path->c_str(), std::strerror(errno));
+      return 1;
+    }
   }
   // SIGINT/SIGTERM end the run cleanly: containers stopped, report and plot written.
   struct sigaction sa {};
@@ -242,7 +272,16 @@ int main(int argc, char** argv) {
     std::printf("%-8s %9d %13d %10.1f %14.3f  %s\n", a.id.c_str(), a.delivered, a.failed_grasps,
                 a.distance_m, a.estimation_rmse_m, a.final_mode.c_str());
   }
-  if (!report_path.empty()) std::ofstream(report_path) << r.ToJson();
+  if (!report_path.empty()) {
+    std::ofstream out(report_path);
+    out << r.ToJson();
+    out.close();
+    if (!out) {
+      std::fprintf(stderr, "magpie_mission: --report %s: cannot write the report (%s)\n",
+                   report_path.c_str(), std::strerror(errno));
+      return 1;
+    }
+  }
   if (!plot_path.empty() && !magpie::sim::WriteMissionPlot(r, plot_path, &error)) {
     std::fprintf(stderr, "magpie_mission: %s\n", error.c_str());
     return 1;

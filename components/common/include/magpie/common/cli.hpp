@@ -1,0 +1,34 @@
+// Strict command-line values for the tools: the whole argument must be the number (no trailing
+// text, no empty string), finite, and within the stated range; otherwise the caller prints a
+// usage error naming the option, the expected range and what it got. (std::atof/atoi would turn
+// "abc" into 0 and "1e12" seconds into an overflowed time limit.)
+#pragma once
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <string>
+
+namespace magpie::common {
+
+inline bool ParseDoubleArg(const std::string& text, double lo, double hi, double* out) {
+  if (text.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (*end != '\0' || errno == ERANGE || !std::isfinite(v) || v < lo || v > hi) return false;
+  *out = v;
+  return true;
+}
+
+inline bool ParseIntArg(const std::string& text, long long lo, long long hi, long long* out) {
+  if (text.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (*end != '\0' || errno == ERANGE || v < lo || v > hi) return false;
+  *out = v;
+  return true;
+}
+
+}  // namespace magpie::common
