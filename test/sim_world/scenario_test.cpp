@@ -182,6 +182,18 @@ TEST(ScenarioErrors, AgentsStartInContact) {
       "agents[1].start", "at least 1 m");
 }
 
+TEST(ScenarioErrors, AgentStartsInsideAnObstacle) {
+  ExpectError(Load(std::string(kBase) +
+                   "obstacles: [{box: {center: [5, 2, 1], size: [2, 2, 2]}}]\n"),
+              "agents[0].start", "from every obstacle");
+  ExpectError(Load(std::string(kBase) +
+                   "obstacles: [{cylinder: {center: [5.6, 2], radius_m: 0.15, height_m: 6}}]\n"),
+              "agents[0].start", "(the collision radius)");
+  EXPECT_TRUE(Load(std::string(kBase) +
+                   "obstacles: [{cylinder: {center: [8, 2], radius_m: 0.15, height_m: 6}}]\n")
+                  .ok());
+}
+
 TEST(ScenarioErrors, MovingObjectWithoutSpeed) {
   ExpectError(Load(Replace(kBase, "kind: static", "kind: moving")), "objects[0].speed_mps",
               "(0, 5]");

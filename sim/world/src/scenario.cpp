@@ -387,6 +387,7 @@ public:
       r_.Options(root["moving_objects"], "moving_objects", &s->moving_objects);
     }
     ReadObstacles(root["obstacles"], s);
+    CheckStartsClearOfObstacles(root["agents"], *s);
     ReadEnvironment(root["environment"], s);
     if (root["objects"])
       ReadObjects(root["objects"], s);  // after the arena, agents and obstacles (placement)
@@ -500,6 +501,25 @@ private:
                    "is " + Num(d) + " m from " + s->agents[j].id + ", expected at least " +
                        Num(min_d) + " m (the sum of the collision radii)");
         }
+      }
+    }
+  }
+
+  // A vehicle must not start inside or touching an obstacle (a crash at t = 0, or a vehicle the
+  // controller's static constraints cannot get out). Its body at rest: the start point raised by
+  // its collision radius.
+  void CheckStartsClearOfObstacles(const YAML::Node& n, const Scenario& s) {
+    if (!n || !n.IsSequence() || n.size() != s.agents.size()) return;  // already an error
+    const Obstacles obstacles(s.boxes, s.cylinders);
+    for (size_t i = 0; i < s.agents.size(); ++i) {
+      const AgentSpec& a = s.agents[i];
+      const double r = a.vehicle.collision_radius_m;
+      const double d = obstacles.Distance(a.start + Eigen::Vector3d(0.0, 0.0, r));
+      if (d < r) {
+        r_.Error(n[i]["start"], Index("agents", i) + ".start",
+                 (d <= 0.0 ? std::string("is inside an obstacle") :
+                             "is " + Num(d) + " m from an obstacle") +
+                     ", expected at least " + Num(r) + " m (the collision radius) from every obstacle");
       }
     }
   }
