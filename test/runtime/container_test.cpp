@@ -73,6 +73,13 @@ TEST(ContainerConfig, EachMistakeNamesFileKeyAndExpectation) {
   EXPECT_NE(LoadError(dir, "agent_id: m\nqos_profiles: q\ndomain_id: 300\n")
                 .find("domain_id: expected an integer in [0, 232], got '300'"),
             std::string::npos);
+  EXPECT_NE(LoadError(dir, "agent_id: m\nqos_profiles: q\nagent_id: n\n")
+                .find(":3: agent_id: duplicate key; expected each key once"),
+            std::string::npos);
+  EXPECT_NE(LoadError(dir, "agent_id: m\nqos_profiles: q\ncomponents:\n  t:\n    plugin: x\n"
+                           "    parameters:\n      rate_hz: 1\n      rate_hz: 2\n")
+                .find(":8: components.t.parameters.rate_hz: duplicate key"),
+            std::string::npos);
   EXPECT_NE(LoadError(dir, "agent_id: m\nqos_profiles: q\nclock: sundial\n")
                 .find("clock: expected wall or sim"),
             std::string::npos);

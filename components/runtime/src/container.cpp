@@ -83,6 +83,27 @@ double Number(const std::string& file, const YAML::Node& node, const std::string
   return d;
 }
 
+// Every map of the file, at any depth, with each key once: with two equal keys a YAML reader
+// silently takes one of them (yaml-cpp's lookup the first), so a parameter given twice would be
+// half ignored without a word.
+void RejectDuplicateKeys(const std::string& file, const YAML::Node& node, const std::string& path) {
+  if (node.IsMap()) {
+    std::set<std::string> seen;
+    for (const auto& kv : node) {
+      const std::string key = kv.first.Scalar();
+      const std::string child = path.empty() ? key : path + "." + key;
+      if (!seen.insert(key).second) {
+        throw ConfigError(Where(file, kv.first, child) + ": duplicate key; expected each key once");
+      }
+      RejectDuplicateKeys(file, kv.second, child);
+    }
+  } else if (node.IsSequence()) {
+    for (size_t i = 0; i < node.size(); ++i) {
+      RejectDuplicateKeys(file, node[i], path + "[" + std::to_string(i) + "]");
+    }
+  }
+}
+
 void CheckKeys(const std::string& file, const YAML::Node& map, const std::string& key,
                const std::set<std::string>& allowed, const std::string& listed) {
   if (!map.IsMap()) Fail(file, map, key, "a map of " + listed);
@@ -159,6 +180,7 @@ void LoadInto(const std::string& path, ContainerConfig* config, std::set<std::st
                       std::to_string(e.mark.column + 1) + ": malformed YAML: " + e.msg);
   }
   if (!root.IsMap()) Fail(path, root, "(top level)", "a map of container settings");
+  RejectDuplicateKeys(path, root, "");
   const fs::path dir = fs::path(canonical).parent_path();
   auto resolve = [&dir](const std::string& p) {
     return fs::path(p).is_absolute() ? p : (dir / p).lexically_normal().string();
