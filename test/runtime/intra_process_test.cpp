@@ -16,6 +16,7 @@
 #include "magpie/runtime/context.hpp"
 #include "magpie/runtime/entities.hpp"
 #include "magpie/runtime/executor.hpp"
+#include "magpie/runtime/guid.hpp"
 #include "magpie_msgs/msg/agent_state.hpp"
 #include "sensor_msgs/msg/image.hpp"
 #include "test_util.hpp"
@@ -280,12 +281,7 @@ TEST_F(IntraProcess, ATapGetsThePublishedObjectItselfAndMakesNoDdsWrite) {
   EXPECT_EQ(std::count(tap.asked.begin(), tap.asked.end(), "rt/mav1/camera/image_raw mav1"), 1)
       << "asked once per route, with the writer's agent";
   std::string agent;
-  std::array<uint8_t, 12> prefix{};
-  auto prefix_of = [&](Context& c) {
-    const auto& p = c.participant()->guid().guidPrefix.value;
-    std::copy(std::begin(p), std::end(p), prefix.begin());
-    return prefix;
-  };
+  auto prefix_of = [](Context& c) { return PrefixBytes(c.participant()->guid().guidPrefix); };
   EXPECT_TRUE(ctx->TapReaches(prefix_of(*ctx), false, &agent));
   EXPECT_EQ(agent, "mav1");
   EXPECT_FALSE(ctx->TapReaches(prefix_of(*other), true, &agent)) << "another container, no group";

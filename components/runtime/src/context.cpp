@@ -15,6 +15,7 @@
 
 #include "magpie/runtime/executor.hpp"
 #include "magpie/runtime/guarded_type.hpp"
+#include "magpie/runtime/guid.hpp"
 #include "magpie/runtime/qos.hpp"
 #include "magpie/runtime/security.hpp"
 
@@ -116,12 +117,7 @@ std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor
   if (!options.intra_group.empty() && !options.security.enabled()) {
     ctx->group_scope_ = "group " + std::to_string(options.domain_id) + " " + options.intra_group;
   }
-  if (options.intra_process) {
-    std::array<uint8_t, 12> prefix{};
-    const auto& p = ctx->participant_->guid().guidPrefix.value;
-    std::copy(std::begin(p), std::end(p), prefix.begin());
-    ctx->RegisterContext(prefix);
-  }
+  if (options.intra_process) ctx->RegisterContext(PrefixBytes(ctx->participant_->guid().guidPrefix));
   ctx->publisher_ = ctx->participant_->create_publisher(dds::PUBLISHER_QOS_DEFAULT);
   ctx->subscriber_ = ctx->participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (ctx->publisher_ == nullptr || ctx->subscriber_ == nullptr) {

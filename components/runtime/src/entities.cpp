@@ -22,6 +22,7 @@
 
 #include "magpie/runtime/context.hpp"
 #include "magpie/runtime/guarded_type.hpp"
+#include "magpie/runtime/guid.hpp"
 #include "magpie/runtime/link_emulation.hpp"
 
 namespace magpie::runtime {
@@ -30,13 +31,6 @@ namespace dds = eprosima::fastdds::dds;
 namespace {
 int64_t ToNs(const eprosima::fastrtps::rtps::Time_t& t) {
   return static_cast<int64_t>(t.seconds()) * kNsPerS + static_cast<int64_t>(t.nanosec());
-}
-
-std::array<uint8_t, 16> GuidBytes(const eprosima::fastrtps::rtps::GUID_t& g) {
-  std::array<uint8_t, 16> b{};
-  std::copy(std::begin(g.guidPrefix.value), std::end(g.guidPrefix.value), b.begin());
-  std::copy(std::begin(g.entityId.value), std::end(g.entityId.value), b.begin() + 12);
-  return b;
 }
 
 std::array<uint8_t, 16> HandleBytes(const eprosima::fastrtps::rtps::InstanceHandle_t& h) {
@@ -113,6 +107,7 @@ PublisherBase::PublisherBase(Context& context, const std::string& topic_name,
     throw std::runtime_error("cannot create a writer on " + topic_name + " with profile '" +
                              qos_profile + "'");
   }
+  writer_guid_ = GuidBytes(writer_->guid());
   type_holder_ = context.participant()->find_type(topic_->get_type_name());
   type_ = type_holder_.get();
   keyed_ = type_ != nullptr && type_->m_isGetKeyDefined;
@@ -157,13 +152,12 @@ void PublisherBase::Reroute() {
   std::vector<SubscriptionBase*> subs;
   context_->IntraSubscriptions(topic_name_, &subs);
   if (*cpp_type_ != typeid(void)) {
-    const auto writer_guid = GuidBytes(writer_->guid());
     for (SubscriptionBase* sub : subs) {
       if (sub->cpp_type() != *cpp_type_) continue;
       if (std::find(matched.begin(), matched.end(), sub->reader_guid()) == matched.end()) continue;
       route_local_.push_back(sub);
       // DDS copies of what it gets directly from here on are duplicates.
-      sub->AddIntraWriter(writer_guid, dds_writes_ + 1);
+      sub->AddIntraWriter(writer_guid_, dds_writes_ + 1);
     }
   }
   // Taps see volatile topics only: a transient-local history is written to DDS anyway, and a
@@ -198,13 +192,13 @@ bool PublisherBase::Begin() {
 }
 
 bool PublisherBase::Finish(const void* sample, std::shared_ptr<const void> shared) {
+  const int64_t now_ns = shared && HasLocal() ? WallNs() : 0;  // one stamp for both paths
   if (!route_local_.empty() && shared) {
     IntraSample s;
     s.sample = shared;  // taps below may share it too
-    s.info.source_timestamp_ns = WallNs();
-    s.info.reception_timestamp_ns = s.info.source_timestamp_ns;
-    const auto& prefix = context_->participant()->guid().guidPrefix.value;
-    std::copy(std::begin(prefix), std::end(prefix), s.info.writer_prefix.begin());
+    s.info.source_timestamp_ns = now_ns;
+    s.info.reception_timestamp_ns = now_ns;
+    std::copy(writer_guid_.begin(), writer_guid_.begin() + 12, s.info.writer_prefix.begin());
     if (keyed_) {
       eprosima::fastrtps::rtps::InstanceHandle_t handle;
       if (type_->getKey(const_cast<void*>(sample), &handle, false)) s.instance = HandleBytes(handle);
@@ -222,8 +216,8 @@ bool PublisherBase::Finish(const void* sample, std::shared_ptr<const void> share
     t.sample = std::move(shared);
     t.type = type_holder_;
     t.writer = writer_;
-    t.writer_guid = GuidBytes(writer_->guid());
-    t.source_timestamp_ns = WallNs();
+    t.writer_guid = writer_guid_;
+    t.source_timestamp_ns = now_ns;
     for (PublicationTap* tap : route_taps_) tap->Take(t);
   }
   if (intra_lock_.owns_lock()) intra_lock_.unlock();
@@ -418,8 +412,7 @@ SubscriptionBase::Take SubscriptionBase::TakeRaw(void* sample, MessageInfo* info
   if (!sample_info.valid_data) return Take::kNoData;
   info->source_timestamp_ns = ToNs(sample_info.source_timestamp);
   info->reception_timestamp_ns = ToNs(sample_info.reception_timestamp);
-  const auto& prefix = sample_info.sample_identity.writer_guid().guidPrefix.value;
-  std::copy(std::begin(prefix), std::end(prefix), info->writer_prefix.begin());
+  info->writer_prefix = PrefixBytes(sample_info.sample_identity.writer_guid().guidPrefix);
   const int64_t now = NowNs();
   *due_ns = now;
   if (link_) {

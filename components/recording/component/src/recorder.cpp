@@ -28,6 +28,7 @@
 #include "magpie/msgs/type_registry.hpp"
 #include "magpie/recording/record_writer.hpp"
 #include "magpie/runtime/context.hpp"
+#include "magpie/runtime/guid.hpp"
 #include "magpie/runtime/qos.hpp"
 #include "magpie/recording/raw_type.hpp"
 
@@ -49,13 +50,7 @@ double Seconds(const eprosima::fastrtps::Duration_t& d) {
 }
 
 using Guid = std::array<uint8_t, 16>;
-
-Guid GuidBytes(const rtps::GUID_t& g) {
-  Guid b{};
-  std::copy(std::begin(g.guidPrefix.value), std::end(g.guidPrefix.value), b.begin());
-  std::copy(std::begin(g.entityId.value), std::end(g.entityId.value), b.begin() + 12);
-  return b;
-}
+using runtime::GuidBytes;
 
 // The rosbag2 QoS fields of a discovered writer (WriterQos) or of a local one (DataWriterQos).
 using Duration = eprosima::fastrtps::Duration_t;

@@ -195,6 +195,7 @@ class PublisherBase : public EntityBase {
   const std::type_info* cpp_type_ = nullptr;  // intra delivery only to subscriptions of this type
   eprosima::fastdds::dds::Topic* topic_ = nullptr;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+  std::array<uint8_t, 16> writer_guid_{};  // writer_'s GUID (its participant's prefix first)
   eprosima::fastdds::dds::TopicDataType* type_ = nullptr;  // registered (for keys)
   std::shared_ptr<eprosima::fastdds::dds::TopicDataType> type_holder_;  // keeps it for taps
   std::unique_ptr<Listener> listener_;
