@@ -28,6 +28,9 @@ expect 2 "--time-limit: expected a simulated time in \[0.001, 1e6\] s, got '1e12
 expect 2 "--time-limit: expected .* got '10s'" --time-limit 10s
 expect 2 "--camera-rate: expected a rate in \[0, 1000\] Hz, got 'fast'" --camera-rate fast
 expect 2 "--speed: expected max or a factor > 0, got '0'" --speed 0
+expect 2 "--link-loss: expected a probability in \[0, 1\], got '1.5'" --link-loss 1.5
+expect 2 "--link-latency-ms: expected a latency in \[0, 60000\] ms, got 'nan'" --link-latency-ms nan
+expect 2 "--view: expected a TCP port in \[0, 65535\] \(0: any free\), got '70000'" --view 70000
 expect 1 "--report /nonexistent_dir/r.json: cannot write there" --report /nonexistent_dir/r.json
 expect 1 "--plot /nonexistent_dir/p.png: cannot write there" --plot /nonexistent_dir/p.png
 [[ "$fail" == 0 ]] && echo "cli_check: every bad value refused before the run, naming the option"

@@ -118,6 +118,20 @@ TEST(LowerBound, SumsClimbsSweepAndTripsPerRegionAndTakesTheLargest) {
   EXPECT_EQ(bound.total_s, std::max(bound.agent_s[0], bound.agent_s[1]));
 }
 
+// Two lockstep runs that must be the same run: every outcome figure equal, to the last bit.
+void ExpectSameRun(const MissionReport& a, const MissionReport& b) {
+  EXPECT_EQ(a.sim_time_s, b.sim_time_s);
+  EXPECT_EQ(a.objects_delivered, b.objects_delivered);
+  EXPECT_EQ(a.min_separation_m, b.min_separation_m);
+  ASSERT_EQ(a.agents.size(), b.agents.size());
+  for (size_t i = 0; i < a.agents.size(); ++i) {
+    EXPECT_EQ(a.agents[i].distance_m, b.agents[i].distance_m) << a.agents[i].id;
+    EXPECT_EQ(a.agents[i].final_mode, b.agents[i].final_mode) << a.agents[i].id;
+    EXPECT_EQ(a.agents[i].failed_grasps, b.agents[i].failed_grasps) << a.agents[i].id;
+    EXPECT_EQ(a.agents[i].estimation_rmse_m, b.agents[i].estimation_rmse_m) << a.agents[i].id;
+  }
+}
+
 TEST(MissionRunner, SameSeedSameOutcome) {
   MissionRunOptions o = SmallMission();
   o.time_limit_s = 60.0;
@@ -125,13 +139,7 @@ TEST(MissionRunner, SameSeedSameOutcome) {
   std::string error;
   ASSERT_TRUE(RunMission(o, &a, &error)) << error;
   ASSERT_TRUE(RunMission(o, &b, &error)) << error;
-  EXPECT_EQ(a.sim_time_s, b.sim_time_s);
-  EXPECT_EQ(a.objects_delivered, b.objects_delivered);
-  ASSERT_EQ(a.agents.size(), b.agents.size());
-  for (size_t i = 0; i < a.agents.size(); ++i) {
-    EXPECT_EQ(a.agents[i].distance_m, b.agents[i].distance_m) << a.agents[i].id;
-    EXPECT_EQ(a.agents[i].final_mode, b.agents[i].final_mode) << a.agents[i].id;
-  }
+  ExpectSameRun(a, b);
 }
 
 // Components of one container hand samples to each other directly (docs/architecture.md
@@ -145,15 +153,7 @@ TEST(MissionRunner, TheDirectPathChangesNoOutcome) {
   ASSERT_TRUE(RunMission(o, &direct, &error)) << error;
   o.intra_process = false;
   ASSERT_TRUE(RunMission(o, &dds, &error)) << error;
-  EXPECT_EQ(direct.sim_time_s, dds.sim_time_s);
-  EXPECT_EQ(direct.objects_delivered, dds.objects_delivered);
-  EXPECT_EQ(direct.min_separation_m, dds.min_separation_m);
-  ASSERT_EQ(direct.agents.size(), dds.agents.size());
-  for (size_t i = 0; i < direct.agents.size(); ++i) {
-    EXPECT_EQ(direct.agents[i].distance_m, dds.agents[i].distance_m) << direct.agents[i].id;
-    EXPECT_EQ(direct.agents[i].failed_grasps, dds.agents[i].failed_grasps) << direct.agents[i].id;
-    EXPECT_EQ(direct.agents[i].estimation_rmse_m, dds.agents[i].estimation_rmse_m) << direct.agents[i].id;
-  }
+  ExpectSameRun(direct, dds);
 }
 
 // mav2's stack killed at 44 s (the components stopped; in --processes mode a SIGKILL): its FCU

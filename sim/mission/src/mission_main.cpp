@@ -132,26 +132,16 @@ int main(int argc, char** argv) {
     } else if (a == "--launcher") {
       o.launcher = next();
     } else if (a == "--link-loss" || a == "--link-latency-ms") {
-      const std::string v = next();
-      char* end = nullptr;
-      const double d = std::strtod(v.c_str(), &end);
       const bool loss = a == "--link-loss";
-      if (v.empty() || *end != '\0' || !(d >= 0.0) || (loss && d > 1.0) || (!loss && d > 60000.0)) {
-        std::fprintf(stderr, "magpie_mission: %s: expected %s, got '%s'\n", a.c_str(),
-                     loss ? "a probability in [0, 1]" : "a latency in [0, 60000] ms", v.c_str());
+      if (!real(next(), 0.0, loss ? 1.0 : 60000.0, loss ? &o.link_loss : &o.link_latency_ms,
+                loss ? "a probability in [0, 1]" : "a latency in [0, 60000] ms")) {
         return 2;
       }
-      (loss ? o.link_loss : o.link_latency_ms) = d;
     } else if (a == "--record") {
       record_path = next();
     } else if (a == "--view") {
-      const std::string v = next();
-      char* end = nullptr;
-      const long port = std::strtol(v.c_str(), &end, 10);
-      if (v.empty() || *end != '\0' || port < 0 || port > 65535) {
-        std::fprintf(stderr, "magpie_mission: --view: expected a TCP port in [0, 65535] (0: any free), got '%s'\n", v.c_str());
-        return 2;
-      }
+      long long port = 0;
+      if (!number(next(), 0, 65535, &port, "a TCP port in [0, 65535] (0: any free)")) return 2;
       o.view_port = static_cast<int>(port);
     } else if (a == "--view-host") {
       o.view_host = next();
