@@ -267,6 +267,60 @@ TEST_F(Intruder, WithAnotherAgentsCertificateMayNotTouchThatAgentsTopics) {
   EXPECT_EQ(commands_received_, 0);
 }
 
+// The in-process simulation's group with security on: the simulator hands mav1 its camera
+// directly (no DDS write, no encryption, so lockstep stays exact), because DDS Security matched
+// mav1's reader; a participant of the same group without a certificate is never matched, so the
+// direct path never reaches it either.
+TEST_F(KeystoreTest, ASecureGroupHandsSamplesOnlyToTheReadersDdsSecurityMatched) {
+  const int domain = testing::UniqueDomain(13);
+  SimClock clock;
+  Executor executor{clock};
+  std::string error;
+  auto make = [&](const std::string& id, bool secure) {
+    ContextOptions o{id, domain, testing::QosFile(), "magpie_participant"};
+    o.intra_group = "mission";
+    if (secure) o.security = {Ks(), id};
+    auto ctx = Context::Create(o, executor, &error);
+    EXPECT_TRUE(ctx) << error;
+    return ctx;
+  };
+  auto sim = make("sim", true);
+  auto mav1 = make("mav1", true);
+  auto intruder = make("intruder", false);
+  ASSERT_TRUE(sim && mav1 && intruder);
+  Publisher<sensor_msgs::msg::Image> camera(*sim, "rt/mav1/camera/image_raw", "sensor", nullptr);
+  int mav1_images = 0, intruder_images = 0;
+  Subscription<sensor_msgs::msg::Image> detector(*mav1, "rt/mav1/camera/image_raw", "sensor", nullptr,
+                                                 [&](const sensor_msgs::msg::Image&, const MessageInfo& info) {
+                                                   ++mav1_images;
+                                                   EXPECT_TRUE(mav1->SentBy(info, "sim", "rt/mav1/camera/image_raw"));
+                                                 });
+  Subscription<sensor_msgs::msg::Image> spy(*intruder, "rt/mav1/camera/image_raw", "sensor", nullptr,
+                                            [&](const sensor_msgs::msg::Image&, const MessageInfo&) { ++intruder_images; });
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (camera.matched_readers() < 1 && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_EQ(camera.matched_readers(), 1) << "the handshake with mav1 completes";
+  sensor_msgs::msg::Image m;
+  m.width(4);
+  m.height(2);
+  m.step(4);
+  m.encoding("mono8");
+  m.data().assign(8, 1);
+  for (int i = 0; i < 20; ++i) {
+    camera.Publish(m);
+    executor.SpinSome();
+  }
+  EXPECT_EQ(mav1_images, 20) << "every frame, synchronously";
+  EXPECT_EQ(detector.intra_received(), 20u);
+  EXPECT_EQ(camera.intra_delivered(), 20u);
+  EXPECT_EQ(camera.dds_skipped(), 20u) << "nobody else is matched: nothing on the wire";
+  EXPECT_EQ(intruder_images, 0);
+  EXPECT_EQ(spy.intra_received(), 0u);
+  EXPECT_EQ(spy.matched_writers(), 0);
+}
+
 TEST_F(Intruder, TheGuidOfASecuredParticipantComesFromItsCertificate) {
   const auto expected = AuthenticatedPrefix("mav1");
   const auto& actual = mav1_->participant()->guid().guidPrefix.value;

@@ -111,10 +111,11 @@ std::unique_ptr<Context> Context::Create(const ContextOptions& options, Executor
                                                   " (Fast DDS refused it: see its log above)"
                                             : std::string()));
   }
-  // Registry scopes of direct delivery: this context, and its group (never with security on:
-  // the direct path would bypass the permissions between participants).
+  // Registry scopes of direct delivery: this context, and its group. With security on too: a
+  // publisher hands a sample only to subscriptions whose DDS reader its writer matched, and DDS
+  // Security matches only authenticated participants whose permissions allow the topic.
   ctx->own_scope_ = "context " + std::to_string(reinterpret_cast<uintptr_t>(ctx.get()));
-  if (!options.intra_group.empty() && !options.security.enabled()) {
+  if (!options.intra_group.empty()) {
     ctx->group_scope_ = "group " + std::to_string(options.domain_id) + " " + options.intra_group;
   }
   if (options.intra_process) ctx->RegisterContext(PrefixBytes(ctx->participant_->guid().guidPrefix));

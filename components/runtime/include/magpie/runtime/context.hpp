@@ -48,8 +48,9 @@ struct ContextOptions {
   // Samples between publishers and subscriptions of this context are handed over directly,
   // without serialisation (entities.hpp); DDS carries them only to readers elsewhere.
   bool intra_process = true;
-  // Contexts of one process with the same non-empty group (and domain, none with security on)
-  // share that direct path as one container would, on topics outside the WiFi emulation: the
+  // Contexts of one process with the same non-empty group (and domain) share that direct path as
+  // one container would, on topics outside the WiFi emulation, to the readers DDS matched (so
+  // with security on, only those its permissions allow): the
   // in-process simulation's simulator and agents (a simulated sensor reaches the stack as its
   // driver in the agent's container would hand it over). Empty: this context only.
   std::string intra_group{};
