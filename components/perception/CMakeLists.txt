@@ -21,7 +21,10 @@ magpie_add_executable(magpie_tune_colors
 if(EXISTS ${MAGPIE_SOURCE_DIR}/sim/render/CMakeLists.txt)
   magpie_add_executable(magpie_eval_detection
     SOURCES tools/eval_detection.cpp
-    LIBS magpie_perception magpie_sim_render yaml-cpp ${OpenCV_LIBS})
+    LIBS magpie_perception magpie_sim_render magpie_common yaml-cpp ${OpenCV_LIBS})
   target_compile_definitions(magpie_eval_detection PRIVATE
                              MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}")
+  # --mount/--true-mount: object_detection's mount convention (perception::CameraMountT_BC).
+  target_include_directories(magpie_eval_detection PRIVATE
+                             ${MAGPIE_SOURCE_DIR}/components/object_detection/include)
 endif()

@@ -6,6 +6,7 @@
 //       [--altitude-max 10] [--tilt-deg 15] [--stride S] [--band B] [--edge-variance PX2]
 //       [--samples DIR] [--write-gripper-mask FILE.png] [--plane-fusion 0|1] [--pose-sigma-m S] [--attitude-sigma-deg D]
 //       [--ground-contrast C] [--noise-sigma S] [--vignetting V]   (renderer overrides)
+//       [--true-mount X,Y,Z,R,P,Y] [--mount X,Y,Z,R,P,Y]
 //
 // Each frame: a random MAV pose (altitude uniform in [altitude-min, altitude-max] m, roll and
 // pitch uniform within +-tilt-deg, any yaw), the standard downward camera (CameraModel::Default,
@@ -25,7 +26,10 @@
 // plane_fusion); the paper's size-only errors are reported alongside (`*_size_only`) from the same
 // detections. --pose-sigma-m / --attitude-sigma-deg perturb the pose handed to the detector (not
 // the rendering) by Gaussian noise per axis, as a state estimate would (default 0: the detector's
-// own error, as in the paper's figure).
+// own error, as in the paper's figure). --true-mount is the camera mount the frames are rendered
+// with, --mount the one the detector is given (object_detection's camera_position_B_m and
+// camera_rpy_offset_rad; default: both nadir at the body's origin): a miscalibrated camera, or a
+// calibration's result (docs/hardware.md "Calibration").
 // --write-gripper-mask FILE.png writes the gripper's footprint in the simulated camera at
 // --resolution (non-zero = hidden, dilated by 4 px) for object_detection's occlusion_mask_file,
 // and exits.
@@ -44,13 +48,17 @@
 #include <map>
 #include <memory>
 #include <random>
+#include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "magpie/common/cli.hpp"
+#include "magpie/object_detection/camera_mount.hpp"
 #include "magpie/perception/color_table.hpp"
 #include "magpie/perception/detector.hpp"
 #include "magpie/sim/camera_model.hpp"
@@ -248,6 +256,9 @@ int main(int argc, char** argv) {
   // Renderer overrides for diagnostics (negative: the renderer's defaults).
   double ground_contrast = -1.0, noise_sigma = -1.0, vignetting = -1.0, edge_variance = -1.0;
   std::string report, plot, samples_dir, mask_out;
+  // Camera mounts as x,y,z [m], roll,pitch,yaw offset [rad] (object_detection's parameters):
+  // the renderer's (the true one) and the detector's (what it was told); empty: nadir at B's origin.
+  std::string true_mount_text, mount_text;
   std::string colors_path = std::string(MAGPIE_SOURCE_DIR) + "/bringup/config/colors.yaml";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -295,6 +306,10 @@ int main(int argc, char** argv) {
       mask_out = v;
     } else if (a == "--samples") {
       samples_dir = v;
+    } else if (a == "--true-mount") {
+      true_mount_text = v;
+    } else if (a == "--mount") {
+      mount_text = v;
     } else {
       return Usage(("unknown argument " + a).c_str());
     }
@@ -316,9 +331,27 @@ int main(int argc, char** argv) {
   const sim::CameraModel sim_camera = sim::CameraModel::Default(width, height);
   if (std::string e = sim_camera.Validate(); !e.empty()) return Usage(e.c_str());
   const CameraIntrinsics camera = ToIntrinsics(sim_camera);
-  const Eigen::Isometry3d T_BC = tools::DownwardCameraMount();
+  Eigen::Isometry3d T_BC_true = tools::DownwardCameraMount(), T_BC = T_BC_true;
+  for (auto [text, out, name] : {std::tuple{&true_mount_text, &T_BC_true, "--true-mount"},
+                                 std::tuple{&mount_text, &T_BC, "--mount"}}) {
+    if (text->empty()) continue;
+    std::vector<double> v;
+    std::stringstream in(*text);
+    std::string part;
+    bool bad = false;
+    while (std::getline(in, part, ',')) {
+      double x = 0.0;
+      bad |= !magpie::common::ParseDoubleArg(part, -4.0, 4.0, &x);
+      v.push_back(x);
+    }
+    if (bad || v.size() != 6) {
+      return Usage((std::string(name) + " expects x,y,z [m],roll,pitch,yaw [rad], each in [-4, 4]").c_str());
+    }
+    *out = magpie::perception::CameraMountT_BC({v[0], v[1], v[2]}, {v[3], v[4], v[5]});
+  }
+  if (mount_text.empty()) T_BC = T_BC_true;  // the detector told the truth unless --mount
   if (!mask_out.empty()) {
-    const cv::Mat mask = GripperMask(sim_camera, T_BC);
+    const cv::Mat mask = GripperMask(sim_camera, T_BC_true);
     if (!cv::imwrite(mask_out, mask)) {
       std::fprintf(stderr, "%s: cannot write\n", mask_out.c_str());
       return 1;
@@ -334,12 +367,12 @@ int main(int argc, char** argv) {
     sim::RenderOptions ro;
     sim::Renderer renderer(sim_camera, ro);
     const Eigen::Isometry3d T_WB = tools::PoseFromXyzRpy(0, 0, 3.0, 0, 0, 0);
-    const Eigen::Isometry3d T_WC = T_WB * T_BC;
+    const Eigen::Isometry3d T_WC = T_WB * T_BC_true;
     sim::Scene scene;
     std::map<std::string, std::string> rects;
     // A grid over the whole image, corners included (vignetting is strongest there), skipping
     // the gripper.
-    const cv::Mat gripper = GripperMask(sim_camera, T_BC);
+    const cv::Mat gripper = GripperMask(sim_camera, T_BC_true);
     const int nx = 10, ny = 8, margin = 16;
     int k = 0;
     for (int j = 0; j < ny; ++j) {
@@ -394,7 +427,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", e.c_str());
     return 1;
   }
-  const cv::Mat gripper_mask = GripperMask(sim_camera, T_BC);
+  const cv::Mat gripper_mask = GripperMask(sim_camera, T_BC_true);
   DetectorOptions options;
   if (stride > 0) options.candidate_stride = stride;
   // The gripper's footprint is known on the real MAV too (fixed in the camera frame).
@@ -444,7 +477,7 @@ int main(int argc, char** argv) {
     const Eigen::Isometry3d T_WB = tools::PoseFromXyzRpy(
         100.0 * (unit(rng) - 0.5), 100.0 * (unit(rng) - 0.5), altitude, tilt * (2 * unit(rng) - 1),
         tilt * (2 * unit(rng) - 1), M_PI * (2 * unit(rng) - 1));
-    const Eigen::Isometry3d T_WC = T_WB * T_BC;
+    const Eigen::Isometry3d T_WC = T_WB * T_BC_true;
     const Eigen::Isometry3d T_CW = T_WC.inverse();
     sim::Renderer& renderer = *renderers[static_cast<size_t>(f) % renderers.size()];
     // Objects at random pixels (10 % beyond the border so some are cut), kept apart.
