@@ -44,3 +44,17 @@ components:
       transit_speed_mps: 6.0                            # m/s: deliveries and the way back
                                                         # (the sweep stays at 3 m/s)
       land_fast_speed_mps: 1.5                          # m/s above 2 m, then 0.5 m/s
+      require_preflight: true                           # no take-off while the checks below fail
+  preflight:                  # pre-flight checks -> rt/<a>/preflight/status (docs/hardware.md)
+    plugin: magpie_preflight
+    parameters:               # each sensor's least rate over window_s; magpie_mission sets
+      min_imu_hz: 100.0       # Hz   half of each simulated sensor's rate
+      min_magnetometer_hz: 20.0
+      min_vio_hz: 10.0
+      min_gnss_hz: 2.5
+      min_camera_hz: 4.0
+      min_gripper_hz: 20.0
+      min_battery_hz: 2.0
+      min_gnss_status: 2      # NavSatStatus: 2 = RTK (GBAS)
+      max_gnss_sigma_m: 0.1   # m, horizontal 1-sigma: RTK fixed (float is ~0.3 m)
+      require_fcu: false      # true on a PX4 (px4_bridge's rt/<a>/fcu/status; --fcu px4 sets it)

@@ -12,6 +12,7 @@ components:
   object_tracking: {enabled: false}
   gripper: {enabled: false}
   mission: {enabled: false}
+  preflight: {enabled: false}
   bridge:
     plugin: magpie_bridge_component
     parameters:

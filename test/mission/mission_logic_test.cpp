@@ -220,6 +220,42 @@ TEST(MissionLogic, StartRefusedOnLowBattery) {
   EXPECT_NE(sim.Last().reason.find("battery low"), std::string::npos);
 }
 
+TEST(MissionLogic, StartWaitsForThePreflightChecksWhenRequired) {
+  MissionOptions o = Defaults();
+  o.require_preflight = true;
+  Sim sim(o);
+  sim.Step();
+  EXPECT_EQ(sim.logic->StartBlocker(), "pre-flight checks: no report");
+  sim.Step(Command::kStart);
+  EXPECT_EQ(sim.mode(), Mode::kIdle);
+  EXPECT_EQ(sim.Last().reason, "start refused: pre-flight checks: no report");
+  // A failing report: refused, naming its first failure and how many more.
+  sim.in.has_preflight = true;
+  sim.in.preflight = {sim.t + kTickNs, false, "imu: nothing for 1.0 s, needs >= 100 Hz", 3};
+  sim.Step(Command::kStart);
+  EXPECT_EQ(sim.mode(), Mode::kIdle);
+  EXPECT_EQ(sim.Last().reason, "start refused: pre-flight checks: imu: nothing for 1.0 s, needs >= 100 Hz (and 2 more)");
+  EXPECT_EQ(sim.logic->status().ignored_commands, 2);
+  // An ok report that has gone stale does not count.
+  sim.in.preflight = {sim.t + kTickNs, true, "", 0};
+  sim.Step();
+  EXPECT_EQ(sim.logic->StartBlocker(), "");
+  for (int i = 0; i < 70; ++i) sim.Step();  // 3.5 s without a new report
+  EXPECT_EQ(sim.logic->StartBlocker(), "pre-flight checks: report 3.50 s old");
+  sim.Step(Command::kStart);
+  EXPECT_EQ(sim.mode(), Mode::kIdle);
+  // A fresh ok report: it takes off.
+  sim.in.preflight = {sim.t + kTickNs, true, "", 0};
+  sim.Step(Command::kStart);
+  EXPECT_EQ(sim.mode(), Mode::kTakeOff);
+  // Without require_preflight the reports change nothing (the negative control).
+  Sim plain;
+  plain.in.has_preflight = true;
+  plain.in.preflight = {kTickNs, false, "imu: nothing", 1};
+  plain.Step(Command::kStart);
+  EXPECT_EQ(plain.mode(), Mode::kTakeOff);
+}
+
 // ---- TakeOff ------------------------------------------------------------------------------------
 
 TEST(MissionLogic, TakeOffSuccess) {

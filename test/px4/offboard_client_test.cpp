@@ -277,3 +277,30 @@ TEST(Px4OffboardClient, TheSetpointYawIsTheFcuYawAndTheRateIsFeedForward) {
 
 }  // namespace
 }  // namespace magpie::px4
+
+namespace magpie::px4 {
+namespace {
+
+// The link px4_bridge publishes as rt/<a>/fcu/status: unknown before any VehicleStatus,
+// then what the newest says, and not connected once it is older than status_timeout_s.
+TEST(Px4OffboardClient, TheLinkIsTheNewestStatusWhileItIsFresh) {
+  OffboardClientOptions o;
+  OffboardClient c(o, ThrustMapping());
+  OffboardClient::Link l = c.link(0);
+  EXPECT_FALSE(l.status_known);
+  EXPECT_FALSE(l.connected);
+  c.OnStatus(100 * kMs, {kArmingStateArmed, kNavStateOffboard, kNavStateOffboard, false, true});
+  l = c.link(200 * kMs);
+  EXPECT_TRUE(l.status_known && l.connected && l.armed && l.offboard && l.fcu_preflight_pass);
+  EXPECT_FALSE(l.failsafe);
+  c.OnStatus(300 * kMs, {kArmingStateArmed, kNavStateAutoLoiter, kNavStateOffboard, true, true});
+  l = c.link(400 * kMs);
+  EXPECT_TRUE(l.connected && l.failsafe);
+  EXPECT_FALSE(l.offboard);
+  EXPECT_EQ(l.nav_state, kNavStateAutoLoiter);
+  EXPECT_TRUE(c.link(300 * kMs + static_cast<int64_t>(o.status_timeout_s * 1e9)).connected);
+  EXPECT_FALSE(c.link(300 * kMs + static_cast<int64_t>(o.status_timeout_s * 1e9) + 1).connected);
+}
+
+}  // namespace
+}  // namespace magpie::px4

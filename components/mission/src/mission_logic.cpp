@@ -124,6 +124,8 @@ std::string MissionOptions::Validate() const {
     bad("battery_critical_v", battery_critical_v, "[0, battery_low_v] V");
   } else if (!open_lo(odometry_timeout_s, 0.0, 10.0)) {
     bad("odometry_timeout_s", odometry_timeout_s, "(0, 10] s");
+  } else if (!open_lo(preflight_timeout_s, 0.0, 60.0)) {
+    bad("preflight_timeout_s", preflight_timeout_s, "(0, 60] s");
   } else if (!open_lo(track_timeout_s, 0.0, 10.0)) {
     bad("track_timeout_s", track_timeout_s, "(0, 10] s");
   } else if (!in(blind_height_m, 0.0, 5.0)) {
@@ -221,6 +223,21 @@ MissionLogic::MissionLogic(const MissionOptions& options, planning::SweepPlan sw
 // ---------------------------------------------------------------------------------------------
 // Inputs
 
+std::string MissionLogic::StartBlocker() const {
+  if (!vehicle_fresh_) return "no fresh vehicle state";
+  if (battery_low_) return "battery low (" + Fmt(battery_v_) + " V)";
+  if (options_.require_preflight) {
+    if (!have_preflight_) return "pre-flight checks: no report";
+    const double age_s = static_cast<double>(now_ns_ - preflight_.stamp_ns) * 1e-9;
+    if (age_s > options_.preflight_timeout_s) return "pre-flight checks: report " + Fmt(age_s) + " s old";
+    if (!preflight_.ok) {
+      return "pre-flight checks: " + (preflight_.first_failure.empty() ? std::string("failed") : preflight_.first_failure) +
+             (preflight_.failures > 1 ? " (and " + std::to_string(preflight_.failures - 1) + " more)" : "");
+    }
+  }
+  return "";
+}
+
 void MissionLogic::ReadInputs(const MissionInputs& in) {
   if (in.has_vehicle) {
     const VehicleState& v = in.vehicle;
@@ -232,6 +249,10 @@ void MissionLogic::ReadInputs(const MissionInputs& in) {
     }
   }
   vehicle_fresh_ = have_vehicle_ && now_ns_ - vehicle_.stamp_ns <= ToNs(options_.odometry_timeout_s);
+  if (in.has_preflight) {
+    preflight_ = in.preflight;
+    have_preflight_ = true;
+  }
   if (in.has_gripper) {
     if (in.gripper.hall_contacts >= 0 && in.gripper.hall_contacts <= 4) {
       gripper_ = in.gripper;
@@ -300,14 +321,10 @@ void MissionLogic::HandleCommand(Command command, const OperatorCommand* op) {
       if (InFlight(mode_)) {
         ++status_.ignored_commands;  // already flying: a no-op, not an error
         result = "ignored: in flight";
-      } else if (!vehicle_fresh_) {
+      } else if (const std::string why = StartBlocker(); !why.empty()) {
         ++status_.ignored_commands;
-        result = "refused: no fresh vehicle state";
-        Enter(mode_, "start refused: no fresh vehicle state" + by);
-      } else if (battery_low_) {
-        ++status_.ignored_commands;
-        result = "refused: battery low (" + Fmt(battery_v_) + " V)";
-        Enter(mode_, "start refused: battery low (" + Fmt(battery_v_) + " V)" + by);
+        result = "refused: " + why;
+        Enter(mode_, "start refused: " + why + by);
       } else {
         accept(Mode::kTakeOff, "start command");
       }

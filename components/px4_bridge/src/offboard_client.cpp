@@ -118,6 +118,19 @@ void OffboardClient::OnOdometry(int64_t now_ns, const Eigen::Quaterniond& q) {
   odometry_known_ = true;
 }
 
+OffboardClient::Link OffboardClient::link(int64_t now_ns) const {
+  Link l;
+  l.status_known = status_known_;
+  if (!status_known_) return l;
+  l.connected = now_ns - last_status_ns_ <= SToNs(options_.status_timeout_s);
+  l.armed = status_.arming_state == kArmingStateArmed;
+  l.offboard = status_.nav_state == kNavStateOffboard;
+  l.failsafe = status_.failsafe;
+  l.fcu_preflight_pass = status_.pre_flight_checks_pass;
+  l.nav_state = status_.nav_state;
+  return l;
+}
+
 void OffboardClient::OnStatus(int64_t now_ns, const StatusInput& s) {
   if ((s.arming_state != kArmingStateDisarmed && s.arming_state != kArmingStateArmed) ||
       s.nav_state >= 31 || s.nav_state_user_intention >= 31) {

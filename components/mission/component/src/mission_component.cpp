@@ -103,6 +103,11 @@ CallbackReturn MissionComponent::OnConfigure() {
       "battery_low_v", o.battery_low_v, {"land below this unless delivering", "V", 0.0, 100.0, {}});
   o.battery_critical_v = DeclareParameter<double>(
       "battery_critical_v", o.battery_critical_v, {"land below this even when delivering", "V", 0.0, 100.0, {}});
+  o.require_preflight = DeclareParameter<bool>(
+      "require_preflight", o.require_preflight,
+      {"take off only while the pre-flight checks (rt/<a>/preflight/status) pass", "", {}, {}, {}});
+  o.preflight_timeout_s = DeclareParameter<double>(
+      "preflight_timeout_s", o.preflight_timeout_s, {"a pre-flight report older than this does not count", "s", 0.01, 60.0, {}});
   const double tick_rate_hz = DeclareParameter<double>(
       "tick_rate_hz", 20.0, {"FSM rate", "Hz", 1.0, 200.0, {}});
   const double agent_state_rate_hz = DeclareParameter<double>(
@@ -265,6 +270,14 @@ CallbackReturn MissionComponent::OnConfigure() {
         const float pct = m.percentage();
         battery_percentage_ = std::isfinite(pct) ? std::clamp(pct, 0.0f, 1.0f) : 0.0f;
       });
+  preflight_sub_ = CreateSubscription<magpie_msgs::msg::PreflightStatus>(
+      AgentTopic("preflight/status"), "latched", [this](const magpie_msgs::msg::PreflightStatus& m) {
+        in_.preflight.stamp_ns = NowNs();
+        in_.preflight.ok = m.ok();
+        in_.preflight.failures = static_cast<int>(m.failures().size());
+        in_.preflight.first_failure = m.failures().empty() ? std::string() : m.failures().front();
+        in_.has_preflight = true;
+      });
   estimator_status_sub_ = CreateSubscription<magpie_msgs::msg::EstimatorStatus>(
       AgentTopic("estimator/status"), "latched", [this](const magpie_msgs::msg::EstimatorStatus& m) {
         using namespace magpie_msgs::msg::AgentState_Constants;
@@ -331,6 +344,7 @@ CallbackReturn MissionComponent::OnCleanup() {
   tracks_sub_.reset();
   gripper_sub_.reset();
   battery_sub_.reset();
+  preflight_sub_.reset();
   agents_sub_.reset();
   estimator_status_sub_.reset();
   command_sub_.reset();
@@ -353,8 +367,16 @@ void MissionComponent::Tick() {
   peers_.ForEach([this](const std::string&, const PeerState& p) { in_.peers.push_back(p); });  // the logic drops stale ones
   in_.command = Command::kNone;
   if (auto_start_ && !started_ && now >= start_ns_ && in_.has_vehicle) {
-    in_.command = Command::kStart;
-    started_ = true;
+    // The logic says whether it would take off (the pre-flight checks among its reasons); until
+    // it would, the automatic start waits, saying why when the reason changes.
+    const std::string why = logic_->StartBlocker();
+    if (why.empty() || !logic_->options().require_preflight) {
+      in_.command = Command::kStart;
+      started_ = true;
+    } else if (why != auto_start_blocker_) {
+      log().Warn() << "automatic start waits: " << why;
+      auto_start_blocker_ = why;
+    }
   }
   in_.operator_commands.swap(pending_commands_);
   pending_commands_.clear();

@@ -1,6 +1,7 @@
 #include "magpie/px4_bridge/px4_bridge_component.hpp"
 
 #include "magpie/px4/px4_defs.hpp"
+#include "magpie/runtime/msg_convert.hpp"
 
 namespace magpie::px4 {
 namespace {
@@ -60,6 +61,8 @@ CallbackReturn Px4BridgeComponent::OnConfigure() {
   setpoint_pub_ = CreatePublisher<px4_msgs::msg::VehicleAttitudeSetpoint>(
       Px4Topic(ns, "in", "vehicle_attitude_setpoint"), "sensor");
   command_pub_ = CreatePublisher<px4_msgs::msg::VehicleCommand>(Px4Topic(ns, "in", "vehicle_command"), "sensor");
+  fcu_pub_ = CreatePublisher<magpie_msgs::msg::FcuStatus>(AgentTopic("fcu/status"), "latched");
+  fcu_published_ns_ = -1;
   stack_sub_ = CreateSubscription<magpie_msgs::msg::AttitudeThrustCommand>(
       AgentTopic("attitude_thrust_command"), "command",
       [this](const magpie_msgs::msg::AttitudeThrustCommand& m) { OnCommand(m); });
@@ -97,6 +100,7 @@ CallbackReturn Px4BridgeComponent::OnCleanup() {
   mode_pub_.reset();
   setpoint_pub_.reset();
   command_pub_.reset();
+  fcu_pub_.reset();
   client_.reset();
   return CallbackReturn::kSuccess;
 }
@@ -146,7 +150,31 @@ void Px4BridgeComponent::Tick() {
     m.from_external(c.from_external);
     command_pub_->Publish(m);
   }
+  PublishLink();
   Log();
+}
+
+void Px4BridgeComponent::PublishLink() {
+  const int64_t now = NowNs();
+  const OffboardClient::Link l = client_->link(now);
+  magpie_msgs::msg::FcuStatus m;
+  m.connected(l.connected);
+  m.armed(l.connected && l.armed);
+  m.offboard(l.connected && l.offboard);
+  m.failsafe(l.connected && l.failsafe);
+  m.fcu_preflight_pass(l.connected && l.fcu_preflight_pass);
+  m.mode(l.status_known ? NavStateName(l.nav_state) : "");
+  m.phase(ToString(client_->phase()));
+  const bool changed = m.connected() != fcu_msg_.connected() || m.armed() != fcu_msg_.armed() ||
+                       m.offboard() != fcu_msg_.offboard() || m.failsafe() != fcu_msg_.failsafe() ||
+                       m.fcu_preflight_pass() != fcu_msg_.fcu_preflight_pass() || m.mode() != fcu_msg_.mode() ||
+                       m.phase() != fcu_msg_.phase();
+  if (fcu_published_ns_ >= 0 && !changed && now - fcu_published_ns_ < 500'000'000) return;
+  runtime::SetStampNs(m.header().stamp(), now);
+  m.header().frame_id(agent_id() + "/fcu");
+  fcu_pub_->Publish(m);
+  fcu_msg_ = m;
+  fcu_published_ns_ = now;
 }
 
 void Px4BridgeComponent::Log() {

@@ -65,6 +65,10 @@ struct MissionOptions {
   double battery_low_v = 21.0;          // land below this unless delivering, [0, 100] V
   double battery_critical_v = 19.8;     // land below this even when delivering, [0, low] V
   double odometry_timeout_s = 0.5;      // vehicle state older than this: land, (0, 10] s
+  // Take off only while the pre-flight checks' newest report (no older than
+  // preflight_timeout_s, (0, 60] s) is ok (docs/hardware.md "Pre-flight checks").
+  bool require_preflight = false;
+  double preflight_timeout_s = 3.0;
   double track_timeout_s = 1.0;         // target track older than this: object lost, (0, 10] s
   double blind_height_m = 0.7;          // in the last part of the descent (gripper less than this
                                         // above the object) the gripper may hide the object from
@@ -133,6 +137,9 @@ class MissionLogic {
   MissionOutput Tick(const MissionInputs& in);
 
   Mode mode() const { return mode_; }
+  // Why a start command would be refused now (no fresh vehicle state, battery low, the
+  // pre-flight checks), empty when it would be accepted. As of the last Tick.
+  std::string StartBlocker() const;
   const planning::SweepProgress& progress() const { return progress_; }
   const ObjectMemory& memory() const { return memory_; }
   const MissionStatus& status() const { return status_; }
@@ -255,6 +262,8 @@ class MissionLogic {
   VehicleState vehicle_;
   GripperState gripper_;
   bool battery_low_ = false;
+  bool have_preflight_ = false;
+  PreflightState preflight_;
   bool battery_critical_ = false;
   double battery_v_ = 0.0;
 

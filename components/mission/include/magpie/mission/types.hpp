@@ -110,6 +110,14 @@ struct OperatorCommand {
   uint32_t sequence = 0;
 };
 
+// The pre-flight checks' report (magpie_msgs/PreflightStatus), as received.
+struct PreflightState {
+  int64_t stamp_ns = 0;       // when it arrived (the Clock's time)
+  bool ok = false;
+  std::string first_failure;  // the first failed check ("imu: nothing for 1.0 s, needs >= 100 Hz")
+  int failures = 0;
+};
+
 struct MissionInputs {
   int64_t stamp_ns = 0;  // now (the Clock's time)
   bool has_vehicle = false;
@@ -120,6 +128,9 @@ struct MissionInputs {
   bool has_battery = false;
   BatteryState battery;
   std::vector<PeerState> peers;  // latest AgentState of each other agent
+  // The pre-flight checks' newest report (rt/<a>/preflight/status), when one arrived this tick.
+  bool has_preflight = false;
+  PreflightState preflight;
   Command command = Command::kNone;       // handled first (e.g. the automatic start)
   std::vector<OperatorCommand> operator_commands;  // then these, in order
 };

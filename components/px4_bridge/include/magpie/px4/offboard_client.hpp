@@ -126,6 +126,15 @@ class OffboardClient {
   // Call at least at heartbeat_rate_hz (a timer); heartbeats are paced here.
   Output Step(int64_t now_ns);
 
+  // The FCU link as the stack's pre-flight checks and operators see it (FcuStatus).
+  struct Link {
+    bool connected = false;        // a VehicleStatus within status_timeout_s
+    bool armed = false, offboard = false, failsafe = false, fcu_preflight_pass = false;
+    uint8_t nav_state = 0;         // of the newest VehicleStatus (meaningless unless known)
+    bool status_known = false;     // any VehicleStatus received
+  };
+  Link link(int64_t now_ns) const;
+
   ClientPhase phase() const { return phase_; }
   bool fcu_failsafe() const { return status_known_ && status_.failsafe; }
   const std::string& gave_up_reason() const { return gave_up_reason_; }

@@ -5,6 +5,8 @@
 //        sensor), rt/<a>/gripper/state (GripperState, sensor), rt/<a>/battery (BatteryState,
 //        sensor), rt/swarm/agent_state (AgentState, state: the other agents' claims),
 //        rt/<a>/estimator/status (EstimatorStatus, latched: health relayed in AgentState),
+//        rt/<a>/preflight/status (PreflightStatus, latched: with require_preflight, no take-off
+//        while it fails; the automatic start waits for it),
 //        rt/swarm/mission_command (MissionCommand, mission_command: operators' commands,
 //        filtered by CommandFilter, handled by the logic in every state)
 //   out: rt/<a>/position_reference (PositionReference, command) each tick,
@@ -33,6 +35,7 @@
 #include "magpie_msgs/msg/mission_status.hpp"
 #include "magpie_msgs/msg/object_tracks.hpp"
 #include "magpie_msgs/msg/position_reference.hpp"
+#include "magpie_msgs/msg/preflight_status.hpp"
 #include "nav_msgs/msg/odometry.hpp"
 #include "sensor_msgs/msg/battery_state.hpp"
 
@@ -66,6 +69,7 @@ class MissionComponent : public runtime::Component {
   std::vector<OperatorCommand> pending_commands_;  // accepted since the last tick, in order
   int64_t start_ns_ = 0;
   bool started_ = false;
+  std::string auto_start_blocker_;  // why the automatic start waits (logged when it changes)
   bool auto_start_ = true;
   int32_t priority_ = 0;
   int agent_index_ = -1;  // team index (AgentState.team_index)
@@ -86,6 +90,7 @@ class MissionComponent : public runtime::Component {
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::ObjectTracks>> tracks_sub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::GripperState>> gripper_sub_;
   std::shared_ptr<runtime::Subscription<sensor_msgs::msg::BatteryState>> battery_sub_;
+  std::shared_ptr<runtime::Subscription<magpie_msgs::msg::PreflightStatus>> preflight_sub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::AgentState>> agents_sub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::EstimatorStatus>> estimator_status_sub_;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::MissionCommand>> command_sub_;

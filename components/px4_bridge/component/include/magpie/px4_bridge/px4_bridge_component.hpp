@@ -9,6 +9,7 @@
 //   out: rt/[<ns>/]fmu/in/offboard_control_mode (px4_msgs/OffboardControlMode, sensor): heartbeat
 //        rt/[<ns>/]fmu/in/vehicle_attitude_setpoint (px4_msgs/VehicleAttitudeSetpoint, sensor)
 //        rt/[<ns>/]fmu/in/vehicle_command (px4_msgs/VehicleCommand, sensor)
+//        rt/<a>/fcu/status (magpie_msgs/FcuStatus, latched): the link, at 2 Hz and on change
 // QoS: PX4's client reads fmu/in best-effort, volatile, and writes fmu/out best-effort,
 // transient-local, keep-last: the "sensor" profile (best-effort, volatile, keep-last 1) matches
 // both directions.
@@ -24,6 +25,7 @@
 #include "magpie/px4/offboard_client.hpp"
 #include "magpie/runtime/component.hpp"
 #include "magpie_msgs/msg/attitude_thrust_command.hpp"
+#include "magpie_msgs/msg/fcu_status.hpp"
 #include "px4_msgs/msg/offboard_control_mode.hpp"
 #include "px4_msgs/msg/vehicle_attitude_setpoint.hpp"
 #include "px4_msgs/msg/vehicle_command.hpp"
@@ -45,12 +47,16 @@ class Px4BridgeComponent : public runtime::Component {
   void OnCommand(const magpie_msgs::msg::AttitudeThrustCommand& m);
   void Tick();
   void Log();
+  void PublishLink();
   uint64_t NowUs() const;
 
   std::unique_ptr<OffboardClient> client_;
   std::shared_ptr<runtime::Publisher<px4_msgs::msg::OffboardControlMode>> mode_pub_;
   std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleAttitudeSetpoint>> setpoint_pub_;
   std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleCommand>> command_pub_;
+  std::shared_ptr<runtime::Publisher<magpie_msgs::msg::FcuStatus>> fcu_pub_;
+  magpie_msgs::msg::FcuStatus fcu_msg_;  // the last published
+  int64_t fcu_published_ns_ = -1;
   std::shared_ptr<runtime::Subscription<magpie_msgs::msg::AttitudeThrustCommand>> stack_sub_;
   std::shared_ptr<runtime::Subscription<px4_msgs::msg::VehicleStatus>> status_sub_;
   std::shared_ptr<runtime::Subscription<px4_msgs::msg::VehicleCommandAck>> ack_sub_;

@@ -1,0 +1,4 @@
+magpie_add_library(magpie_preflight_component
+  SOURCES src/preflight_component.cpp
+  PUBLIC_LIBS magpie_runtime magpie_preflight_checks)
+magpie_add_component_plugin(magpie_preflight SOURCES src/plugin.cpp LIBS magpie_preflight_component)
