@@ -3,5 +3,5 @@
 # magpie uses (command ids, result codes, nav states). Pure library: Eigen only, no DDS; the DDS
 # adapter is component/ (px4_bridge), the emulated PX4 that uses these conversions is sim/bridge.
 magpie_add_library(magpie_px4
-  SOURCES src/frames.cpp src/setpoint.cpp src/offboard_client.cpp
+  SOURCES src/frames.cpp src/setpoint.cpp src/offboard_client.cpp src/sensors.cpp
   PUBLIC_LIBS magpie_common Eigen3::Eigen)

@@ -5,11 +5,13 @@
 #include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "magpie/px4/px4_defs.hpp"
+#include "magpie/px4/sensors.hpp"
 #include "px4_msgs/msg/offboard_control_mode.hpp"
 #include "px4_msgs/msg/vehicle_attitude_setpoint.hpp"
 #include "px4_msgs/msg/vehicle_command.hpp"
 #include "px4_msgs/msg/vehicle_command_ack.hpp"
 #include "px4_msgs/msg/vehicle_odometry.hpp"
+#include "px4_msgs/msg/sensor_combined.hpp"
 #include "px4_msgs/msg/vehicle_status.hpp"
 
 namespace magpie::px4 {
@@ -50,6 +52,7 @@ TEST(Px4Idl, ConstantsAgreeWithThePureDefinitions) {
   EXPECT_EQ(vs::NAVIGATION_STATE_AUTO_LAND, kNavStateAutoLand);
   EXPECT_EQ(vs::ARM_DISARM_REASON_AUTO_DISARM_LAND, kArmDisarmReasonAutoDisarmLand);
   EXPECT_EQ(od::POSE_FRAME_NED, kPoseFrameNed);
+  EXPECT_EQ(px4_msgs::msg::SensorCombined_Constants::RELATIVE_TIMESTAMP_INVALID, kRelativeTimestampInvalid);
 }
 
 // CDR (XCDR1, as ROS 2's rmw_fastrtps): each primitive aligned to its size from the start of
@@ -69,6 +72,9 @@ TEST(Px4Idl, SerialisedLengthsArePx4Layouts) {
   // 3 u64 (24) | 3 u8 (27) pad to 32 | u64 (40) | 3 u8 (43) pad 44 | 2 u32 (52) | u16 (54) |
   // 2 u8 (56) | 26 one-byte fields from failsafe to pre_flight_checks_pass (82)
   EXPECT_EQ(SerializedLength(st), 82u);
+  px4_msgs::msg::SensorCombined imu;
+  // u64 | f32[3] (20) | u32 (24) | i32 (28) | f32[3] (40) | u32 (44) | 4 u8 (48)
+  EXPECT_EQ(SerializedLength(imu), 48u);
 }
 
 }  // namespace

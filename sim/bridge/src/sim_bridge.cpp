@@ -167,7 +167,7 @@ CallbackReturn SimBridge::OnConfigure() {
     a.id = world_->agent_id(i);
     a.fcu = FcuFailsafe(fcu);
     const std::string ns = "rt/" + a.id + "/";
-    a.imu = CreatePublisher<sensor_msgs::msg::Imu>(ns + "imu", "sensor");
+    if (!px4_mode_) a.imu = CreatePublisher<sensor_msgs::msg::Imu>(ns + "imu", "sensor");
     a.mag = CreatePublisher<sensor_msgs::msg::MagneticField>(ns + "magnetic_field", "sensor");
     a.gnss = CreatePublisher<sensor_msgs::msg::NavSatFix>(ns + "gnss/fix", "sensor");
     a.vio = CreatePublisher<nav_msgs::msg::Odometry>(ns + "vio/odometry", "sensor");
@@ -199,6 +199,8 @@ CallbackReturn SimBridge::OnConfigure() {
           px4::Px4Topic(px4_ns, "out", "vehicle_command_ack"), "sensor");
       a.px4_odometry_pub = CreatePublisher<px4_msgs::msg::VehicleOdometry>(
           px4::Px4Topic(px4_ns, "out", "vehicle_odometry"), "sensor");
+      a.px4_imu_pub = CreatePublisher<px4_msgs::msg::SensorCombined>(
+          px4::Px4Topic(px4_ns, "out", "sensor_combined"), "sensor");
       a.px4_mode_sub = CreateSubscription<px4_msgs::msg::OffboardControlMode>(
           px4::Px4Topic(px4_ns, "in", "offboard_control_mode"), "sensor",
           [this, i](const px4_msgs::msg::OffboardControlMode& m) {
@@ -348,7 +350,23 @@ void SimBridge::PublishSensors(int agent) {
   AgentIo& a = agents_[agent];
   samples_.clear();
   world_->TakeSensorSamples(agent, &samples_);
+  const double imu_period_us = 1e6 / world_->scenario().agents[agent].sensors.imu.rate_hz;
   for (const auto& s : samples_.imu) {
+    if (a.px4_imu_pub) {
+      // PX4's SensorCombined: FRD, float, its timestamp the sample time (PX4's clock is the
+      // world's here), each sensor's period as its integration time.
+      px4_msgs::msg::SensorCombined m;
+      m.timestamp(static_cast<uint64_t>(s.stamp_ns / 1000));
+      const Eigen::Vector3d w = px4::FluToFrd(s.gyro_B_radps), f = px4::FluToFrd(s.accel_B_mps2);
+      m.gyro_rad({static_cast<float>(w.x()), static_cast<float>(w.y()), static_cast<float>(w.z())});
+      m.gyro_integral_dt(static_cast<uint32_t>(std::lround(imu_period_us)));
+      m.accelerometer_timestamp_relative(0);
+      m.accelerometer_m_s2({static_cast<float>(f.x()), static_cast<float>(f.y()), static_cast<float>(f.z())});
+      m.accelerometer_integral_dt(static_cast<uint32_t>(std::lround(imu_period_us)));
+      a.px4_imu_pub->Publish(m);
+      ++a.counters.imu;
+      continue;
+    }
     sensor_msgs::msg::Imu m;
     SetHeader(m.header(), s.stamp_ns, a.id + "/imu");
     m.orientation_covariance()[0] = -1.0;  // no orientation estimate from this driver

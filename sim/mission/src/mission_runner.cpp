@@ -766,6 +766,8 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
       bridge.parameters["target_system"] = Scalar(std::to_string(i + 1), bridge.origin);
       bridge.parameters["hover_thrust"] = Scalar(hover.str(), bridge.origin);
       bridge.parameters["hover_thrust_n"] = Scalar(weight.str(), bridge.origin);
+      // The emulated PX4 stamps on the world's clock, which is the containers' here.
+      bridge.parameters["px4_timestamps"] = Scalar("synced", bridge.origin);
       config.components.push_back(bridge);
       // The pre-flight checks also wait for the FCU link (px4_bridge's rt/<a>/fcu/status).
       SetParameter(&config, "preflight", "require_fcu", Scalar("true", bridge.origin));

@@ -53,6 +53,14 @@ CallbackReturn Px4BridgeComponent::OnConfigure() {
       "source_system", o.source_system, {"our VehicleCommand.source_system", "", 0.0, 255.0, {}}));
   o.source_component = static_cast<uint16_t>(DeclareParameter<int64_t>(
       "source_component", o.source_component, {"our VehicleCommand.source_component", "", 0.0, 65535.0, {}}));
+  const bool publish_imu = DeclareParameter<bool>(
+      "publish_imu", true, {"publish PX4's IMU (sensor_combined) as rt/<a>/imu", "", {}, {}, {}});
+  const std::string timestamps = DeclareParameter<std::string>(
+      "px4_timestamps", "estimate",
+      {"PX4's timestamps: synced (already the container's clock: the simulator, UXRCE_DDS_SYNCT on the same "
+       "time base) or estimate (offset from the smallest arrival delay over 2 s)",
+       "", {}, {}, {"synced", "estimate"}});
+  px4_clock_ = Px4Clock(timestamps == "synced" ? Px4Clock::Mode::kSynced : Px4Clock::Mode::kEstimate);
   if (const std::string e = mapping.Validate(); !e.empty()) throw runtime::ParameterError(e);
   if (const std::string e = o.Validate(); !e.empty()) throw runtime::ParameterError(e);
   client_ = std::make_unique<OffboardClient>(o, mapping);
@@ -62,6 +70,13 @@ CallbackReturn Px4BridgeComponent::OnConfigure() {
       Px4Topic(ns, "in", "vehicle_attitude_setpoint"), "sensor");
   command_pub_ = CreatePublisher<px4_msgs::msg::VehicleCommand>(Px4Topic(ns, "in", "vehicle_command"), "sensor");
   fcu_pub_ = CreatePublisher<magpie_msgs::msg::FcuStatus>(AgentTopic("fcu/status"), "latched");
+  imu_published_ = imu_rejected_ = 0;
+  if (publish_imu) {
+    imu_pub_ = CreatePublisher<sensor_msgs::msg::Imu>(AgentTopic("imu"), "sensor");
+    imu_sub_ = CreateSubscription<px4_msgs::msg::SensorCombined>(
+        Px4Topic(ns, "out", "sensor_combined"), "sensor",
+        [this](const px4_msgs::msg::SensorCombined& m) { OnSensorCombined(m); });
+  }
   fcu_published_ns_ = -1;
   stack_sub_ = CreateSubscription<magpie_msgs::msg::AttitudeThrustCommand>(
       AgentTopic("attitude_thrust_command"), "command",
@@ -101,6 +116,8 @@ CallbackReturn Px4BridgeComponent::OnCleanup() {
   setpoint_pub_.reset();
   command_pub_.reset();
   fcu_pub_.reset();
+  imu_sub_.reset();
+  imu_pub_.reset();
   client_.reset();
   return CallbackReturn::kSuccess;
 }
@@ -152,6 +169,39 @@ void Px4BridgeComponent::Tick() {
   }
   PublishLink();
   Log();
+}
+
+void Px4BridgeComponent::OnSensorCombined(const px4_msgs::msg::SensorCombined& m) {
+  const int64_t now = NowNs();
+  px4_clock_.Observe(now, m.timestamp());
+  SensorCombinedInput in;
+  in.timestamp_us = m.timestamp();
+  in.gyro_rad = m.gyro_rad();
+  in.gyro_integral_dt_us = m.gyro_integral_dt();
+  in.accelerometer_timestamp_relative_us = m.accelerometer_timestamp_relative();
+  in.accelerometer_m_s2 = m.accelerometer_m_s2();
+  in.accelerometer_integral_dt_us = m.accelerometer_integral_dt();
+  in.accelerometer_clipping = m.accelerometer_clipping();
+  in.gyro_clipping = m.gyro_clipping();
+  std::string why;
+  const std::optional<ImuSample> s = MapSensorCombined(in, now, px4_clock_, &why);
+  if (!s) {
+    ++imu_rejected_;
+    if (why != imu_reject_reason_) log().Warn() << "sensor_combined rejected: " << why << " (" << imu_rejected_ << " so far)";
+    imu_reject_reason_ = why;
+    return;
+  }
+  sensor_msgs::msg::Imu& out = imu_msg_;
+  runtime::SetStampNs(out.header().stamp(), s->stamp_ns);
+  out.header().frame_id(agent_id() + "/imu");
+  out.orientation_covariance()[0] = -1.0;  // no orientation from this driver
+  out.angular_velocity().x(s->gyro_B_radps.x());
+  out.angular_velocity().y(s->gyro_B_radps.y());
+  out.angular_velocity().z(s->gyro_B_radps.z());
+  out.linear_acceleration().x(s->accel_B_mps2.x());
+  out.linear_acceleration().y(s->accel_B_mps2.y());
+  out.linear_acceleration().z(s->accel_B_mps2.z());
+  if (imu_pub_->Publish(out)) ++imu_published_;
 }
 
 void Px4BridgeComponent::PublishLink() {

@@ -36,6 +36,7 @@
 #include "magpie_msgs/msg/gripper_state.hpp"
 #include "nav_msgs/msg/odometry.hpp"
 #include "px4_msgs/msg/offboard_control_mode.hpp"
+#include "px4_msgs/msg/sensor_combined.hpp"
 #include "px4_msgs/msg/vehicle_attitude_setpoint.hpp"
 #include "px4_msgs/msg/vehicle_command.hpp"
 #include "px4_msgs/msg/vehicle_command_ack.hpp"
@@ -110,6 +111,8 @@ class SimBridge : public runtime::Component {
     std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleStatus>> px4_status_pub;
     std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleCommandAck>> px4_ack_pub;
     std::shared_ptr<runtime::Publisher<px4_msgs::msg::VehicleOdometry>> px4_odometry_pub;
+    // PX4 mode: the IMU goes out as PX4's sensor_combined (px4_bridge maps it to rt/<a>/imu).
+    std::shared_ptr<runtime::Publisher<px4_msgs::msg::SensorCombined>> px4_imu_pub;
     // The frame being rendered: lent by the image publisher (its buffer comes back after the
     // subscribers are done with it), handed over without a copy.
     runtime::Publisher<sensor_msgs::msg::Image>::Loaned frame;
