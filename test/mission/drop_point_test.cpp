@@ -44,6 +44,25 @@ TEST(DropPoint, AFakeAgentParkedOverTheCentreLeavesTheCorners) {
   EXPECT_EQ(ChooseDropPoint(c, 0.5, two, now, fresh, o), 2u);
 }
 
+// Two agents waiting together at the centre move at the same instant, each seeing the other at
+// the centre: with their team indices they start at different corners.
+TEST(DropPoint, AgentsWaitingTogetherPickDifferentCornersByTeamIndex) {
+  const DropPointOptions o;
+  const ClaimOptions fresh;
+  const auto c = DropCandidates({15, -3}, o);
+  const int64_t now = 50'000'000'000;
+  const std::vector<PeerState> other_at_centre = {PeerAt("mav9", now, {15, -3, 2.8})};
+  EXPECT_EQ(ChooseDropPoint(c, 0.5, other_at_centre, now, fresh, o, 0), 1u);
+  EXPECT_EQ(ChooseDropPoint(c, 0.5, other_at_centre, now, fresh, o, 2), 3u);
+  EXPECT_EQ(ChooseDropPoint(c, 0.5, other_at_centre, now, fresh, o, 5), 2u) << "5 mod 4";
+  // The centre free: the centre, whatever the index.
+  EXPECT_EQ(ChooseDropPoint(c, 0.5, {}, now, fresh, o, 3), 0u);
+  // Its corner taken too: the next one from there.
+  auto two = other_at_centre;
+  two.push_back(PeerAt("mav1", now, {c[3].x(), c[3].y(), 2.8}));
+  EXPECT_EQ(ChooseDropPoint(c, 0.5, two, now, fresh, o, 2), 4u);
+}
+
 TEST(DropPoint, StaleHighOrLandedPeersOccupyNothing) {
   const DropPointOptions o;
   const ClaimOptions fresh;

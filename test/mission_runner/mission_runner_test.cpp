@@ -50,6 +50,24 @@ TEST(MissionRunner, TwoAgentsCompleteASmallMissionWithoutCollision) {
   }
 }
 
+// Ten agents on a small field (issue 19): the automatic split into ten regions, a crowd at the
+// drop box; every object delivered, no collision, no crash. Before the flight controller's yaw
+// reference had its anti-windup (sim.md "Motors"), mav8 crashed here at 99 s.
+TEST(MissionRunner, TenAgentsCompleteASmallMissionWithoutCollisionOrCrash) {
+  MissionRunOptions o = SmallMission();
+  o.scenario_file = Scenario("ten_agents_small");
+  MissionReport r;
+  std::string error;
+  ASSERT_TRUE(RunMission(o, &r, &error)) << error;
+  EXPECT_EQ(r.outcome, "all_delivered");
+  EXPECT_EQ(r.objects_delivered, r.objects_total);
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_EQ(r.crashes, 0);
+  EXPECT_GE(r.min_separation_m, 1.0);
+  ASSERT_EQ(r.agents.size(), 10u);
+  for (const auto& a : r.agents) EXPECT_EQ(a.final_mode, "landed") << a.id;
+}
+
 // Each agent's region is on the far side: both cross the arena head-on at the same altitude
 // right after take-off, and come back across to the drop box. The separation must hold.
 TEST(MissionRunner, AgentsWhoseRegionsForceThemToCrossKeepTheirSeparation) {

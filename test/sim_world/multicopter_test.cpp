@@ -272,3 +272,54 @@ TEST(Multicopter, RejectsBadInputAndParams) {
 
 }  // namespace
 }  // namespace magpie::sim
+
+namespace magpie::sim {
+namespace {
+
+// The yaw loop of position control (rate = 1.5 x yaw error, at most 1 rad/s) around the FCU
+// after the mixer starved yaw: 1.5 s of full thrust with roll and pitch swinging at the tilt
+// limit while the loop asks to turn. With the yaw reference held within
+// yaw_reference_limit_rad of the yaw (a rate controller's anti-windup) the yaw settles on its
+// target without overshooting far; an unbounded reference runs ahead during the starvation and
+// the same loop swings past the target by more (the negative control).
+double WorstYawErrorAfterStarvation(double limit_rad) {
+  MulticopterParams p;
+  p.yaw_reference_limit_rad = limit_rad;
+  Multicopter mc(p, Airborne(20.0));
+  const double target = 1.0;
+  double worst_after = 0.0;
+  for (int i = 0; i < static_cast<int>(8.0 / kDt); ++i) {
+    const double t = i * kDt;
+    const double yaw = RollPitchYawOf(mc.state().q_WB).z();
+    AttitudeThrustInput u;
+    u.yaw_rate_radps = std::clamp(1.5 * std::remainder(target - yaw, 2.0 * M_PI), -1.0, 1.0);
+    u.thrust_n = p.mass_kg * kGravity;
+    if (t < 1.5) {
+      u.thrust_n = p.max_thrust_n;
+      u.roll_rad = (static_cast<int>(t / 0.25) % 2 ? 0.6 : -0.6);
+      u.pitch_rad = -u.roll_rad;
+    }
+    mc.Step(kDt, u, Eigen::Vector3d::Zero(), 0.0);
+    if (t > 3.0) worst_after = std::max(worst_after, std::abs(std::remainder(target - yaw, 2.0 * M_PI)));
+  }
+  return worst_after;
+}
+
+TEST(Multicopter, TheYawReferenceDoesNotWindUpWhileTheMixerStarvesYaw) {
+  const double bounded = WorstYawErrorAfterStarvation(MulticopterParams().yaw_reference_limit_rad);
+  const double unbounded = WorstYawErrorAfterStarvation(M_PI);
+  std::printf("yaw error after 3 s: %.3f rad with the limit, %.3f rad without\n", bounded, unbounded);
+  EXPECT_LT(bounded, 0.05);
+  EXPECT_GT(unbounded, 2.0 * bounded);
+}
+
+TEST(Multicopter, TheYawReferenceLimitIsValidated) {
+  MulticopterParams p;
+  p.yaw_reference_limit_rad = 0.0;
+  EXPECT_NE(p.Validate().find("yaw_reference_limit_rad"), std::string::npos) << p.Validate();
+  p.yaw_reference_limit_rad = 4.0;
+  EXPECT_NE(p.Validate().find("yaw_reference_limit_rad"), std::string::npos) << p.Validate();
+}
+
+}  // namespace
+}  // namespace magpie::sim

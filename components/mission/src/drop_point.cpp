@@ -59,10 +59,17 @@ bool DropPointOccupied(const Eigen::Vector2d& p_W, double box_top_z, const std::
 
 size_t ChooseDropPoint(const std::vector<Eigen::Vector2d>& candidates, double box_top_z,
                        const std::vector<PeerState>& peers, int64_t now_ns, const ClaimOptions& freshness,
-                       const DropPointOptions& options) {
+                       const DropPointOptions& options, size_t rotate) {
+  // The search order: the centre, the corners from `rotate`, the edge midpoints from `rotate`
+  // (DropCandidates: 1 centre, then 4 corners, then 4 midpoints).
+  std::vector<size_t> order = {0};
+  for (size_t group = 1; group + 3 < candidates.size(); group += 4) {
+    for (size_t k = 0; k < 4; ++k) order.push_back(group + (rotate + k) % 4);
+  }
+  for (size_t i = order.size(); i < candidates.size(); ++i) order.push_back(i);  // any other layout
   size_t best = 0;
   double best_d = -1.0;
-  for (size_t i = 0; i < candidates.size(); ++i) {
+  for (const size_t i : order) {
     const double d = NearestOccupant(candidates[i], box_top_z, peers, now_ns, freshness, options);
     if (d == std::numeric_limits<double>::infinity()) return i;
     if (d > best_d) {

@@ -1176,7 +1176,7 @@ void MissionLogic::UpdateDropPoint() {
   if (drop_occupied_since_ns_ < 0) drop_occupied_since_ns_ = now_ns_;
   if (now_ns_ - drop_occupied_since_ns_ < ToNs(options_.drop.wait_s)) return;
   const size_t next = ChooseDropPoint(drop_candidates_, top_z, judged_.peers, now_ns_, options_.claims,
-                                      options_.drop);
+                                      options_.drop, own_index_ > 0 ? static_cast<size_t>(own_index_) : 0);
   drop_occupied_since_ns_ = -1;
   if (next == drop_index_) return;
   const size_t was = drop_index_;

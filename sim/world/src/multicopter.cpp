@@ -53,6 +53,8 @@ std::string MulticopterParams::Validate() const {
   Check(o, in(max_tilt_cmd_rad, 1e-3, 1.2), "max_tilt_cmd_rad", max_tilt_cmd_rad,
         "a number in (0, 1.2]");
   Check(o, pos(max_yaw_rate_radps), "max_yaw_rate_radps", max_yaw_rate_radps, "a number > 0");
+  Check(o, in(yaw_reference_limit_rad, 1e-6, kPi), "yaw_reference_limit_rad", yaw_reference_limit_rad,
+        "a number in (0, pi]");
   Check(o, in(attitude_natural_freq_radps, 5, 100), "attitude_natural_freq_radps",
         attitude_natural_freq_radps, "a number in [5, 100]");
   Check(o, in(attitude_damping, 0.3, 2.0), "attitude_damping", attitude_damping,
@@ -403,7 +405,8 @@ void Multicopter::Step(double dt_s, const AttitudeThrustInput& input,
   ref_yaw_ = std::remainder(x1.ref(3), 2.0 * kPi);
   // Keep the yaw reference on the same branch as the vehicle's yaw.
   const double yaw = RollPitchYawOf(state_.q_WB).z();
-  ref_yaw_ = yaw + std::remainder(ref_yaw_ - yaw, 2.0 * kPi);
+  ref_yaw_ = yaw + std::clamp(std::remainder(ref_yaw_ - yaw, 2.0 * kPi), -params_.yaw_reference_limit_rad,
+                              params_.yaw_reference_limit_rad);
 
   Eigen::Vector3d f_b;
   x1.ref(3) = ref_yaw_;

@@ -33,9 +33,12 @@ bool DropPointOccupied(const Eigen::Vector2d& p_W, double box_top_z, const std::
                        int64_t now_ns, const ClaimOptions& freshness, const DropPointOptions& options);
 
 // The first candidate nobody occupies; when every one is occupied, the one farthest from its
-// nearest occupying peer. Index into `candidates`.
+// nearest occupying peer. Index into `candidates`. After the centre the search starts at corner
+// `rotate` mod 4 (then the edge midpoints from the same side): agents that wait at the centre
+// together and move at the same instant (each sees the other at the centre, not at a corner)
+// pick different corners when they pass their team index.
 size_t ChooseDropPoint(const std::vector<Eigen::Vector2d>& candidates, double box_top_z,
                        const std::vector<PeerState>& peers, int64_t now_ns, const ClaimOptions& freshness,
-                       const DropPointOptions& options);
+                       const DropPointOptions& options, size_t rotate = 0);
 
 }  // namespace magpie::mission

@@ -55,6 +55,11 @@ struct MulticopterParams {
   double yaw_rate_tau_s = 0.10;     // first-order time constant of yaw rate, [0.01, 2]
   double max_tilt_cmd_rad = 0.6;    // roll/pitch command clamp, (0, 1.2]
   double max_yaw_rate_radps = 1.5;  // yaw rate command clamp, > 0
+  // The yaw reference the rate commands integrate stays within this of the vehicle's yaw [rad],
+  // (0, pi]: a rate controller's integrator anti-windup. While the mixer starves yaw (roll and
+  // pitch first), an unbounded reference runs ahead and the yaw loop around it oscillates with
+  // growing amplitude (a crash in ten_agents_small.yaml before this limit).
+  double yaw_reference_limit_rad = 0.3;
   // Attitude controller: natural frequency [rad/s] and damping of the error dynamics.
   double attitude_natural_freq_radps = 25.0;  // [5, 100]
   double attitude_damping = 0.9;              // [0.3, 2]
@@ -105,6 +110,7 @@ struct MulticopterParams {
     v("yaw_rate_tau_s", yaw_rate_tau_s);
     v("max_tilt_cmd_rad", max_tilt_cmd_rad);
     v("max_yaw_rate_radps", max_yaw_rate_radps);
+    v("yaw_reference_limit_rad", yaw_reference_limit_rad);
     v("attitude_natural_freq_radps", attitude_natural_freq_radps);
     v("attitude_damping", attitude_damping);
     v("min_thrust_n", min_thrust_n);
