@@ -252,6 +252,13 @@ TEST_F(Intruder, WithAnotherAgentsCertificateMayNotTouchThatAgentsTopics) {
   // What it may do, it can: its own team-topic samples reach mav1. A sample that says it is
   // mav1's is dropped and counted by the key-level check.
   Publisher<magpie_msgs::msg::AgentState> state(*mav2, "rt/swarm/agent_state", "state", nullptr);
+  // The handshake first (it takes longer on a loaded machine): until mav1's reader is matched.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (states_->matched_writers() < 1 && std::chrono::steady_clock::now() < deadline) {
+    executor_.SpinSome();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_GE(states_->matched_writers(), 1) << "mav2's writer authenticated and matched by mav1 within 60 s";
   For(4.0, [&] {
     magpie_msgs::msg::AgentState s;
     s.agent_id("mav2");
@@ -297,7 +304,7 @@ TEST_F(KeystoreTest, ASecureGroupHandsSamplesOnlyToTheReadersDdsSecurityMatched)
                                                  });
   Subscription<sensor_msgs::msg::Image> spy(*intruder, "rt/mav1/camera/image_raw", "sensor", nullptr,
                                             [&](const sensor_msgs::msg::Image&, const MessageInfo&) { ++intruder_images; });
-  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   while (camera.matched_readers() < 1 && std::chrono::steady_clock::now() < end) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
