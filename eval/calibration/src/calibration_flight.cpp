@@ -14,11 +14,9 @@ namespace {
 
 constexpr double kDeg = 180.0 / M_PI;
 
-bool Calibrate(const std::string& file, const std::string& agent, const std::string& pose_topic,
-               const std::vector<calibration::SurveyedDisc>& survey, const calibration::CameraMount& truth,
-               const calibration::CalibrationOptions& options, CalibrationOutcome* out, std::string* error) {
-  calibration::FlightLog log;
-  if (!calibration::ReadFlightLog(file, agent, pose_topic, &log, error)) return false;
+bool Calibrate(const calibration::FlightLog& log, const std::vector<calibration::SurveyedDisc>& survey,
+               const calibration::CameraMount& truth, const calibration::CalibrationOptions& options,
+               CalibrationOutcome* out, std::string* error) {
   if (!calibration::CalibrateCameraMount(log, survey, options, &out->result, error)) return false;
   const calibration::CameraMount& m = out->result.solve.mount;
   out->rotation_error_deg =
@@ -82,19 +80,20 @@ bool FlyCalibrationFlight(sim::MissionRunOptions run, const calibration::Calibra
   f.recorded = stats.recorded;
   f.dropped = stats.dropped;
 
-  if (!Calibrate(f.flight_file, f.agent, "", f.survey, f.truth, options, &f.estimate, error)) return false;
-  if (!Calibrate(f.flight_file, f.agent, "rt/truth/" + f.agent + "/odometry", f.survey, f.truth, options, &f.ideal,
-                 error)) {
+  // The flight log twice: with the state estimate's poses (what a team gets) and the true ones.
+  calibration::FlightLog est, tru;
+  if (!calibration::ReadFlightLog(f.flight_file, f.agent, "", &est, error)) return false;
+  if (!calibration::ReadFlightLog(f.flight_file, f.agent, "rt/truth/" + f.agent + "/odometry", &tru, error)) {
+    *error = "with the true poses: " + *error;
+    return false;
+  }
+  if (!Calibrate(est, f.survey, f.truth, options, &f.estimate, error)) return false;
+  if (!Calibrate(tru, f.survey, f.truth, options, &f.ideal, error)) {
     *error = "with the true poses: " + *error;
     return false;
   }
   // How far the state estimate is from the truth at the detections' exposures: its mean is what
   // the calibration cannot tell from the camera's position.
-  calibration::FlightLog est, tru;
-  if (!calibration::ReadFlightLog(f.flight_file, f.agent, "", &est, error) ||
-      !calibration::ReadFlightLog(f.flight_file, f.agent, "rt/truth/" + f.agent + "/odometry", &tru, error)) {
-    return false;
-  }
   Eigen::Vector3d sum = Eigen::Vector3d::Zero(), sum2 = Eigen::Vector3d::Zero();
   double tilt_sum = 0.0, att_sum = 0.0;
   const int64_t gap = static_cast<int64_t>(options.max_pose_gap_s * 1e9);

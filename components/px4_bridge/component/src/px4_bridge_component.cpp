@@ -195,12 +195,8 @@ void Px4BridgeComponent::OnSensorCombined(const px4_msgs::msg::SensorCombined& m
   runtime::SetStampNs(out.header().stamp(), s->stamp_ns);
   out.header().frame_id(agent_id() + "/imu");
   out.orientation_covariance()[0] = -1.0;  // no orientation from this driver
-  out.angular_velocity().x(s->gyro_B_radps.x());
-  out.angular_velocity().y(s->gyro_B_radps.y());
-  out.angular_velocity().z(s->gyro_B_radps.z());
-  out.linear_acceleration().x(s->accel_B_mps2.x());
-  out.linear_acceleration().y(s->accel_B_mps2.y());
-  out.linear_acceleration().z(s->accel_B_mps2.z());
+  runtime::SetVector(out.angular_velocity(), s->gyro_B_radps);
+  runtime::SetVector(out.linear_acceleration(), s->accel_B_mps2);
   if (imu_pub_->Publish(out)) ++imu_published_;
 }
 
