@@ -199,6 +199,11 @@ TEST(CdrPrinter, AgentStatePrintsEveryField) {
   state.team_index(-1);
   state.sweep_next_index(4000000000u);
   state.sweep_waypoints(12);
+  state.sweep_end_index(10);
+  state.helping(true);
+  state.help_region(2);
+  state.help_begin_index(6);
+  state.help_next_index(7);
   const Printed p = Print("magpie_msgs::msg::dds_::AgentState_", Serialize(state));
   ASSERT_TRUE(p.ok) << p.error;
   EXPECT_EQ(p.text, R"(agent_id: "mav2"
@@ -233,6 +238,11 @@ priority: -2
 team_index: -1
 sweep_next_index: 4000000000
 sweep_waypoints: 12
+sweep_end_index: 10
+helping: true
+help_region: 2
+help_begin_index: 6
+help_next_index: 7
 )");
 }
 

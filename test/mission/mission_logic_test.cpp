@@ -116,7 +116,7 @@ class Sim {
     if (odometry) {
       in.vehicle.stamp_ns = t;
       in.vehicle.p_WB = p + Eigen::Vector3d(0, 0, z_bias);
-      in.vehicle.v_WB_W = v;
+      in.vehicle.v_WB_W = v + v_bias;
     }
     in.gripper.stamp_ns = t;
     in.gripper.hall_contacts = contacts;
@@ -177,6 +177,7 @@ class Sim {
   int forced_contacts = -1;
   int contacts = 0;
   double z_bias = 0.0;          // the odometry's vertical error, m (the fake vehicle rests at 0)
+  Eigen::Vector3d v_bias = Eigen::Vector3d::Zero();  // added to the odometry's velocity, m/s
   double hidden_below_m = 0.0;  // the camera loses the object when the gripper is this low
   double arena_min = -1e9;      // square arena for moving objects, m (default: unbounded)
   double arena_max = 1e9;
@@ -565,6 +566,32 @@ TEST(MissionLogic, DeliverReachesDropBox) {
   const Eigen::Vector3d g = sim.p + sim.options.servo.p_BG;
   EXPECT_LT((g.head<2>() - sim.options.drop_box_W.head<2>()).norm(), 0.6);
   EXPECT_NEAR(g.z(), sim.options.drop_box_W.z() + sim.options.drop_height_m, 0.6);
+}
+
+// The release waits for a calm vehicle: at the point but still moving (here: the odometry says
+// so), no release; the predicted landing point (position + velocity x fall time) must be inside the
+// box by release_inset_m even when the speed limit allows the speed.
+TEST(MissionLogic, ReleasesOnlyWhenSlowAndTheObjectWouldLandInsideTheBox) {
+  auto releases = [](double max_speed_mps, double vx_mps) {
+    MissionOptions o = Defaults();
+    o.release_max_speed_mps = max_speed_mps;
+    Sim sim(o);
+    sim.Reach(Mode::kDeliver);
+    sim.v_bias = Eigen::Vector3d(vx_mps, 0, 0);
+    // Time to reach the point and settle there (the fake vehicle follows the reference).
+    if (sim.RunUntil(Mode::kRelease, 40.0)) return true;
+    EXPECT_EQ(sim.mode(), Mode::kDeliver);
+    EXPECT_LT((sim.p.head<2>() - sim.options.drop_box_W.head<2>()).norm(), 0.1);  // at the point
+    sim.v_bias.setZero();
+    EXPECT_TRUE(sim.RunUntil(Mode::kRelease, 0.2));  // calm: released at once
+    return false;
+  };
+  EXPECT_TRUE(releases(0.3, 0.0));
+  EXPECT_TRUE(releases(0.3, 0.25));
+  EXPECT_FALSE(releases(0.3, 1.0));   // too fast
+  EXPECT_TRUE(releases(5.0, 1.0));    // allowed; lands 0.64 m off centre, inside by 0.86 m
+  EXPECT_FALSE(releases(5.0, 3.0));   // allowed speed, but it would land 1.9 m off: outside
+  EXPECT_FALSE(releases(5.0, -2.0));  // 1.28 m off: inside the 1.5 m wall, not by 0.3 m
 }
 
 TEST(MissionLogic, DeliverObjectDropped) {
@@ -975,15 +1002,19 @@ TEST(MissionLogic, WaitsForAnObjectItYieldedThenPicksItWhenTheClaimEnds) {
     if (waited) break;
   }
   ASSERT_TRUE(waited) << sim.Last().reason;
-  // While the claim stands (and counts), it hovers where it began to wait.
-  const Eigen::Vector3d at = sim.p;
+  // While the claim stands (and counts), it hovers out of the peer's way: at the sweep altitude,
+  // wait_clearance_m from the claimed object (not above it, where it blocked the peer's climb).
+  Eigen::Vector3d at = Eigen::Vector3d::Zero();
   for (int i = 0; i < static_cast<int>(20 / kTickS); ++i) {
     peer.stamp_ns = sim.t + kTickNs;
     sim.peers = {peer};
     sim.Step();
+    if (i == static_cast<int>(10 / kTickS)) at = sim.p;
   }
   EXPECT_EQ(sim.mode(), Mode::kExplore);
-  EXPECT_LT((sim.p - at).norm(), 0.2);
+  EXPECT_LT((sim.p - at).norm(), 0.05);  // settled
+  EXPECT_NEAR((sim.p - peer.claim.p_WO).head<2>().norm(), sim.options.wait_clearance_m, 0.1);
+  EXPECT_NEAR(sim.p.z(), sim.options.takeoff_altitude_m, 0.1);
   // The peer falls silent: the yield runs out, the agent revisits the object and delivers it.
   sim.peers.clear();
   ASSERT_TRUE(sim.RunUntil(Mode::kDeliver, 120)) << sim.Last().reason;
@@ -1120,6 +1151,143 @@ TEST(MissionLogic, TakesOverTheRemainderOfASilentTeamMember) {
 // mav2 falls silent while it had claimed (not yet picked) a green disc out of every lane this
 // agent flies: the disc is inherited and revisited after the sweep, seen and delivered. Negative
 // control: without the claim, nobody goes there.
+// A live member's sweep, longer than ours (three times the area, east of ours).
+planning::SweepPlan LongEastPlan() {
+  planning::Region east;
+  east.cells.push_back({{25, 0}, {85, 0}, {85, 20}, {25, 20}});
+  east.area_m2 = 1200;
+  planning::SweepOptions so;
+  so.altitude_m = 10.0;
+  return planning::PlanSweep(east, {0, 0}, so);
+}
+
+PeerState LiveMember(const planning::SweepPlan& plan, uint32_t next) {
+  PeerState peer;
+  peer.agent_id = "mav2";
+  peer.team_index = 1;
+  peer.sweep_next_index = next;
+  peer.sweep_waypoints = static_cast<uint32_t>(plan.waypoints.size());
+  peer.sweep_end = peer.sweep_waypoints;
+  peer.p_WB = plan.waypoints[next].p_W;
+  return peer;
+}
+
+// Done with its own region, the agent offers to sweep the tail of a live member's longer sweep,
+// flies it, announces its progress, waits until the member counts the tail as flown, then lands.
+// The control: with help disabled it lands once its own region is done.
+TEST(MissionLogic, HelpsALiveMemberWithTheTailOfItsSweepThenLands) {
+  const planning::SweepPlan theirs = LongEastPlan();
+  const size_t n = theirs.waypoints.size();
+  ASSERT_GE(n, 6u);  // three legs
+  double landed_without_help_s = 0.0;
+  for (const bool help : {false, true}) {
+    MissionOptions o = Defaults();
+    o.takeover.help_enabled = help;
+    Sim sim(o);
+    std::string error;
+    ASSERT_TRUE(sim.logic->SetTeam({SmallPlan(), theirs}, 0, &error)) << error;
+    PeerState peer = LiveMember(theirs, 0);
+    sim.Step(Command::kStart);
+    std::vector<bool> visited(n, false);
+    size_t begin = n;
+    double landed_s = 0.0;
+    for (int i = 0; i < static_cast<int>(900 / kTickS) && sim.mode() != Mode::kLanded; ++i) {
+      peer.stamp_ns = sim.t;
+      sim.peers = {peer};
+      sim.Step();
+      const MissionStatus& st = sim.out.status;
+      if (st.help_region == 1) {
+        begin = st.help_begin;
+        // The member stops its own sweep at the offer's begin; it counts the tail as flown once
+        // the helper says it is done.
+        peer.sweep_next_index = static_cast<uint32_t>(
+            st.help_next >= n ? n : std::min<size_t>(peer.sweep_next_index, begin));
+        for (size_t k = begin; k < n; ++k) {
+          visited[k] = visited[k] || (sim.p - theirs.waypoints[k].p_W).norm() < 1.0;
+        }
+      }
+      landed_s = static_cast<double>(sim.t) * 1e-9;
+    }
+    EXPECT_EQ(sim.mode(), Mode::kLanded) << help;
+    if (!help) {
+      EXPECT_EQ(begin, n);  // never offered
+      landed_without_help_s = landed_s;
+      continue;
+    }
+    ASSERT_LT(begin, n);
+    EXPECT_GT(begin, 0u);
+    for (size_t k = begin; k < n; ++k) EXPECT_TRUE(visited[k]) << k;
+    bool offered = false, done = false;
+    for (const auto& tr : sim.logic->status().recent_transitions) {
+      offered |= tr.reason == "helping mav2: its waypoints " + std::to_string(begin) + "-" +
+                                  std::to_string(n - 1);
+      done |= tr.reason == "swept mav2's waypoints " + std::to_string(begin) + "-" +
+                               std::to_string(n - 1);
+    }
+    EXPECT_TRUE(offered);
+    EXPECT_TRUE(done);
+    EXPECT_EQ(sim.out.status.help_region, -1);  // cleared once the member counted it
+    EXPECT_GT(landed_s, landed_without_help_s + 20.0);  // it flew the piece before landing
+  }
+}
+
+// The helped side: a peer offers to sweep our tail from leg start k. We stop there and wait;
+// when the helper reports the piece done, the tail counts as flown (reported as a finished sweep,
+// so that nobody takes it over) and we land. If the helper is lost before it is done, the tail is
+// ours again and we sweep it ourselves.
+TEST(MissionLogic, StopsItsSweepForAHelperAndSweepsTheTailItselfIfTheHelperIsLost) {
+  const planning::SweepPlan ours = SmallPlan();
+  const size_t n = ours.waypoints.size();
+  size_t k = n;
+  for (size_t i = n; i-- > 1;) {
+    if (ours.waypoints[i].kind == planning::WaypointKind::kLegStart) {
+      k = i;
+      break;
+    }
+  }
+  ASSERT_LT(k, n);
+  for (const bool helper_finishes : {true, false}) {
+    Sim sim;
+    std::string error;
+    ASSERT_TRUE(sim.logic->SetTeam({ours, LongEastPlan()}, 0, &error)) << error;
+    PeerState helper;
+    helper.agent_id = "mav2";
+    helper.team_index = 1;
+    helper.sweep_waypoints = static_cast<uint32_t>(LongEastPlan().waypoints.size());
+    helper.sweep_next_index = helper.sweep_end = helper.sweep_waypoints;  // its own sweep done
+    helper.p_WB = Eigen::Vector3d(30, 10, 10);
+    helper.help_region = 0;
+    helper.help_begin = helper.help_next = static_cast<uint32_t>(k);
+    sim.Step(Command::kStart);
+    bool waited = false, visited_tail = false;
+    double waited_since_s = -1.0;
+    for (int i = 0; i < static_cast<int>(600 / kTickS) && sim.mode() != Mode::kLanded; ++i) {
+      const double t_s = static_cast<double>(sim.t) * 1e-9;
+      if (helper_finishes || waited_since_s < 0 || t_s < waited_since_s + 10.0) {
+        helper.stamp_ns = sim.t;  // heard; in the second run silent 10 s into our wait
+      }
+      if (helper_finishes && waited_since_s >= 0 && t_s > waited_since_s + 10.0) {
+        helper.help_next = static_cast<uint32_t>(n);  // its piece is done
+      }
+      sim.peers = {helper};
+      sim.Step();
+      const MissionStatus& st = sim.out.status;
+      if (sim.mode() == Mode::kExplore && st.sweep_end == k && sim.logic->progress().next_index == k &&
+          waited_since_s < 0) {
+        waited_since_s = t_s;
+      }
+      waited |= sim.Last().reason == "sweep done up to waypoint " + std::to_string(k) +
+                                         ": waiting for mav2 to sweep the rest";
+      visited_tail |= (sim.p - ours.waypoints[n - 1].p_W).norm() < 1.0;
+    }
+    EXPECT_TRUE(waited) << helper_finishes;
+    EXPECT_EQ(sim.mode(), Mode::kLanded) << helper_finishes;
+    EXPECT_EQ(visited_tail, !helper_finishes);
+    EXPECT_EQ(sim.out.status.sweep_next_index, n);
+    EXPECT_EQ(sim.out.status.sweep_end, helper_finishes ? k : n);
+  }
+}
+
 TEST(MissionLogic, ALostMembersClaimedObjectIsRevisitedAndDelivered) {
   planning::Region east;
   east.cells.push_back({{20, 0}, {40, 0}, {40, 20}, {20, 20}});
@@ -1397,6 +1565,12 @@ TEST(MissionLogic, OptionsValidationNamesTheField) {
   o = Defaults();
   o.servo.descent_speed_mps = 10.0;
   EXPECT_NE(o.Validate().find("servo.descent_speed_mps"), std::string::npos);
+  o = Defaults();
+  o.release_inset_m = 1.5;  // half the 3 m box: nowhere to release
+  EXPECT_NE(o.Validate().find("release_inset_m"), std::string::npos);
+  o = Defaults();
+  o.release_max_speed_mps = 0.0;
+  EXPECT_NE(o.Validate().find("release_max_speed_mps"), std::string::npos);
   o = Defaults();
   o.memory.max_failures = 0;
   EXPECT_NE(o.Validate().find("memory.max_failures"), std::string::npos);

@@ -122,5 +122,124 @@ TEST(Takeover, TheTeamStillCoversTheWholeArena) {
   EXPECT_GE(planning::CoveredFraction(flown, 0.25), 0.99);  // ... that the pieces fill
 }
 
+// ---- Helping a live member ----------------------------------------------------------------------
+
+MemberState Live(int index, uint32_t next, const planning::SweepPlan& plan) {
+  MemberState m = Heard(index, 100 * kS, next, static_cast<uint32_t>(plan.waypoints.size()));
+  m.sweep_end = m.sweep_waypoints;
+  return m;
+}
+
+// Path length along plan waypoints [a, b).
+double PathLength(const planning::SweepPlan& plan, size_t a, size_t b) {
+  double s = 0.0;
+  for (size_t k = a + 1; k < b; ++k) {
+    s += (plan.waypoints[k].p_W - plan.waypoints[k - 1].p_W).head<2>().norm();
+  }
+  return s;
+}
+
+// The offer goes to the member whose remainder it shortens most, starts on a leg and balances the
+// two parts (ours with our transit); nobody qualifies when the gain is below help_min_gain_m, or
+// the member is on the ground, already helped, helping, or flying a plan we do not hold.
+TEST(Help, OffersTheTailOfTheRemainderItShortensMost) {
+  const std::vector<planning::SweepPlan> plans = TeamPlans(3);
+  TakeoverOptions o;
+  std::vector<MemberState> m(3);
+  m[1] = Live(1, 0, plans[1]);                                    // its whole sweep left
+  m[2] = Live(2, static_cast<uint32_t>(plans[2].waypoints.size()) - 3, plans[2]);  // nearly done
+  const Eigen::Vector2d p_own(15, 30);
+  const TakeoverPiece offer = ChooseHelp(plans, m, {}, 0, p_own, 0.5, o);
+  ASSERT_EQ(offer.region, 1);
+  EXPECT_EQ(offer.end, plans[1].waypoints.size());
+  EXPECT_GT(offer.begin, 0u);
+  EXPECT_EQ(plans[1].waypoints[offer.begin].kind, planning::WaypointKind::kLegStart);
+  const double theirs = PathLength(plans[1], 0, offer.begin + 1);
+  const double ours = PathLength(plans[1], offer.begin, offer.end) +
+                      0.5 * (plans[1].waypoints[offer.begin].p_W.head<2>() - p_own).norm();
+  const double total = PathLength(plans[1], 0, plans[1].waypoints.size());
+  EXPECT_LT(std::max(theirs, ours), total - o.help_min_gain_m);
+  // Its end as it says (a helper swept the rest already): the offer ends there.
+  m[1].sweep_end = static_cast<uint32_t>(plans[1].waypoints.size()) - 2;
+  EXPECT_EQ(ChooseHelp(plans, m, {}, 0, p_own, 0.5, o).end, m[1].sweep_end);
+  m[1] = Live(1, 0, plans[1]);
+
+  auto none = [&](std::vector<MemberState> mm, TakeoverOptions oo, std::vector<int> lost = {}) {
+    mm[2] = Live(2, static_cast<uint32_t>(plans[2].waypoints.size()), plans[2]);  // done
+    return ChooseHelp(plans, mm, lost, 0, p_own, 0.5, oo).region == -1;
+  };
+  EXPECT_FALSE(none(m, o));  // the control: member 1 qualifies alone
+  TakeoverOptions greedy = o;
+  greedy.help_min_gain_m = 1e4;
+  EXPECT_TRUE(none(m, greedy));
+  TakeoverOptions off = o;
+  off.help_enabled = false;
+  EXPECT_TRUE(none(m, off));
+  EXPECT_TRUE(none(m, o, {1}));  // lost: the takeover splits it instead
+  std::vector<MemberState> mm = m;
+  mm[1].on_ground = true;
+  EXPECT_TRUE(none(mm, o));
+  mm = m;
+  mm[1].sweep_waypoints += 1;  // another plan than ours
+  EXPECT_TRUE(none(mm, o));
+  mm = m;
+  mm[1].help_region = 2;  // it is helping someone
+  EXPECT_TRUE(none(mm, o));
+  mm = m;
+  mm[2].help_region = 1;  // another helper on it ...
+  mm[2].on_ground = false;
+  mm[2].help_begin = 4;
+  {
+    std::vector<MemberState> x = mm;
+    EXPECT_EQ(ChooseHelp(plans, x, {}, 0, p_own, 0.5, o).region, -1);
+    EXPECT_EQ(ChooseHelp(plans, x, {2}, 0, p_own, 0.5, o).region, 1);  // ... unless it is lost
+  }
+  TakeoverOptions bad = o;
+  bad.help_min_gain_m = 0.0;
+  EXPECT_NE(bad.Validate().find("help_min_gain_m"), std::string::npos);
+}
+
+// One helper per member: of two offers the one from the smaller team index stands; an offer
+// falls when its member is lost or has flown past its begin (it did not stop there).
+TEST(Help, TheOfferFromTheSmallerIndexStandsAndAMemberPastTheBeginCancelsIt) {
+  const std::vector<planning::SweepPlan> plans = TeamPlans(4);
+  std::vector<MemberState> m(4);
+  for (int i = 0; i < 4; ++i) m[i] = Live(i, 0, plans[i]);
+  const TakeoverPiece offer{1, 4, plans[1].waypoints.size()};
+  EXPECT_TRUE(HelpStands(offer, m, {}, 2));
+  m[3].help_region = 1;  // a larger index on the same member: ours stands
+  EXPECT_TRUE(HelpStands(offer, m, {}, 2));
+  m[0].help_region = 1;  // a smaller one: ours falls ...
+  EXPECT_FALSE(HelpStands(offer, m, {}, 2));
+  EXPECT_TRUE(HelpStands(offer, m, {0}, 2));  // ... unless that helper is lost
+  m[0].help_region = -1;
+  m[1].sweep_next_index = 4;  // at the begin: stopped there
+  EXPECT_TRUE(HelpStands(offer, m, {}, 2));
+  m[1].sweep_next_index = 5;  // past it
+  EXPECT_FALSE(HelpStands(offer, m, {}, 2));
+  m[1].sweep_next_index = 0;
+  EXPECT_FALSE(HelpStands(offer, m, {1}, 2));  // the member is lost
+}
+
+// The helped member follows the standing offer: the smallest helper index, lost helpers and
+// helpers on the ground with their piece unfinished do not count.
+TEST(Help, TheHelpedMemberSeesOnlyAnOfferThatStands) {
+  std::vector<MemberState> m(4);
+  for (int i = 0; i < 4; ++i) m[i] = Heard(i, 100 * kS, 8, 8);
+  EXPECT_EQ(StandingOffer(m, {}, 1, 8), nullptr);
+  m[3].help_region = 1;
+  m[3].help_begin = 6;
+  m[2].help_region = 1;
+  m[2].help_begin = 4;
+  ASSERT_NE(StandingOffer(m, {}, 1, 8), nullptr);
+  EXPECT_EQ(StandingOffer(m, {}, 1, 8)->index, 2);
+  EXPECT_EQ(StandingOffer(m, {2}, 1, 8)->index, 3);  // lost: the next one
+  m[3].on_ground = true;
+  m[3].help_next = 7;  // landed before its piece's end
+  EXPECT_EQ(StandingOffer(m, {2}, 1, 8), nullptr);
+  m[3].help_next = 8;  // landed with its piece done: that counts
+  EXPECT_EQ(StandingOffer(m, {2}, 1, 8)->index, 3);
+}
+
 }  // namespace
 }  // namespace magpie::mission

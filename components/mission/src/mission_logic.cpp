@@ -156,6 +156,12 @@ std::string MissionOptions::Validate() const {
     bad("drop_height_m", drop_height_m, "[0.3, 20] m");
   } else if (!open_lo(drop_tolerance_m, 0.0, 5.0)) {
     bad("drop_tolerance_m", drop_tolerance_m, "(0, 5] m");
+  } else if (!in(wait_clearance_m, 0.0, 50.0)) {
+    bad("wait_clearance_m", wait_clearance_m, "[0, 50] m");
+  } else if (!in(release_max_speed_mps, 0.01, 5.0)) {
+    bad("release_max_speed_mps", release_max_speed_mps, "[0.01, 5] m/s");
+  } else if (!(release_inset_m >= 0.0 && release_inset_m < 0.5 * drop.box_size_m.minCoeff())) {
+    bad("release_inset_m", release_inset_m, "[0, min(drop.box_size_m) / 2) m");
   } else if (!in(drop_exclusion_radius_m, 0.0, 50.0)) {
     bad("drop_exclusion_radius_m", drop_exclusion_radius_m, "[0, 50] m");
   } else if (!in(carried_ignore_radius_m, 0.0, 10.0)) {
@@ -218,6 +224,7 @@ MissionLogic::MissionLogic(const MissionOptions& options, planning::SweepPlan sw
                            const planning::ObstacleMap* map)
     : options_(options), sweep_(std::move(sweep)), map_(map), memory_(options.memory) {
   status_.sweep_waypoints = sweep_.waypoints.size();
+  own_end_ = tail_done_from_ = sweep_.waypoints.size();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -567,7 +574,11 @@ void MissionLogic::UpdateTakeover(const MissionInputs& in) {
     m.last_heard_ns = p.stamp_ns;
     m.sweep_next_index = p.sweep_next_index;
     m.sweep_waypoints = p.sweep_waypoints;
+    m.sweep_end = p.sweep_end;
     m.on_ground = p.on_ground;
+    m.help_region = p.help_region;
+    m.help_begin = p.help_begin;
+    m.help_next = p.help_next;
     names[j] = p.agent_id;
     last_p[j] = p.p_WB;
     last_claim[j] = p.claim;
@@ -580,6 +591,10 @@ void MissionLogic::UpdateTakeover(const MissionInputs& in) {
       flight_since_ns_ < 0 ? 0.0 : static_cast<double>(now_ns_ - flight_since_ns_) / kNsPerS;
   const std::vector<int> lost = LostMembers(members, own_index_, now_ns_, flight_s,
                                             options_.takeover);
+  for (int j = 0; j < n; ++j) {
+    if (members[j].index >= 0) member_names_[j] = names[j];
+  }
+  members_ = std::move(members);
   if (lost == lost_) return;
   std::vector<TakeoverPiece> pieces = SplitRemainder(team_plans_, lost, next, own_index_);
   // Progress on a piece we already had carries over.
@@ -630,6 +645,82 @@ void MissionLogic::UpdateTakeover(const MissionInputs& in) {
   Enter(mode_, note);
 }
 
+Eigen::Vector3d MissionLogic::WaitPoint(const MissionInputs& in) const {
+  // At the sweep altitude (not where a servo approach left us, low above an object), and out of
+  // the way of the objects peers go for: a hover above a peer's pick-up blocked its climb with
+  // the object (the avoidance has no way around a vehicle parked straight above).
+  Eigen::Vector3d w = vehicle_.p_WB;
+  w.z() = std::max(w.z(), options_.takeoff_altitude_m);
+  const double r = options_.wait_clearance_m;
+  for (int pass = 0; pass < 3 && r > 0.0; ++pass) {
+    for (const PeerState& p : in.peers) {
+      if (!p.claim.active || !p.claim.p_WO.allFinite()) continue;
+      const Eigen::Vector2d d = w.head<2>() - p.claim.p_WO.head<2>();
+      const double n = d.norm();
+      if (n >= r) continue;
+      const Eigen::Vector2d dir = n > 1e-6 ? Eigen::Vector2d(d / n) : Eigen::Vector2d(1.0, 0.0);
+      w.head<2>() = p.claim.p_WO.head<2>() + dir * r;
+    }
+  }
+  return w;
+}
+
+std::string MissionLogic::MemberName(int index) const {
+  const auto it = member_names_.find(index);
+  return it != member_names_.end() ? it->second : "team member " + std::to_string(index);
+}
+
+void MissionLogic::UpdateHelp() {
+  if (members_.empty()) return;
+  // As a helper: withdraw an offer that no longer stands (the member lost, not stopping at its
+  // begin, or a helper with a smaller index on it); once done, the offer is announced until the
+  // member counts the tail as flown (its progress then passes the begin).
+  if (help_.region >= 0 && !HelpStands(help_, members_, lost_, own_index_)) {
+    if (HelpOpen()) {
+      Enter(mode_, "help on " + MemberName(help_.region) + "'s waypoints withdrawn (" +
+                       (std::find(lost_.begin(), lost_.end(), help_.region) != lost_.end()
+                            ? "it is lost"
+                            : "it flies them itself or another agent helps it") +
+                       ")");
+    }
+    help_ = TakeoverPiece();
+    help_next_ = 0;
+    waiting_for_helper_ = waiting_for_claims_ = false;
+  }
+  // As the helped member: an offer covers [begin, tail_done_from_) (the helper took the rest of
+  // our sweep as it was then); done once the helper's progress reaches that end.
+  const size_t n = sweep_.waypoints.size();
+  const size_t tail = tail_done_from_;
+  const MemberState* h = StandingOffer(members_, lost_, own_index_, tail);
+  const bool applies = h != nullptr && h->help_begin >= progress_.next_index && h->help_begin < tail;
+  size_t end = tail;
+  int helper = -1;
+  if (applies && h->help_next >= tail) {
+    tail_done_from_ = end = h->help_begin;
+  } else if (applies) {
+    end = h->help_begin;
+    helper = h->index;
+  }
+  if (end == own_end_ && helper == helper_index_) return;
+  std::string note;
+  if (helper >= 0) {
+    note = MemberName(helper) + " sweeps our waypoints " + std::to_string(end) + "-" +
+           std::to_string(tail - 1);
+  } else if (end < tail) {
+    note = "waypoints " + std::to_string(end) + "-" + std::to_string(tail - 1) + " swept by " +
+           MemberName(h->index);
+  } else if (end < n) {
+    note = "waypoints " + std::to_string(end) + "-" + std::to_string(n - 1) +
+           " were swept by helpers; the helper of the rest is lost or withdrew";
+  } else {
+    note = "our whole sweep is ours again (the helper is lost or withdrew)";
+  }
+  own_end_ = end;
+  helper_index_ = helper;
+  if (helper < 0) waiting_for_helper_ = waiting_for_claims_ = false;
+  Enter(mode_, note);
+}
+
 int MissionLogic::OpenPiece() const {
   for (size_t k = 0; k < pieces_.size(); ++k) {
     if (piece_next_[k] < pieces_[k].end) return static_cast<int>(k);
@@ -658,15 +749,22 @@ bool MissionLogic::ExploreTarget(Eigen::Vector3d* target, double* yaw) const {
     }
     return true;
   }
-  if (progress_.next_index < sweep_.waypoints.size()) {
+  if (!OwnSweepDone()) {
     *target = sweep_.waypoints[progress_.next_index].p_W;
     *yaw = sweep_.waypoints[progress_.next_index].yaw_rad;
     return true;
   }
-  // Our own region done: the pieces of lost members' regions.
+  // Our own region done: the pieces of lost members' regions, then the piece of a live member's
+  // sweep we offered to fly.
   if (const planning::Waypoint* w = TakeoverWaypoint()) {
     *target = w->p_W;
     *yaw = w->yaw_rad;
+    return true;
+  }
+  if (HelpOpen()) {
+    const planning::Waypoint& w = team_plans_[help_.region].waypoints[help_next_];
+    *target = w.p_W;
+    *yaw = w.yaw_rad;
     return true;
   }
   return false;
@@ -681,10 +779,15 @@ void MissionLogic::AdvanceExplore() {
     ++route_index_;
   } else if (progress_.has_resume_point) {
     progress_.has_resume_point = false;
-  } else if (progress_.next_index < sweep_.waypoints.size()) {
+  } else if (!OwnSweepDone()) {
     ++progress_.next_index;
   } else if (const int k = OpenPiece(); k >= 0) {
     ++piece_next_[k];
+  } else if (HelpOpen()) {
+    ++help_next_;
+    if (!HelpOpen()) Enter(mode_, "swept " + MemberName(help_.region) + "'s waypoints " +
+                                      std::to_string(help_.begin) + "-" +
+                                      std::to_string(help_.end - 1));
   }
 }
 
@@ -766,7 +869,8 @@ void MissionLogic::Enter(Mode to, const std::string& reason) {
     case Mode::kExplore: {
       claim_ = Claim();
       target_id_ = -1;
-      waiting_for_claims_ = false;  // a new wait (if any) starts where the vehicle is then
+      // A new wait (if any) starts where the vehicle is then.
+      waiting_for_claims_ = waiting_for_helper_ = false;
       if (gripper_cmd_.magnet == MagnetCommand::kOn) Pulse(MagnetCommand::kOff);
       // Back to where the sweep broke off (around obstacles if needed).
       route_.clear();
@@ -938,11 +1042,17 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
     Enter(Mode::kServo, "detected " + Describe(o->last));
     return;
   }
-  // Starting a piece of a lost member's region: a transit to it around the obstacles first.
-  if (const int k = OpenPiece(); k >= 0 && !piece_started_[k] && progress_.Done(sweep_) &&
-                                 !progress_.has_resume_point && route_index_ >= route_.size()) {
+  // Starting a piece of a lost member's region (or one we offered to fly): a transit to it
+  // around the obstacles first.
+  const bool free = OwnSweepDone() && !progress_.has_resume_point && route_index_ >= route_.size();
+  if (const int k = OpenPiece(); k >= 0 && !piece_started_[k] && free) {
     piece_started_[k] = true;
     route_ = Transit(vehicle_.p_WB, TakeoverWaypoint()->p_W);
+    route_index_ = 0;
+    segment_start_ = vehicle_.p_WB;
+  } else if (k < 0 && HelpOpen() && !help_started_ && free) {
+    help_started_ = true;
+    route_ = Transit(vehicle_.p_WB, team_plans_[help_.region].waypoints[help_next_].p_W);
     route_index_ = 0;
     segment_start_ = vehicle_.p_WB;
   }
@@ -987,6 +1097,33 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
     segment_start_ = vehicle_.p_WB;
     return;
   }
+  // A piece we helped with is done: hover until its member counts it as flown (UpdateHelp then
+  // clears the offer), so that it is not offered again.
+  if (help_.region >= 0 && !HelpOpen()) {
+    if (!waiting_for_helper_) {
+      waiting_for_helper_ = true;
+      wait_W_ = WaitPoint(in);
+      wait_from_W_ = vehicle_.p_WB;
+    }
+    waiting_for_claims_ = true;  // hover at wait_W_
+    return;
+  }
+  // Nothing left here: offer to sweep the tail of a live member's sweep, if that saves time.
+  if (help_.region < 0 && helper_index_ < 0) {
+    const double factor = options_.cruise_speed_mps / std::max(options_.cruise_speed_mps, TransitSpeed());
+    const TakeoverPiece offer = ChooseHelp(team_plans_, members_, lost_, own_index_,
+                                           vehicle_.p_WB.head<2>(), factor, options_.takeover);
+    if (offer.region >= 0) {
+      help_ = offer;
+      help_next_ = offer.begin;
+      help_started_ = false;
+      waiting_for_claims_ = false;
+      segment_start_ = vehicle_.p_WB;
+      Enter(mode_, "helping " + MemberName(offer.region) + ": its waypoints " +
+                       std::to_string(offer.begin) + "-" + std::to_string(offer.end - 1));
+      return;
+    }
+  }
   // Objects yielded to a peer's claim are still on the ground as far as we know: hover here
   // until each claim ends (the peer picked it: our revisit then finds it gone) or stops counting
   // (ClaimJudge), instead of landing with them left to a peer that may fail.
@@ -995,7 +1132,8 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
   if (yielded > 0) {
     if (!waiting_for_claims_) {
       waiting_for_claims_ = true;
-      wait_W_ = vehicle_.p_WB;
+      wait_W_ = WaitPoint(in);
+      wait_from_W_ = vehicle_.p_WB;
       Enter(mode_, "sweep done: waiting for " + std::to_string(yielded) + " object(s) other agents claimed");
     }
     return;
@@ -1013,14 +1151,31 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
   // sweep once more to find it, instead of landing with it still in the arena.
   if (retry_unseen_ > 0 && !retry_swept_ && !sweep_.waypoints.empty()) {
     retry_swept_ = true;
+    tail_done_from_ = own_end_ = sweep_.waypoints.size();
     progress_ = planning::SweepProgress();
     segment_start_ = vehicle_.p_WB;
     Enter(mode_, "sweeping again: " + std::to_string(retry_unseen_) +
                      " retried object(s) not where they were");
     return;
   }
+  // A helper still sweeps the tail of our region: hover until it is done (or lost: then the
+  // tail is ours again, UpdateHelp).
+  if (helper_index_ >= 0) {
+    if (!waiting_for_helper_) {
+      waiting_for_helper_ = true;
+      wait_W_ = WaitPoint(in);
+      wait_from_W_ = vehicle_.p_WB;
+      Enter(mode_, "sweep done up to waypoint " + std::to_string(own_end_) + ": waiting for " +
+                       MemberName(helper_index_) + " to sweep the rest");
+    }
+    waiting_for_claims_ = true;  // hover at wait_W_
+    return;
+  }
+  waiting_for_helper_ = false;
+  waiting_for_claims_ = false;
   if (sweep_pass_ < options_.sweep_passes && !sweep_.waypoints.empty()) {
     ++sweep_pass_;
+    tail_done_from_ = own_end_ = sweep_.waypoints.size();
     progress_ = planning::SweepProgress();
     segment_start_ = vehicle_.p_WB;
     Enter(mode_, "sweep pass " + std::to_string(sweep_pass_) + " of " +
@@ -1216,9 +1371,21 @@ void MissionLogic::StepDeliver() {
     ++route_index_;
   }
   if (route_index_ >= route_.size() &&
-      (vehicle_.p_WB - route_.back()).norm() <= options_.drop_tolerance_m) {
+      (vehicle_.p_WB - route_.back()).norm() <= options_.drop_tolerance_m && CalmRelease()) {
     Enter(Mode::kRelease, "above the drop box");
   }
+}
+
+bool MissionLogic::CalmRelease() const {
+  constexpr double kGravityMps2 = 9.81;
+  const Eigen::Vector2d v = vehicle_.v_WB_W.head<2>();
+  if (!(v.norm() <= options_.release_max_speed_mps)) return false;
+  const double h = std::max(0.0, vehicle_.p_WB.z() - options_.drop_box_W.z());
+  const double fall_s = std::sqrt(2.0 * h / kGravityMps2);
+  const Eigen::Vector2d landing = vehicle_.p_WB.head<2>() + v * fall_s;
+  const Eigen::Vector2d off = (landing - options_.drop_box_W.head<2>()).cwiseAbs();
+  const Eigen::Vector2d half = 0.5 * options_.drop.box_size_m;
+  return off.x() <= half.x() - options_.release_inset_m && off.y() <= half.y() - options_.release_inset_m;
 }
 
 void MissionLogic::StepRelease() {
@@ -1359,7 +1526,7 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
         above.z() = options_.takeoff_altitude_m;
         out.reference = Carrot(segment_start_, above, yaw_hold_, TransitSpeed());
       } else if (waiting_for_claims_) {
-        out.reference = Hold(wait_W_, yaw_hold_);
+        out.reference = Carrot(wait_from_W_, wait_W_, yaw_hold_, options_.cruise_speed_mps);
       } else {
         out.reference = Hold(vehicle_.p_WB, yaw_hold_);
       }
@@ -1427,7 +1594,13 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
   out.claim = claim_;
   status_.mode = mode_;
   status_.mode_since_ns = mode_since_ns_;
-  status_.sweep_next_index = progress_.next_index;
+  // A tail a helper swept counts as flown (else the team would take it over once we land).
+  status_.sweep_next_index =
+      progress_.next_index >= tail_done_from_ ? sweep_.waypoints.size() : progress_.next_index;
+  status_.sweep_end = own_end_;
+  status_.help_region = help_.region;
+  status_.help_begin = help_.begin;
+  status_.help_next = help_next_;
   status_.sweep_progress =
       sweep_.waypoints.empty()
           ? 1.0
@@ -1465,6 +1638,7 @@ MissionOutput MissionLogic::Tick(const MissionInputs& in_raw) {
   const MissionInputs& in = judged_;
   ReadInputs(in);
   UpdateTakeover(in);
+  UpdateHelp();
   HandleCommand(in.command, nullptr);
   for (const OperatorCommand& c : in.operator_commands) HandleCommand(c.command, &c);
   Step(in);

@@ -16,6 +16,8 @@ std::string TakeoverOptions::Validate() const {
   } else if (!(std::isfinite(lost_vehicle_radius_m) && lost_vehicle_radius_m > 0.0 &&
                lost_vehicle_radius_m <= 20.0)) {
     err << "lost_vehicle_radius_m = " << lost_vehicle_radius_m << ", expected (0, 20] m";
+  } else if (!(std::isfinite(help_min_gain_m) && help_min_gain_m > 0.0 && help_min_gain_m <= 1e4)) {
+    err << "help_min_gain_m = " << help_min_gain_m << ", expected (0, 1e4] m";
   }
   return err.str();
 }
@@ -84,6 +86,92 @@ std::vector<TakeoverPiece> SplitRemainder(const std::vector<planning::SweepPlan>
     if (piece.begin < piece.end) mine.push_back(piece);
   }
   return mine;
+}
+
+namespace {
+
+bool Lost(const std::vector<int>& lost, int i) {
+  return std::find(lost.begin(), lost.end(), i) != lost.end();
+}
+
+// Member i is heard, not lost, in the air and flying the plan we hold for it.
+bool Live(const std::vector<planning::SweepPlan>& plans, const std::vector<MemberState>& members,
+          const std::vector<int>& lost, int i) {
+  if (i < 0 || i >= static_cast<int>(members.size()) || Lost(lost, i)) return false;
+  const MemberState& m = members[i];
+  return m.index >= 0 && m.last_heard_ns >= 0 && !m.on_ground &&
+         (i >= static_cast<int>(plans.size()) || m.sweep_waypoints == plans[i].waypoints.size());
+}
+
+}  // namespace
+
+TakeoverPiece ChooseHelp(const std::vector<planning::SweepPlan>& plans,
+                         const std::vector<MemberState>& members, const std::vector<int>& lost,
+                         int own_index, const Eigen::Vector2d& p_own_W, double transit_factor,
+                         const TakeoverOptions& options) {
+  TakeoverPiece best;
+  if (!options.enabled || !options.help_enabled) return best;
+  const int n = static_cast<int>(std::min(plans.size(), members.size()));
+  double best_gain = options.help_min_gain_m;
+  for (int j = 0; j < n; ++j) {
+    if (j == own_index || !Live(plans, members, lost, j) || members[j].help_region >= 0) continue;
+    bool helped = false;
+    for (int h = 0; h < n; ++h) {
+      helped |= h != j && members[h].help_region == j && Live(plans, members, lost, h);
+    }
+    if (helped) continue;
+    const auto& w = plans[j].waypoints;
+    const size_t next = members[j].sweep_next_index;
+    const size_t end = std::min<size_t>(members[j].sweep_end, w.size());
+    if (next + 1 >= end) continue;
+    std::vector<double> s(end - next, 0.0);  // path length from waypoint `next`
+    for (size_t k = next + 1; k < end; ++k) {
+      s[k - next] = s[k - next - 1] + (w[k].p_W - w[k - 1].p_W).head<2>().norm();
+    }
+    const double total = s.back();
+    for (size_t k = next + 1; k < end; ++k) {
+      if (w[k].kind != planning::WaypointKind::kLegStart) continue;
+      const double transit = (w[k].p_W.head<2>() - p_own_W).norm() * transit_factor;
+      const double cost = std::max(s[k - next], total - s[k - next] + transit);
+      const double gain = total - cost;
+      if (gain > best_gain) {
+        best_gain = gain;
+        best = TakeoverPiece{j, k, end};
+      }
+    }
+  }
+  return best;
+}
+
+bool HelpStands(const TakeoverPiece& offer, const std::vector<MemberState>& members,
+                const std::vector<int>& lost, int own_index) {
+  const int j = offer.region;
+  if (j < 0 || j >= static_cast<int>(members.size()) || j == own_index || Lost(lost, j)) {
+    return false;
+  }
+  const MemberState& m = members[j];
+  if (m.last_heard_ns < 0 || m.sweep_next_index > offer.begin) return false;
+  for (int h = 0; h < own_index && h < static_cast<int>(members.size()); ++h) {
+    if (h != j && members[h].help_region == j && members[h].last_heard_ns >= 0 && !Lost(lost, h) &&
+        !members[h].on_ground) {
+      return false;
+    }
+  }
+  return true;
+}
+
+const MemberState* StandingOffer(const std::vector<MemberState>& members,
+                                 const std::vector<int>& lost, int own_index,
+                                 size_t own_waypoints) {
+  for (int h = 0; h < static_cast<int>(members.size()); ++h) {
+    const MemberState& m = members[h];
+    if (h == own_index || m.help_region != own_index || m.last_heard_ns < 0 || Lost(lost, h)) {
+      continue;
+    }
+    if (m.on_ground && m.help_next < own_waypoints) continue;
+    return &m;
+  }
+  return nullptr;
 }
 
 }  // namespace magpie::mission

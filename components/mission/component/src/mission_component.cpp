@@ -56,6 +56,12 @@ CallbackReturn MissionComponent::OnConfigure() {
   o.takeover.lost_timeout_s = DeclareParameter<double>(
       "takeover_lost_timeout_s", o.takeover.lost_timeout_s,
       {"a team member silent this long is lost", "s", 0.1, 600.0, {}});
+  o.takeover.help_enabled = DeclareParameter<bool>(
+      "takeover_help", o.takeover.help_enabled,
+      {"with nothing left to do, sweep the tail of a live member's sweep instead of landing", "", {}, {}, {}});
+  o.takeover.help_min_gain_m = DeclareParameter<double>(
+      "takeover_help_min_gain_m", o.takeover.help_min_gain_m,
+      {"help only when it shortens the member's remaining sweep path by this much", "m", 0.001, 1e4, {}});
   const auto drop = DeclareParameter<std::vector<double>>(
       "drop_zone_m", {45.0, -4.0, 0.5}, {"drop box centre x, y and top z, ENU", "m", -1e5, 1e5, {}});
   const auto drop_size = DeclareParameter<std::vector<double>>(
@@ -99,6 +105,14 @@ CallbackReturn MissionComponent::OnConfigure() {
       "drop_height_m", o.drop_height_m,
       {"gripper height above the drop box's top at release (the object falls the rest)", "m", 0.3,
        20.0, {}});
+  o.release_max_speed_mps = DeclareParameter<double>(
+      "release_max_speed_mps", o.release_max_speed_mps,
+      {"release only at this horizontal speed or below", "m/s", 0.01, 5.0, {}});
+  o.release_inset_m = DeclareParameter<double>(
+      "release_inset_m", o.release_inset_m,
+      {"release only while the object's predicted landing point (position + horizontal velocity x "
+       "fall time) is this far inside the drop box",
+       "m", 0.0, 50.0, {}});
   o.battery_low_v = DeclareParameter<double>(
       "battery_low_v", o.battery_low_v, {"land below this unless delivering", "V", 0.0, 100.0, {}});
   o.battery_critical_v = DeclareParameter<double>(
@@ -310,6 +324,10 @@ CallbackReturn MissionComponent::OnConfigure() {
         p.team_index = m.team_index();
         p.sweep_next_index = m.sweep_next_index();
         p.sweep_waypoints = m.sweep_waypoints();
+        p.sweep_end = m.sweep_end_index();
+        p.help_region = m.helping() ? m.help_region() : -1;
+        p.help_begin = m.help_begin_index();
+        p.help_next = m.help_next_index();
         p.on_ground = m.mode() == magpie_msgs::msg::AgentState_Constants::MODE_LANDED;
         peers_.Put(p.agent_id, p, NowNs());  // ordered by when we heard it, not by its own stamp
       });
@@ -455,6 +473,11 @@ void MissionComponent::PublishAgentState() {
   s.team_index(agent_index_);
   s.sweep_next_index(static_cast<uint32_t>(last_.status.sweep_next_index));
   s.sweep_waypoints(static_cast<uint32_t>(last_.status.sweep_waypoints));
+  s.sweep_end_index(static_cast<uint32_t>(last_.status.sweep_end));
+  s.helping(last_.status.help_region >= 0);
+  s.help_region(last_.status.help_region);
+  s.help_begin_index(static_cast<uint32_t>(last_.status.help_begin));
+  s.help_next_index(static_cast<uint32_t>(last_.status.help_next));
   agent_state_pub_->Publish(s);
 }
 

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cmath>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -89,6 +90,16 @@ struct MissionOptions {
   Eigen::Vector3d drop_box_W = Eigen::Vector3d(45.0, -4.0, 0.0);  // box centre, top z, ENU m
   double drop_height_m = 2.0;           // gripper height above the box to release, [0.3, 20] m
   double drop_tolerance_m = 0.5;        // release point reached, (0, 5] m
+  // An agent that waits (sweep done: for objects peers claimed, for a helper) hovers at the
+  // sweep altitude at least this far horizontally from every peer's claimed object, [0, 50] m.
+  double wait_clearance_m = 4.0;
+  // Release only when calm: horizontal speed at most release_max_speed_mps, [0.01, 5] m/s, and
+  // the object's predicted landing point (the vehicle's position plus its horizontal velocity
+  // times the fall time from its height above the box top) inside the box by at least
+  // release_inset_m, [0, min(box_size_m) / 2) m. A release at transit speed within
+  // drop_tolerance_m of the point can throw the object out of the box.
+  double release_max_speed_mps = 0.3;
+  double release_inset_m = 0.3;
   // Other release points of the box when a peer occupies the one we fly to (drop_point.hpp);
   // box_size_m is the drop box's x, y extent.
   DropPointOptions drop;
@@ -194,6 +205,8 @@ class MissionLogic {
   }
   bool ContactLostTooLong();
   bool Reached(const Eigen::Vector3d& p) const;
+  // The release conditions beyond the point (release_max_speed_mps, release_inset_m).
+  bool CalmRelease() const;
   Eigen::Vector3d GripperNow() const;
   int SelectCandidate(const MissionInputs& in);
   bool PeerBeatsObject(const MissionInputs& in, const TrackedObject& t) const;
@@ -205,6 +218,12 @@ class MissionLogic {
   // The first piece not yet swept (-1: none), and its next waypoint (nullptr: none).
   int OpenPiece() const;
   const planning::Waypoint* TakeoverWaypoint() const;
+  void UpdateHelp();
+  bool HelpOpen() const { return help_.region >= 0 && help_next_ < help_.end; }
+  bool OwnSweepDone() const { return progress_.next_index >= own_end_; }
+  std::string MemberName(int index) const;
+  // Where to hover while waiting (for peers' claims, for a helper): mission_logic.cpp.
+  Eigen::Vector3d WaitPoint(const MissionInputs& in) const;
   bool DescentBlocked(const Eigen::Vector3d& p_WO) const {
     return options_.pick_clearance_m > 0.0 && DescentClearance(p_WO) < options_.pick_clearance_m;
   }
@@ -240,6 +259,16 @@ class MissionLogic {
   std::vector<TakeoverPiece> pieces_;     // ours, in order
   std::vector<size_t> piece_next_;        // per piece: next waypoint to fly
   std::vector<bool> piece_started_;       // per piece: transit to it planned
+  // Helping live members (takeover.hpp "Helping a live member").
+  std::vector<MemberState> members_;      // per team index, as last heard (UpdateTakeover)
+  std::map<int, std::string> member_names_;  // team index -> agent id, as heard
+  TakeoverPiece help_;                    // our offer; region -1: none
+  size_t help_next_ = 0;                  // next waypoint of it to fly
+  bool help_started_ = false;             // transit to it planned
+  size_t own_end_ = 0;                    // our own sweep ends here (a helper sweeps the rest)
+  size_t tail_done_from_ = 0;             // a helper reported our waypoints from here on done
+  int helper_index_ = -1;                 // team index of the helper our sweep waits for
+  bool waiting_for_helper_ = false;       // hovering at wait_W_ for a helper (either side)
   int64_t flight_since_ns_ = -1;          // take-off time (never-heard members)
   int64_t awake_since_ns_ = 0;            // ticking without a gap since then
 
@@ -295,6 +324,7 @@ class MissionLogic {
   int64_t drop_occupied_since_ns_ = -1;
   bool waiting_for_claims_ = false;  // sweep done, hovering at wait_W_ for objects others claimed
   Eigen::Vector3d wait_W_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d wait_from_W_ = Eigen::Vector3d::Zero();  // where the vehicle was when it began
   MissionInputs judged_;    // this tick's inputs with the peers' claims judged
   double yaw_hold_ = 0.0;
   int64_t centred_since_ns_ = -1;

@@ -20,11 +20,23 @@
 // other does not, the one that thinks it lost sweeps its piece in addition (time, never a gap:
 // the member itself, or whoever sees it lost, sweeps the rest). Reactive avoidance keeps the
 // agents apart either way.
+//
+// Helping a live member (the same rules, for load balance): an agent with nothing left to do (its
+// own sweep, its takeover pieces and its revisits done) offers to sweep the tail [begin, end) of
+// a live member's own sweep, the member whose remainder it shortens most; it announces the
+// offer in its AgentState (help_region, help_begin_index, help_next_index: its progress on the
+// piece). The helped member stops its own sweep at begin while the offer stands and its helper
+// is live; once the helper reports the piece done (help_next_index = end), that tail counts as
+// flown. One helper per member: of two offers on the same member the one from the smaller team
+// index stands, the other is withdrawn. A helper that is lost before it is done gives the tail
+// back: the member sweeps it itself. A member that is helping is not helped.
 #pragma once
 
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "magpie/planning/sweep_planner.hpp"
 
@@ -37,6 +49,11 @@ struct TakeoverOptions {
   // A lost member's vehicle is a keep-out box this wide around its last position (half width,
   // m; its size plus the drift of a failsafe landing), (0, 20] m.
   double lost_vehicle_radius_m = 1.5;
+  // Helping live members: offer only when it shortens the member's remainder by at least
+  // help_min_gain_m of sweep path (the helper's own transit counted at the cruise/transit speed
+  // ratio), (0, 1e4] m.
+  bool help_enabled = true;
+  double help_min_gain_m = 30.0;
 
   std::string Validate() const;
 };
@@ -47,7 +64,13 @@ struct MemberState {
   int64_t last_heard_ns = -1;    // stamp of its last AgentState
   uint32_t sweep_next_index = 0;  // its own sweep: waypoints flown
   uint32_t sweep_waypoints = 0;   // its own sweep: waypoints in total
+  uint32_t sweep_end = 0;         // its own sweep ends here (a helper sweeps the rest)
   bool on_ground = false;         // landed / idle
+  // Its help offer: it sweeps [help_begin, end) of member help_region's plan and has flown up to
+  // help_next (help_region -1: none).
+  int help_region = -1;
+  uint32_t help_begin = 0;
+  uint32_t help_next = 0;
 };
 
 // A piece of a lost member's region for one agent to sweep: waypoints [begin, end) of
@@ -71,5 +94,28 @@ std::vector<int> LostMembers(const std::vector<MemberState>& members, int own_in
 std::vector<TakeoverPiece> SplitRemainder(const std::vector<planning::SweepPlan>& plans,
                                           const std::vector<int>& lost,
                                           const std::vector<size_t>& next, int own_index);
+
+// The piece of a live member's own sweep that `own_index` (at p_own_W, nothing left to do)
+// should offer to sweep: over the members not lost, heard, in the air, flying the plan we hold
+// for them, not helping and not helped, the tail [k, end) of the one whose remainder (waypoints
+// from its sweep_next_index to its sweep_end) it shortens most, k on a leg start chosen to minimise
+// max(its part, our part + our transit to k x transit_factor). region -1 when no offer saves
+// help_min_gain_m. transit_factor: cruise speed / transit speed, (0, 1].
+TakeoverPiece ChooseHelp(const std::vector<planning::SweepPlan>& plans,
+                         const std::vector<MemberState>& members, const std::vector<int>& lost,
+                         int own_index, const Eigen::Vector2d& p_own_W, double transit_factor,
+                         const TakeoverOptions& options);
+
+// Whether our offer still stands: the member is not lost and has not flown past its begin, and
+// no live member with a smaller team index offers on the same member.
+bool HelpStands(const TakeoverPiece& offer, const std::vector<MemberState>& members,
+                const std::vector<int>& lost, int own_index);
+
+// The helped member's view: the offer on own_index that stands (smallest helper index among
+// helpers not lost; one on the ground counts only once its piece is done, i.e. help_next reached
+// own_waypoints), or nullptr.
+const MemberState* StandingOffer(const std::vector<MemberState>& members,
+                                 const std::vector<int>& lost, int own_index,
+                                 size_t own_waypoints);
 
 }  // namespace magpie::mission

@@ -87,7 +87,13 @@ struct PeerState {
   int team_index = -1;
   uint32_t sweep_next_index = 0;
   uint32_t sweep_waypoints = 0;
+  uint32_t sweep_end = 0;  // its own sweep ends here (a helper sweeps the rest)
   bool on_ground = false;
+  // Its help offer (takeover.hpp): it sweeps [help_begin, end) of member help_region's own plan
+  // and has flown up to help_next; help_region -1: none.
+  int help_region = -1;
+  uint32_t help_begin = 0;
+  uint32_t help_next = 0;
 };
 
 // Commands, from the component's start logic or an operator (MissionCommand). The values match
@@ -184,7 +190,13 @@ struct MissionStatus {
   int64_t mode_since_ns = 0;
   size_t sweep_next_index = 0;  // SweepProgress
   size_t sweep_waypoints = 0;
+  size_t sweep_end = 0;         // our own sweep ends here: a helper swept or sweeps the rest
   double sweep_progress = 0.0;  // next_index / waypoints, [0, 1] (MissionStatus.sweep_progress)
+  // Our help offer on a live member's sweep (takeover.hpp): waypoints [help_begin, end) of team
+  // member help_region's plan, flown up to help_next; help_region -1: none.
+  int help_region = -1;
+  size_t help_begin = 0;
+  size_t help_next = 0;
   int objects_known = 0;        // remembered, not delivered, not blacklisted
   int objects_delivered = 0;
   int objects_blacklisted = 0;
