@@ -16,7 +16,7 @@ PACKAGES=(
   libzstd-dev liblz4-dev zlib1g-dev
   libwebsocketpp-dev libasio-dev nlohmann-json3-dev
   libssl-dev openssl
-  iproute2 procps
+  iproute2 procps nftables
   chromium
 )
 missing=()

@@ -15,7 +15,8 @@ add_library(magpie_runtime SHARED
   src/domain.cpp
   src/link_emulation.cpp
   src/guarded_type.cpp
-  src/security.cpp)
+  src/security.cpp
+  src/discovery.cpp)
 target_include_directories(magpie_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(magpie_runtime PUBLIC magpie_msgs fastrtps fastcdr Threads::Threads Eigen3::Eigen
                                      PRIVATE magpie_cdr magpie_schemas yaml-cpp OpenSSL::Crypto ${CMAKE_DL_LIBS})

@@ -31,6 +31,11 @@ expect 2 "--speed: expected max or a factor > 0, got '0'" --speed 0
 expect 2 "--link-loss: expected a probability in \[0, 1\], got '1.5'" --link-loss 1.5
 expect 2 "--link-latency-ms: expected a latency in \[0, 60000\] ms, got 'nan'" --link-latency-ms nan
 expect 2 "--view: expected a TCP port in \[0, 65535\] \(0: any free\), got '70000'" --view 70000
+expect 2 "--discovery: expected simple, peers or server, got 'mdns'" --discovery mdns
+expect 2 "--discovery peers needs --processes" --discovery peers
+expect 2 "--discovery-peers: expected IPv4 addresses .* got 'mav2'" --processes --discovery peers --discovery-peers 10.0.0.1,mav2
+expect 2 "--discovery-server needs --discovery server" --processes --discovery-server 10.0.0.1
+expect 1 "--discovery-server: port '0', expected 1..65535" --processes --discovery server --discovery-server 127.0.0.1:0
 expect 1 "--report /nonexistent_dir/r.json: cannot write there" --report /nonexistent_dir/r.json
 expect 1 "--plot /nonexistent_dir/p.png: cannot write there" --plot /nonexistent_dir/p.png
 [[ "$fail" == 0 ]] && echo "cli_check: every bad value refused before the run, naming the option"

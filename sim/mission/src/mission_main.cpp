@@ -11,11 +11,13 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "magpie/common/cli.hpp"
 #include "magpie/recording/recorder.hpp"
+#include "magpie/runtime/discovery.hpp"
 #include "magpie/runtime/domain.hpp"
 #include "magpie/sim/mission_runner.hpp"
 #include "magpie/sim/scenario.hpp"
@@ -28,7 +30,9 @@ void Usage(FILE* out) {
       "usage: magpie_mission --scenario FILE [--seed N] [--speed max|FACTOR] [--report FILE.json]\n"
       "                      [--plot FILE.png] [--time-limit S] [--agent-config FILE]\n"
       "                      [--camera WxH] [--camera-rate HZ] [--domain N] [--quiet]\n"
-      "                      [--log-level debug|info|warn|error] [--processes [--launcher CMD]]\n"
+      "                      [--log-level debug|info|warn|error] [--processes [--launcher CMD]\n"
+      "                      [--discovery simple|peers|server [--discovery-peers A,B,..]\n"
+      "                      [--discovery-server ADDR[:PORT]]]]\n"
       "                      [--link-loss P] [--link-latency-ms MS] [--record FILE.mcap]\n"
       "                      [--view PORT [--view-host ADDR]] [--fcu direct|px4] [--secure [--keystore DIR]]\n"
       "                      [--no-intra-process]\n"
@@ -41,6 +45,11 @@ void Usage(FILE* out) {
       "  in the work directory), discovering the simulator over DDS with no master, following\n"
       "  rt/clock; time is paced (--speed F, default 1: real time). --launcher CMD prefixes each\n"
       "  container's command line, {id} replaced by the agent id (e.g. 'ip netns exec ns_{id}').\n"
+      "--discovery MODE (--processes): simple = multicast (default); peers = unicast initial\n"
+      "  peers (--discovery-peers: every host's IPv4, default 127.0.0.1); server = a Discovery\n"
+      "  Server this run starts (fast-discovery-server) at --discovery-server ADDR[:PORT]\n"
+      "  (default 127.0.0.1, port 11811 + domain). Every process loads a copy of the QoS XML\n"
+      "  with these addresses from the work directory (docs/qos.md \"Discovery\").\n"
       "--link-loss P, --link-latency-ms MS: WiFi emulation between agents (team topics): each\n"
       "  sample lost with probability P on each link, delivered MS later (docs/qos.md).\n"
       "--record FILE.mcap: records every topic of the run (every agent; ground truth flagged) with\n"
@@ -131,6 +140,27 @@ int main(int argc, char** argv) {
       o.processes = true;
     } else if (a == "--launcher") {
       o.launcher = next();
+    } else if (a == "--discovery") {
+      o.discovery = next();
+      if (o.discovery != "simple" && o.discovery != "peers" && o.discovery != "server") {
+        std::fprintf(stderr, "magpie_mission: --discovery: expected simple, peers or server, got '%s'\n",
+                     o.discovery.c_str());
+        return 2;
+      }
+    } else if (a == "--discovery-peers") {
+      std::stringstream list(next());
+      for (std::string addr; std::getline(list, addr, ',');) {
+        if (!magpie::runtime::IsIpv4(addr)) {
+          std::fprintf(stderr,
+                       "magpie_mission: --discovery-peers: expected IPv4 addresses A.B.C.D separated "
+                       "by commas, got '%s'\n",
+                       addr.c_str());
+          return 2;
+        }
+        o.discovery_peers.push_back(addr);
+      }
+    } else if (a == "--discovery-server") {
+      o.discovery_server = next();
     } else if (a == "--link-loss" || a == "--link-latency-ms") {
       const bool loss = a == "--link-loss";
       if (!real(next(), 0.0, loss ? 1.0 : 60000.0, loss ? &o.link_loss : &o.link_latency_ms,
@@ -172,6 +202,18 @@ int main(int argc, char** argv) {
   if ((o.processes || o.view_port >= 0) && !speed_given) o.speed = 1.0;  // wall-paced: real time
   if (!o.launcher.empty() && !o.processes) {
     std::fprintf(stderr, "magpie_mission: --launcher needs --processes\n");
+    return 2;
+  }
+  if (o.discovery != "simple" && !o.processes) {
+    std::fprintf(stderr, "magpie_mission: --discovery %s needs --processes\n", o.discovery.c_str());
+    return 2;
+  }
+  if (!o.discovery_peers.empty() && o.discovery != "peers") {
+    std::fprintf(stderr, "magpie_mission: --discovery-peers needs --discovery peers\n");
+    return 2;
+  }
+  if (!o.discovery_server.empty() && o.discovery != "server") {
+    std::fprintf(stderr, "magpie_mission: --discovery-server needs --discovery server\n");
     return 2;
   }
   // The report's and the plot's files must be writable before the run, not found out after it.

@@ -37,6 +37,7 @@
 #include "magpie/planning/region_split.hpp"
 #include "magpie/runtime/container.hpp"
 #include "magpie/runtime/context.hpp"
+#include "magpie/runtime/discovery.hpp"
 #include "magpie/runtime/domain.hpp"
 #include "magpie/runtime/executor.hpp"
 #include "magpie/sim/sim_bridge.hpp"
@@ -367,18 +368,9 @@ std::string OverridesYaml(const std::vector<Override>& overrides) {
   return y.str();
 }
 
-// --processes: one magpie_container per agent, started through the launcher prefix (e.g.
-// "ip netns exec magpie_{id}"), its output in log_path.
-pid_t SpawnContainer(const std::string& launcher, const std::string& id, const std::string& exe,
-                     const std::string& config, const std::string& log_path, std::string* error) {
-  std::vector<std::string> args;
-  std::istringstream words(launcher);
-  for (std::string w; words >> w;) {
-    for (size_t at; (at = w.find("{id}")) != std::string::npos;) w.replace(at, 4, id);
-    args.push_back(w);
-  }
-  args.push_back(exe);
-  args.push_back(config);
+// A child process running args (PATH searched), its output in log_path; -1 and *error if it
+// cannot be started.
+pid_t SpawnProcess(std::vector<std::string> args, const std::string& log_path, std::string* error) {
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -396,7 +388,24 @@ pid_t SpawnContainer(const std::string& launcher, const std::string& id, const s
     ::_exit(127);
   }
   ::close(log_fd);
-  if (pid < 0) *error = "fork failed for " + id;
+  if (pid < 0) *error = std::string("fork failed for ") + args[0];
+  return pid;
+}
+
+// --processes: one magpie_container per agent, started through the launcher prefix (e.g.
+// "ip netns exec magpie_{id}"), its output in log_path.
+pid_t SpawnContainer(const std::string& launcher, const std::string& id, const std::string& exe,
+                     const std::string& config, const std::string& log_path, std::string* error) {
+  std::vector<std::string> args;
+  std::istringstream words(launcher);
+  for (std::string w; words >> w;) {
+    for (size_t at; (at = w.find("{id}")) != std::string::npos;) w.replace(at, 4, id);
+    args.push_back(w);
+  }
+  args.push_back(exe);
+  args.push_back(config);
+  const pid_t pid = SpawnProcess(std::move(args), log_path, error);
+  if (pid < 0 && error->rfind("fork", 0) == 0) *error = "fork failed for " + id;
   return pid;
 }
 
@@ -611,7 +620,63 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   rt::SimClock clock;
   rt::Executor executor(clock);
   std::string e;
-  const std::string qos_file = std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml";
+  std::string qos_file = std::string(MAGPIE_SOURCE_DIR) + "/bringup/qos_profiles.xml";
+  // --discovery: the profile every participant of the run uses across processes, and (peers,
+  // server) a copy of the QoS XML with the run's addresses.
+  rt::DiscoveryMode discovery = rt::DiscoveryMode::kSimple;
+  if (!rt::ParseDiscoveryMode(options.discovery, &discovery)) {
+    return fail("--discovery: expected simple, peers or server, got '" + options.discovery + "'");
+  }
+  if (discovery != rt::DiscoveryMode::kSimple && !options.processes) {
+    return fail("--discovery " + options.discovery +
+                ": only with --processes (in-process participants need no discovery)");
+  }
+  const std::string net_profile = rt::DiscoveryProfile(discovery);
+  pid_t discovery_server_pid = -1;
+  struct ServerReaper {  // the run's Discovery Server never outlives it
+    pid_t* pid;
+    ~ServerReaper() {
+      if (*pid > 0) {
+        ::kill(*pid, SIGTERM);
+        ::waitpid(*pid, nullptr, 0);
+      }
+    }
+  } server_reaper{&discovery_server_pid};
+  if (discovery != rt::DiscoveryMode::kSimple) {
+    rt::DiscoveryAddresses addresses;
+    if (!options.discovery_peers.empty()) addresses.peers = options.discovery_peers;
+    addresses.server_port = static_cast<uint16_t>(11811 + domain);
+    if (!options.discovery_server.empty()) {
+      const std::string& a = options.discovery_server;
+      const size_t colon = a.find(':');
+      addresses.server_address = a.substr(0, colon);
+      if (colon != std::string::npos) {
+        const std::string port = a.substr(colon + 1);
+        char* end = nullptr;
+        const long v = std::strtol(port.c_str(), &end, 10);
+        if (port.empty() || *end != '\0' || v < 1 || v > 65535) {
+          return fail("--discovery-server: port '" + port + "', expected 1..65535");
+        }
+        addresses.server_port = static_cast<uint16_t>(v);
+      }
+    }
+    std::ifstream in(qos_file);
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string xml;
+    if (!in || !rt::WithDiscoveryAddresses(text.str(), addresses, &xml, &e)) {
+      return fail("--discovery " + options.discovery + ": " + (in ? e : "cannot read " + qos_file));
+    }
+    qos_file = work + "/qos_profiles.xml";
+    std::ofstream(qos_file) << xml;
+    if (discovery == rt::DiscoveryMode::kServer) {
+      discovery_server_pid = SpawnProcess(
+          {"fast-discovery-server", "-i", "0", "-l", addresses.server_address, "-p",
+           std::to_string(addresses.server_port)},
+          work + "/discovery_server.log", &e);
+      if (discovery_server_pid < 0) return fail("--discovery server: " + e);
+    }
+  }
   if (options.fcu != "direct" && options.fcu != "px4") {
     return fail("--fcu: expected direct or px4, got '" + options.fcu + "'");
   }
@@ -633,7 +698,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   }
   // --processes: the simulator's participant talks to other processes (the default profile).
   rt::ContextOptions sim_options{"sim", domain, qos_file,
-                                 std::string(options.processes ? "magpie_participant" : kInProcessProfile)};
+                                 options.processes ? net_profile : std::string(kInProcessProfile)};
   if (options.secure) sim_options.security = {security.keystore, "sim"};
   sim_options.intra_process = options.intra_process;
   if (!options.processes) sim_options.intra_group = "mission";
@@ -717,6 +782,10 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
       std::ofstream(cfg_path) << "# generated by magpie_mission --processes\ninclude: "
                               << agent_config << "\nagent_id: " << id
                               << "\ndomain_id: " << domain << "\nclock: sim\n"
+                              << (discovery == rt::DiscoveryMode::kSimple
+                                      ? std::string()
+                                      : "qos_profiles: " + qos_file + "\nparticipant_profile: " +
+                                            net_profile + "\n")
                               << (options.log_level.empty() ? ""
                                                             : "log_level: " + options.log_level + "\n")
                               << link_yaml.str()
@@ -783,7 +852,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   std::unique_ptr<FaultyMembers> faulty;
   try {
     faulty = std::make_unique<FaultyMembers>(
-        world, domain, qos_file, std::string(options.processes ? "magpie_participant" : kInProcessProfile), executor);
+        world, domain, qos_file, options.processes ? net_profile : std::string(kInProcessProfile), executor);
   } catch (const std::exception& ex) {
     return fail(ex.what());
   }
@@ -791,7 +860,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
   std::unique_ptr<Intruders> intruders;
   try {
     intruders = std::make_unique<Intruders>(
-        world, domain, qos_file, std::string(options.processes ? "magpie_participant" : kInProcessProfile),
+        world, domain, qos_file, options.processes ? net_profile : std::string(kInProcessProfile),
         options.secure ? security.keystore : std::string(), work,
         std::string(MAGPIE_SOURCE_DIR) + "/bringup/security/make_keystore.sh", executor);
   } catch (const std::exception& ex) {
@@ -816,7 +885,7 @@ bool RunMission(const MissionRunOptions& options, MissionReport* report, std::st
     bridge::BridgeOptions bo;
     bo.domain_id = domain;
     bo.qos_file = qos_file;
-    bo.participant_profile = options.processes ? "magpie_participant" : kInProcessProfile;
+    bo.participant_profile = options.processes ? net_profile : std::string(kInProcessProfile);
     // The ground station's enclave: reads everything, may publish the mission command.
     if (options.secure) bo.security = {security.keystore, "ground"};
     bo.server.host = options.view_host;

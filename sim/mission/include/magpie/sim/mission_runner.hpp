@@ -38,6 +38,14 @@ struct MissionRunOptions {
   // --processes: command prefix for each container, "{id}" replaced by the agent id (e.g.
   // "ip netns exec magpie_{id}" to give each MAV its own network namespace). Empty: none.
   std::string launcher;
+  // --processes: how the participants find each other (docs/qos.md "Discovery"): "simple"
+  // (multicast), "peers" (unicast to discovery_peers, IPv4; empty: 127.0.0.1) or "server" (a
+  // Discovery Server this run starts, fast-discovery-server -i 0, at discovery_server
+  // "ADDR[:PORT]"; empty: 127.0.0.1 and port 11811 + the domain id). The participants of every
+  // process load the work directory's copy of the QoS XML with these addresses.
+  std::string discovery = "simple";
+  std::vector<std::string> discovery_peers;
+  std::string discovery_server;
   // WiFi emulation on every link between agents (team topics; docs/qos.md "WiFi emulation"):
   // probability a sample is lost [0, 1] and one-way latency [ms]. The scenario's link_loss
   // events add outages. 0 and 0 with no events: off.
