@@ -692,7 +692,8 @@ void MissionLogic::UpdateHelp() {
   const size_t n = sweep_.waypoints.size();
   const size_t tail = tail_done_from_;
   const MemberState* h = StandingOffer(members_, lost_, own_index_, tail);
-  const bool applies = h != nullptr && h->help_begin >= progress_.next_index && h->help_begin < tail;
+  const bool applies =
+      h != nullptr && h->help_begin >= progress_.next_index && h->help_begin < tail;
   size_t end = tail;
   int helper = -1;
   if (applies && h->help_next >= tail) {
@@ -1044,13 +1045,14 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
   }
   // Starting a piece of a lost member's region (or one we offered to fly): a transit to it
   // around the obstacles first.
-  const bool free = OwnSweepDone() && !progress_.has_resume_point && route_index_ >= route_.size();
-  if (const int k = OpenPiece(); k >= 0 && !piece_started_[k] && free) {
+  const bool at_leisure =
+      OwnSweepDone() && !progress_.has_resume_point && route_index_ >= route_.size();
+  if (const int k = OpenPiece(); k >= 0 && !piece_started_[k] && at_leisure) {
     piece_started_[k] = true;
     route_ = Transit(vehicle_.p_WB, TakeoverWaypoint()->p_W);
     route_index_ = 0;
     segment_start_ = vehicle_.p_WB;
-  } else if (k < 0 && HelpOpen() && !help_started_ && free) {
+  } else if (k < 0 && HelpOpen() && !help_started_ && at_leisure) {
     help_started_ = true;
     route_ = Transit(vehicle_.p_WB, team_plans_[help_.region].waypoints[help_next_].p_W);
     route_index_ = 0;
@@ -1110,7 +1112,8 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
   }
   // Nothing left here: offer to sweep the tail of a live member's sweep, if that saves time.
   if (help_.region < 0 && helper_index_ < 0) {
-    const double factor = options_.cruise_speed_mps / std::max(options_.cruise_speed_mps, TransitSpeed());
+    const double factor =
+        options_.cruise_speed_mps / std::max(options_.cruise_speed_mps, TransitSpeed());
     const TakeoverPiece offer = ChooseHelp(team_plans_, members_, lost_, own_index_,
                                            vehicle_.p_WB.head<2>(), factor, options_.takeover);
     if (offer.region >= 0) {
@@ -1385,7 +1388,8 @@ bool MissionLogic::CalmRelease() const {
   const Eigen::Vector2d landing = vehicle_.p_WB.head<2>() + v * fall_s;
   const Eigen::Vector2d off = (landing - options_.drop_box_W.head<2>()).cwiseAbs();
   const Eigen::Vector2d half = 0.5 * options_.drop.box_size_m;
-  return off.x() <= half.x() - options_.release_inset_m && off.y() <= half.y() - options_.release_inset_m;
+  return off.x() <= half.x() - options_.release_inset_m &&
+         off.y() <= half.y() - options_.release_inset_m;
 }
 
 void MissionLogic::StepRelease() {
