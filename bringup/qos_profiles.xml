@@ -31,9 +31,16 @@
         <segment_size>33554432</segment_size>
         <maxInitialPeersRange>32</maxInitialPeersRange>
       </transport_descriptor>
+      <!-- Socket buffers of 4 MB instead of the kernel's default (212 KB): a 1024x768 RGB image
+           is 37 fragments of 64 KB sent in one burst, and with 212 KB a receiver lost most of
+           them (the network-namespace mission, where the simulator's camera crosses UDP: 1-4
+           images/s of 10 reached a container). The kernel caps them at net.core.rmem_max and
+           wmem_max. -->
       <transport_descriptor>
         <transport_id>magpie_udp</transport_id>
         <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
         <maxInitialPeersRange>32</maxInitialPeersRange>
       </transport_descriptor>
     </transport_descriptors>
