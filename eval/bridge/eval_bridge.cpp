@@ -31,6 +31,7 @@
 #include <websocketpp/client.hpp>
 #include <websocketpp/config/asio_no_tls_client.hpp>
 
+#include "magpie/common/cli.hpp"
 #include "magpie/runtime/container.hpp"
 #include "magpie/runtime/domain.hpp"
 
@@ -39,6 +40,8 @@
 #endif
 
 namespace {
+
+constexpr const char* kTool = "magpie_eval_bridge";
 using Client = websocketpp::client<websocketpp::config::asio_client>;
 using nlohmann::json;
 
@@ -194,9 +197,9 @@ int main(int argc, char** argv) {
     if (a == "--scenario") {
       scenario = next();
     } else if (a == "--window") {
-      window_s = std::atof(next().c_str());
+      window_s = magpie::common::RequireDoubleArg(kTool, a, next(), 0.1, 3600.0);
     } else if (a == "--warmup") {
-      warmup_s = std::atof(next().c_str());
+      warmup_s = magpie::common::RequireDoubleArg(kTool, a, next(), 0.0, 3600.0);
     } else if (a == "--images") {
       images = next();
     } else {

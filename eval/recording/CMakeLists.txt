@@ -1,4 +1,4 @@
-magpie_add_executable(magpie_eval_recorder SOURCES eval_recorder.cpp LIBS magpie_recorder_lib)
+magpie_add_executable(magpie_eval_recorder SOURCES eval_recorder.cpp LIBS magpie_recorder_lib magpie_common)
 target_compile_definitions(magpie_eval_recorder PRIVATE MAGPIE_SOURCE_DIR="${MAGPIE_SOURCE_DIR}")
 
 # Replay fidelity: a simulated mission recorded by the recorder component in every container,

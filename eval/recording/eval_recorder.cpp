@@ -35,6 +35,7 @@
 #include <thread>
 #include <vector>
 
+#include "magpie/common/cli.hpp"
 #include "magpie/recording/recorder.hpp"
 #include "magpie/runtime/clock.hpp"
 #include "magpie/runtime/context.hpp"
@@ -47,6 +48,8 @@
 namespace fdds = eprosima::fastdds::dds;
 
 namespace {
+
+constexpr const char* kTool = "magpie_eval_recorder";
 
 double ProcessCpuS() {
   timespec ts{};
@@ -216,8 +219,8 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--seconds") seconds = std::atof(next().c_str());
-    else if (a == "--rate") rate = std::atof(next().c_str());
+    if (a == "--seconds") seconds = magpie::common::RequireDoubleArg(kTool, a, next(), 0.1, 3600.0);
+    else if (a == "--rate") rate = magpie::common::RequireDoubleArg(kTool, a, next(), 0.1, 10000.0);
     else if (a == "--camera") {
       if (std::sscanf(next().c_str(), "%dx%d", &width, &height) != 2) return 2;
     } else if (a == "--compression") compressions = next();

@@ -48,6 +48,7 @@
 #include <thread>
 #include <vector>
 
+#include "magpie/common/cli.hpp"
 #include "magpie/recording/raw_type.hpp"
 #include "magpie/runtime/domain.hpp"
 #include "magpie/runtime/qos.hpp"
@@ -57,6 +58,8 @@ namespace fdds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
 
 namespace {
+
+constexpr const char* kTool = "magpie_eval_spy";
 
 std::atomic<bool> g_stop{false};
 
@@ -359,9 +362,9 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--seconds") seconds = std::atof(next().c_str());
-    else if (a == "--warmup") warmup = std::atof(next().c_str());
-    else if (a == "--rate") rate = std::atof(next().c_str());
+    if (a == "--seconds") seconds = magpie::common::RequireDoubleArg(kTool, a, next(), 0.1, 3600.0);
+    else if (a == "--warmup") warmup = magpie::common::RequireDoubleArg(kTool, a, next(), 0.0, 3600.0);
+    else if (a == "--rate") rate = magpie::common::RequireDoubleArg(kTool, a, next(), 0.1, 10000.0);
     else if (a == "--camera") {
       if (std::sscanf(next().c_str(), "%dx%d", &width, &height) != 2) return 2;
     } else if (a == "--encoding") encodings = next();
@@ -370,7 +373,7 @@ int main(int argc, char** argv) {
     else if (a == "--qos") qos = next();
     else if (a == "--spy") spy = next();
     else if (a == "--raw-reader") raw_topic = next();
-    else if (a == "--domain") domain = std::atoi(next().c_str());
+    else if (a == "--domain") domain = static_cast<int>(magpie::common::RequireIntArg(kTool, a, next(), 0, 232));
     else {
       std::fprintf(stderr, "usage: magpie_eval_spy [--seconds S] [--warmup S] [--camera WxH] [--rate HZ] "
                            "[--encoding mono8,rgb8] [--modes raw,hz,bw,echo] [--topic T] [--qos FILE] "

@@ -45,6 +45,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <map>
 #include <memory>
 #include <random>
@@ -260,14 +261,40 @@ int main(int argc, char** argv) {
   // the renderer's (the true one) and the detector's (what it was told); empty: nadir at B's origin.
   std::string true_mount_text, mount_text;
   std::string colors_path = std::string(MAGPIE_SOURCE_DIR) + "/bringup/config/colors.yaml";
+  // Strict numbers (magpie/common/cli.hpp): the whole value, finite, in range, else a usage
+  // error naming the option.
+  std::string bad_value;
+  auto real = [&](const std::string& name, const std::string& v, double lo, double hi,
+                  double* out) {
+    if (magpie::common::ParseDoubleArg(v, lo, hi, out)) return true;
+    std::ostringstream m;
+    m << name << ": expected a number in [" << lo << ", " << hi << "], got '" << v << "'";
+    bad_value = m.str();
+    return false;
+  };
+  auto integer = [&](const std::string& name, const std::string& v, long long lo, long long hi,
+                     int* out) {
+    long long x = 0;
+    if (magpie::common::ParseIntArg(v, lo, hi, &x)) {
+      *out = static_cast<int>(x);
+      return true;
+    }
+    bad_value = name + ": expected an integer in [" + std::to_string(lo) + ", " +
+                std::to_string(hi) + "], got '" + v + "'";
+    return false;
+  };
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (i + 1 >= argc) return Usage(("missing value for " + a).c_str());
     const std::string v = argv[++i];
     if (a == "--seed") {
-      seed = std::stoull(v);
+      long long s = 0;
+      if (!magpie::common::ParseIntArg(v, 0, std::numeric_limits<long long>::max(), &s)) {
+        return Usage(("--seed: expected an integer >= 0, got '" + v + "'").c_str());
+      }
+      seed = static_cast<std::uint64_t>(s);
     } else if (a == "--frames") {
-      frames = std::atoi(v.c_str());
+      if (!integer(a, v, 1, 1000000, &frames)) return Usage(bad_value.c_str());
     } else if (a == "--resolution") {
       if (std::sscanf(v.c_str(), "%dx%d", &width, &height) != 2) {
         return Usage("--resolution expects WxH");
@@ -279,29 +306,29 @@ int main(int argc, char** argv) {
     } else if (a == "--colors") {
       colors_path = v;
     } else if (a == "--altitude-min") {
-      altitude_min = std::atof(v.c_str());
+      if (!real(a, v, 0.1, 1000.0, &altitude_min)) return Usage(bad_value.c_str());
     } else if (a == "--altitude-max") {
-      altitude_max = std::atof(v.c_str());
+      if (!real(a, v, 0.1, 1000.0, &altitude_max)) return Usage(bad_value.c_str());
     } else if (a == "--tilt-deg") {
-      tilt_deg = std::atof(v.c_str());
+      if (!real(a, v, 0.0, 89.0, &tilt_deg)) return Usage(bad_value.c_str());
     } else if (a == "--stride") {
-      stride = std::atoi(v.c_str());
+      if (!integer(a, v, 0, 1000, &stride)) return Usage(bad_value.c_str());
     } else if (a == "--edge-variance") {
-      edge_variance = std::atof(v.c_str());
+      if (!real(a, v, -1.0, 1e6, &edge_variance)) return Usage(bad_value.c_str());
     } else if (a == "--band") {
-      band = std::atoi(v.c_str());
+      if (!integer(a, v, -1, 10000, &band)) return Usage(bad_value.c_str());
     } else if (a == "--ground-contrast") {
-      ground_contrast = std::atof(v.c_str());
+      if (!real(a, v, -1.0, 1.0, &ground_contrast)) return Usage(bad_value.c_str());
     } else if (a == "--noise-sigma") {
-      noise_sigma = std::atof(v.c_str());
+      if (!real(a, v, -1.0, 255.0, &noise_sigma)) return Usage(bad_value.c_str());
     } else if (a == "--vignetting") {
-      vignetting = std::atof(v.c_str());
+      if (!real(a, v, -1.0, 1.0, &vignetting)) return Usage(bad_value.c_str());
     } else if (a == "--plane-fusion") {
-      plane_fusion = std::atoi(v.c_str());
+      if (!integer(a, v, 0, 1, &plane_fusion)) return Usage(bad_value.c_str());
     } else if (a == "--pose-sigma-m") {
-      pose_sigma_m = std::atof(v.c_str());
+      if (!real(a, v, 0.0, 10.0, &pose_sigma_m)) return Usage(bad_value.c_str());
     } else if (a == "--attitude-sigma-deg") {
-      attitude_sigma_deg = std::atof(v.c_str());
+      if (!real(a, v, 0.0, 90.0, &attitude_sigma_deg)) return Usage(bad_value.c_str());
     } else if (a == "--write-gripper-mask") {
       mask_out = v;
     } else if (a == "--samples") {

@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -29,6 +30,26 @@ inline bool ParseIntArg(const std::string& text, long long lo, long long hi, lon
   if (*end != '\0' || errno == ERANGE || v < lo || v > hi) return false;
   *out = v;
   return true;
+}
+
+// For tools whose every bad value is a usage error: the value, or (printed as "TOOL: OPTION:
+// expected a number in [LO, HI], got 'TEXT'") exit status 2.
+inline double RequireDoubleArg(const char* tool, const std::string& option, const std::string& text,
+                               double lo, double hi) {
+  double v = 0.0;
+  if (ParseDoubleArg(text, lo, hi, &v)) return v;
+  std::fprintf(stderr, "%s: %s: expected a number in [%g, %g], got '%s'\n", tool, option.c_str(),
+               lo, hi, text.c_str());
+  std::exit(2);
+}
+
+inline long long RequireIntArg(const char* tool, const std::string& option, const std::string& text,
+                               long long lo, long long hi) {
+  long long v = 0;
+  if (ParseIntArg(text, lo, hi, &v)) return v;
+  std::fprintf(stderr, "%s: %s: expected an integer in [%lld, %lld], got '%s'\n", tool,
+               option.c_str(), lo, hi, text.c_str());
+  std::exit(2);
 }
 
 }  // namespace magpie::common
