@@ -53,7 +53,7 @@ struct TakeoverOptions {
   // help_min_gain_m of sweep path (the helper's own transit counted at the cruise/transit speed
   // ratio), (0, 1e4] m.
   bool help_enabled = true;
-  double help_min_gain_m = 30.0;
+  double help_min_gain_m = 10.0;
 
   std::string Validate() const;
 };
