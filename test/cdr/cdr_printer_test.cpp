@@ -204,6 +204,8 @@ TEST(CdrPrinter, AgentStatePrintsEveryField) {
   state.help_region(2);
   state.help_begin_index(6);
   state.help_next_index(7);
+  state.help_begin_fraction(0.5f);
+  state.sweep_end_fraction(0.25f);
   const Printed p = Print("magpie_msgs::msg::dds_::AgentState_", Serialize(state));
   ASSERT_TRUE(p.ok) << p.error;
   EXPECT_EQ(p.text, R"(agent_id: "mav2"
@@ -243,6 +245,8 @@ helping: true
 help_region: 2
 help_begin_index: 6
 help_next_index: 7
+help_begin_fraction: 0.5
+sweep_end_fraction: 0.25
 )");
 }
 

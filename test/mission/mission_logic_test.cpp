@@ -1219,8 +1219,9 @@ TEST(MissionLogic, HelpsALiveMemberWithTheTailOfItsSweepThenLands) {
     for (size_t k = begin; k < n; ++k) EXPECT_TRUE(visited[k]) << k;
     bool offered = false, done = false;
     for (const auto& tr : sim.logic->status().recent_transitions) {
-      offered |= tr.reason == "helping mav2: its waypoints " + std::to_string(begin) + "-" +
-                                  std::to_string(n - 1);
+      offered |= tr.reason.rfind("helping mav2: its waypoints " + std::to_string(begin) + "-" +
+                                     std::to_string(n - 1),
+                                 0) == 0;
       done |= tr.reason == "swept mav2's waypoints " + std::to_string(begin) + "-" +
                                std::to_string(n - 1);
     }
@@ -1246,45 +1247,56 @@ TEST(MissionLogic, StopsItsSweepForAHelperAndSweepsTheTailItselfIfTheHelperIsLos
     }
   }
   ASSERT_LT(k, n);
-  for (const bool helper_finishes : {true, false}) {
-    Sim sim;
-    std::string error;
-    ASSERT_TRUE(sim.logic->SetTeam({ours, LongEastPlan()}, 0, &error)) << error;
-    PeerState helper;
-    helper.agent_id = "mav2";
-    helper.team_index = 1;
-    helper.sweep_waypoints = static_cast<uint32_t>(LongEastPlan().waypoints.size());
-    helper.sweep_next_index = helper.sweep_end = helper.sweep_waypoints;  // its own sweep done
-    helper.p_WB = Eigen::Vector3d(30, 10, 10);
-    helper.help_region = 0;
-    helper.help_begin = helper.help_next = static_cast<uint32_t>(k);
-    sim.Step(Command::kStart);
-    bool waited = false, visited_tail = false;
-    double waited_since_s = -1.0;
-    for (int i = 0; i < static_cast<int>(600 / kTickS) && sim.mode() != Mode::kLanded; ++i) {
-      const double t_s = static_cast<double>(sim.t) * 1e-9;
-      if (helper_finishes || waited_since_s < 0 || t_s < waited_since_s + 10.0) {
-        helper.stamp_ns = sim.t;  // heard; in the second run silent 10 s into our wait
+  ASSERT_EQ(ours.waypoints[n - 1].kind, planning::WaypointKind::kLegEnd);
+  // The offer from the last leg's start, and from the middle of the last leg.
+  for (const auto& [begin, fraction] : {std::pair<size_t, double>{k, 0.0}, {n - 1, 0.5}}) {
+    for (const bool helper_finishes : {true, false}) {
+      SCOPED_TRACE("begin " + std::to_string(begin) + " fraction " + std::to_string(fraction) +
+                   (helper_finishes ? ", the helper finishes" : ", the helper is lost"));
+      Sim sim;
+      std::string error;
+      ASSERT_TRUE(sim.logic->SetTeam({ours, LongEastPlan()}, 0, &error)) << error;
+      PeerState helper;
+      helper.agent_id = "mav2";
+      helper.team_index = 1;
+      helper.sweep_waypoints = static_cast<uint32_t>(LongEastPlan().waypoints.size());
+      helper.sweep_next_index = helper.sweep_end = helper.sweep_waypoints;  // its own sweep done
+      helper.p_WB = Eigen::Vector3d(30, 10, 10);
+      helper.help_region = 0;
+      helper.help_begin = helper.help_next = static_cast<uint32_t>(begin);
+      helper.help_begin_fraction = fraction;
+      sim.Step(Command::kStart);
+      bool visited_tail = false;
+      double waited_since_s = -1.0;
+      Eigen::Vector3d waited_at = Eigen::Vector3d::Zero();
+      const std::string wait_note = "sweep done up to waypoint " + std::to_string(begin) +
+                                    ": waiting for mav2 to sweep the rest";
+      for (int i = 0; i < static_cast<int>(600 / kTickS) && sim.mode() != Mode::kLanded; ++i) {
+        const double t_s = static_cast<double>(sim.t) * 1e-9;
+        if (helper_finishes || waited_since_s < 0 || t_s < waited_since_s + 10.0) {
+          helper.stamp_ns = sim.t;  // heard; in the second run silent 10 s into our wait
+        }
+        if (helper_finishes && waited_since_s >= 0 && t_s > waited_since_s + 10.0) {
+          helper.help_next = static_cast<uint32_t>(n);  // its piece is done
+        }
+        sim.peers = {helper};
+        sim.Step();
+        if (waited_since_s < 0 && sim.Last().reason == wait_note) {
+          waited_since_s = t_s;
+          waited_at = sim.p;
+        }
+        visited_tail |= (sim.p - ours.waypoints[n - 1].p_W).norm() < 1.0;
       }
-      if (helper_finishes && waited_since_s >= 0 && t_s > waited_since_s + 10.0) {
-        helper.help_next = static_cast<uint32_t>(n);  // its piece is done
-      }
-      sim.peers = {helper};
-      sim.Step();
-      const MissionStatus& st = sim.out.status;
-      if (sim.mode() == Mode::kExplore && st.sweep_end == k && sim.logic->progress().next_index == k &&
-          waited_since_s < 0) {
-        waited_since_s = t_s;
-      }
-      waited |= sim.Last().reason == "sweep done up to waypoint " + std::to_string(k) +
-                                         ": waiting for mav2 to sweep the rest";
-      visited_tail |= (sim.p - ours.waypoints[n - 1].p_W).norm() < 1.0;
+      ASSERT_GE(waited_since_s, 0.0);
+      // It stops where the helper starts (inside the leg), or at the end of the leg before.
+      const Eigen::Vector3d stop =
+          fraction > 0.0 ? CutPoint(ours, begin, fraction) : ours.waypoints[begin - 1].p_W;
+      EXPECT_LT((waited_at - stop).head<2>().norm(), 1.0);
+      EXPECT_EQ(sim.mode(), Mode::kLanded);
+      EXPECT_EQ(visited_tail, !helper_finishes);
+      EXPECT_EQ(sim.out.status.sweep_next_index, n);
+      EXPECT_EQ(sim.out.status.sweep_end, helper_finishes ? begin : n);
     }
-    EXPECT_TRUE(waited) << helper_finishes;
-    EXPECT_EQ(sim.mode(), Mode::kLanded) << helper_finishes;
-    EXPECT_EQ(visited_tail, !helper_finishes);
-    EXPECT_EQ(sim.out.status.sweep_next_index, n);
-    EXPECT_EQ(sim.out.status.sweep_end, helper_finishes ? k : n);
   }
 }
 

@@ -153,12 +153,23 @@ TEST(Help, OffersTheTailOfTheRemainderItShortensMost) {
   ASSERT_EQ(offer.region, 1);
   EXPECT_EQ(offer.end, plans[1].waypoints.size());
   EXPECT_GT(offer.begin, 0u);
-  EXPECT_EQ(plans[1].waypoints[offer.begin].kind, planning::WaypointKind::kLegStart);
-  const double theirs = PathLength(plans[1], 0, offer.begin + 1);
+  const auto& w = plans[1].waypoints;
+  if (offer.begin_fraction > 0.0) {  // inside a sweep leg
+    EXPECT_LT(offer.begin_fraction, 1.0);
+    EXPECT_EQ(w[offer.begin].kind, planning::WaypointKind::kLegEnd);
+    EXPECT_EQ(w[offer.begin - 1].kind, planning::WaypointKind::kLegStart);
+  } else {
+    EXPECT_EQ(w[offer.begin].kind, planning::WaypointKind::kLegStart);
+  }
+  const Eigen::Vector3d cut = CutPoint(plans[1], offer.begin, offer.begin_fraction);
+  const double theirs = PathLength(plans[1], 0, offer.begin) +
+                        (cut - w[offer.begin - 1].p_W).head<2>().norm();
   const double ours = PathLength(plans[1], offer.begin, offer.end) +
-                      0.5 * (plans[1].waypoints[offer.begin].p_W.head<2>() - p_own).norm();
+                      (w[offer.begin].p_W - cut).head<2>().norm() +
+                      0.5 * (cut.head<2>() - p_own).norm();
   const double total = PathLength(plans[1], 0, plans[1].waypoints.size());
   EXPECT_LT(std::max(theirs, ours), total - o.help_min_gain_m);
+  EXPECT_NEAR(theirs, ours, 0.1 * total + 1.0);  // balanced to a tenth of a leg
   // Its end as it says (a helper swept the rest already): the offer ends there.
   m[1].sweep_end = static_cast<uint32_t>(plans[1].waypoints.size()) - 2;
   EXPECT_EQ(ChooseHelp(plans, m, {}, 0, p_own, 0.5, o).end, m[1].sweep_end);
@@ -194,9 +205,40 @@ TEST(Help, OffersTheTailOfTheRemainderItShortensMost) {
     EXPECT_EQ(ChooseHelp(plans, x, {}, 0, p_own, 0.5, o).region, -1);
     EXPECT_EQ(ChooseHelp(plans, x, {2}, 0, p_own, 0.5, o).region, 1);  // ... unless it is lost
   }
+  mm = m;
+  mm[1].sweep_end_fraction = 0.5;  // its sweep already ends inside a leg: not helped again
+  EXPECT_TRUE(none(mm, o));
   TakeoverOptions bad = o;
   bad.help_min_gain_m = 0.0;
   EXPECT_NE(bad.Validate().find("help_min_gain_m"), std::string::npos);
+  bad = o;
+  bad.help_ahead_m = -1.0;
+  EXPECT_NE(bad.Validate().find("help_ahead_m"), std::string::npos);
+}
+
+// A member on its last leg can still be helped: the cut lies inside that leg, at least
+// help_ahead_m ahead of the member's position; no cut when the leg left is shorter than that.
+TEST(Help, AMemberOnItsLastLegIsHelpedFromAPointAheadOfIt) {
+  const std::vector<planning::SweepPlan> plans = TeamPlans(3);
+  const auto& w = plans[1].waypoints;
+  const size_t n = w.size();
+  ASSERT_EQ(w[n - 1].kind, planning::WaypointKind::kLegEnd);
+  ASSERT_EQ(w[n - 2].kind, planning::WaypointKind::kLegStart);
+  std::vector<MemberState> m(3);
+  m[1] = Live(1, static_cast<uint32_t>(n - 1), plans[1]);  // flying its last leg ...
+  m[1].p_W = (w[n - 2].p_W + 0.1 * (w[n - 1].p_W - w[n - 2].p_W)).head<2>();  // ... 10 % along
+  m[2] = Live(2, static_cast<uint32_t>(plans[2].waypoints.size()), plans[2]);
+  TakeoverOptions o;
+  // We wait at the leg's far end: the best cut is past the middle.
+  const Eigen::Vector2d p_own = w[n - 1].p_W.head<2>();
+  const TakeoverPiece offer = ChooseHelp(plans, m, {}, 0, p_own, 0.5, o);
+  ASSERT_EQ(offer.region, 1);
+  EXPECT_EQ(offer.begin, n - 1);
+  EXPECT_GT(offer.begin_fraction, 0.1 + o.help_ahead_m / (w[n - 1].p_W - w[n - 2].p_W).head<2>().norm() - 1e-9);
+  EXPECT_LT(offer.begin_fraction, 1.0);
+  // Nearly at the end: nothing to share.
+  m[1].p_W = (w[n - 2].p_W + 0.95 * (w[n - 1].p_W - w[n - 2].p_W)).head<2>();
+  EXPECT_EQ(ChooseHelp(plans, m, {}, 0, p_own, 0.5, o).region, -1);
 }
 
 // One helper per member: of two offers the one from the smaller team index stands; an offer

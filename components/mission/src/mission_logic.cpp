@@ -579,6 +579,9 @@ void MissionLogic::UpdateTakeover(const MissionInputs& in) {
     m.help_region = p.help_region;
     m.help_begin = p.help_begin;
     m.help_next = p.help_next;
+    m.help_begin_fraction = p.help_begin_fraction;
+    m.sweep_end_fraction = p.sweep_end_fraction;
+    m.p_W = p.p_WB.head<2>();
     names[j] = p.agent_id;
     last_p[j] = p.p_WB;
     last_claim[j] = p.claim;
@@ -687,29 +690,43 @@ void MissionLogic::UpdateHelp() {
     help_next_ = 0;
     waiting_for_helper_ = waiting_for_claims_ = false;
   }
-  // As the helped member: an offer covers [begin, tail_done_from_) (the helper took the rest of
-  // our sweep as it was then); done once the helper's progress reaches that end.
+  // As the helped member: an offer covers [its cut, our tail cut) (the helper took the rest of
+  // our sweep as it was then); done once the helper's progress reaches the tail's index.
   const size_t n = sweep_.waypoints.size();
   const size_t tail = tail_done_from_;
+  const double tail_f = tail_done_fraction_;
+  auto pos = [](size_t k, double f) {  // a cut's place along the sweep, in waypoint indices
+    return f > 0.0 ? static_cast<double>(k) - 1.0 + f : static_cast<double>(k);
+  };
   const MemberState* h = StandingOffer(members_, lost_, own_index_, tail);
+  const double offer_at = h != nullptr ? pos(h->help_begin, h->help_begin_fraction) : 0.0;
   const bool applies =
-      h != nullptr && h->help_begin >= progress_.next_index && h->help_begin < tail;
+      h != nullptr && offer_at < pos(tail, tail_f) && offer_at > ProgressPosition();
   size_t end = tail;
+  double end_f = tail_f;
   int helper = -1;
   if (applies && h->help_next >= tail) {
     tail_done_from_ = end = h->help_begin;
+    tail_done_fraction_ = end_f = h->help_begin_fraction;
   } else if (applies) {
     end = h->help_begin;
+    end_f = h->help_begin_fraction;
     helper = h->index;
   }
+  if (end != own_end_ || end_f != own_end_fraction_) own_end_reached_ = false;
+  own_end_fraction_ = end_f;
   if (end == own_end_ && helper == helper_index_) return;
+  const std::string inside =
+      end_f > 0.0 ? " (from " + Fmt(100.0 * end_f, 0) + " % of the leg into " +
+                        std::to_string(end) + ")"
+                  : "";
   std::string note;
   if (helper >= 0) {
     note = MemberName(helper) + " sweeps our waypoints " + std::to_string(end) + "-" +
-           std::to_string(tail - 1);
+           std::to_string(tail - 1) + inside;
   } else if (end < tail) {
-    note = "waypoints " + std::to_string(end) + "-" + std::to_string(tail - 1) + " swept by " +
-           MemberName(h->index);
+    note = "waypoints " + std::to_string(end) + "-" + std::to_string(tail - 1) + inside +
+           " swept by " + MemberName(h->index);
   } else if (end < n) {
     note = "waypoints " + std::to_string(end) + "-" + std::to_string(n - 1) +
            " were swept by helpers; the helper of the rest is lost or withdrew";
@@ -750,11 +767,7 @@ bool MissionLogic::ExploreTarget(Eigen::Vector3d* target, double* yaw) const {
     }
     return true;
   }
-  if (!OwnSweepDone()) {
-    *target = sweep_.waypoints[progress_.next_index].p_W;
-    *yaw = sweep_.waypoints[progress_.next_index].yaw_rad;
-    return true;
-  }
+  if (OwnSweepTarget(target, yaw)) return true;
   // Our own region done: the pieces of lost members' regions, then the piece of a live member's
   // sweep we offered to fly.
   if (const planning::Waypoint* w = TakeoverWaypoint()) {
@@ -763,12 +776,45 @@ bool MissionLogic::ExploreTarget(Eigen::Vector3d* target, double* yaw) const {
     return true;
   }
   if (HelpOpen()) {
-    const planning::Waypoint& w = team_plans_[help_.region].waypoints[help_next_];
-    *target = w.p_W;
-    *yaw = w.yaw_rad;
+    *target = HelpTarget();
+    *yaw = team_plans_[help_.region].waypoints[help_next_].yaw_rad;
     return true;
   }
   return false;
+}
+
+bool MissionLogic::OwnSweepTarget(Eigen::Vector3d* p, double* yaw) const {
+  const size_t next = progress_.next_index;
+  if (own_end_fraction_ > 0.0 && next == own_end_ && next < sweep_.waypoints.size()) {
+    if (own_end_reached_) return false;
+    *p = CutPoint(sweep_, own_end_, own_end_fraction_);
+    *yaw = sweep_.waypoints[next].yaw_rad;
+    return true;
+  }
+  if (next >= own_end_ || next >= sweep_.waypoints.size()) return false;
+  *p = sweep_.waypoints[next].p_W;
+  *yaw = sweep_.waypoints[next].yaw_rad;
+  return true;
+}
+
+const Eigen::Vector3d MissionLogic::HelpTarget() const {
+  const planning::SweepPlan& plan = team_plans_[help_.region];
+  if (help_next_ == help_.begin && help_.begin_fraction > 0.0 && !help_reached_start_) {
+    return CutPoint(plan, help_.begin, help_.begin_fraction);
+  }
+  return plan.waypoints[help_next_].p_W;
+}
+
+double MissionLogic::ProgressPosition() const {
+  const size_t next = progress_.next_index;
+  if (next == 0 || sweep_.waypoints.empty()) return 0.0;
+  if (next >= sweep_.waypoints.size()) return static_cast<double>(sweep_.waypoints.size());
+  const Eigen::Vector3d& p = progress_.has_resume_point ? progress_.resume_W : vehicle_.p_WB;
+  const Eigen::Vector2d a = sweep_.waypoints[next - 1].p_W.head<2>();
+  const Eigen::Vector2d b = sweep_.waypoints[next].p_W.head<2>();
+  const double len2 = (b - a).squaredNorm();
+  const double t = len2 > 1e-9 ? std::clamp((p.head<2>() - a).dot(b - a) / len2, 0.0, 1.0) : 0.0;
+  return static_cast<double>(next) - 1.0 + t;
 }
 
 void MissionLogic::AdvanceExplore() {
@@ -781,10 +827,18 @@ void MissionLogic::AdvanceExplore() {
   } else if (progress_.has_resume_point) {
     progress_.has_resume_point = false;
   } else if (!OwnSweepDone()) {
-    ++progress_.next_index;
+    if (own_end_fraction_ > 0.0 && progress_.next_index == own_end_) {
+      own_end_reached_ = true;  // at the cut point: a helper sweeps on from here
+    } else {
+      ++progress_.next_index;
+    }
   } else if (const int k = OpenPiece(); k >= 0) {
     ++piece_next_[k];
   } else if (HelpOpen()) {
+    if (help_next_ == help_.begin && help_.begin_fraction > 0.0 && !help_reached_start_) {
+      help_reached_start_ = true;
+      return;
+    }
     ++help_next_;
     if (!HelpOpen()) Enter(mode_, "swept " + MemberName(help_.region) + "'s waypoints " +
                                       std::to_string(help_.begin) + "-" +
@@ -1054,7 +1108,7 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
     segment_start_ = vehicle_.p_WB;
   } else if (k < 0 && HelpOpen() && !help_started_ && at_leisure) {
     help_started_ = true;
-    route_ = Transit(vehicle_.p_WB, team_plans_[help_.region].waypoints[help_next_].p_W);
+    route_ = Transit(vehicle_.p_WB, HelpTarget());
     route_index_ = 0;
     segment_start_ = vehicle_.p_WB;
   }
@@ -1120,10 +1174,15 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
       help_ = offer;
       help_next_ = offer.begin;
       help_started_ = false;
+      help_reached_start_ = false;
       waiting_for_claims_ = false;
       segment_start_ = vehicle_.p_WB;
       Enter(mode_, "helping " + MemberName(offer.region) + ": its waypoints " +
-                       std::to_string(offer.begin) + "-" + std::to_string(offer.end - 1));
+                       std::to_string(offer.begin) + "-" + std::to_string(offer.end - 1) +
+                       (offer.begin_fraction > 0.0
+                            ? " (from " + Fmt(100.0 * offer.begin_fraction, 0) +
+                                  " % of the leg into " + std::to_string(offer.begin) + ")"
+                            : ""));
       return;
     }
   }
@@ -1155,6 +1214,8 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
   if (retry_unseen_ > 0 && !retry_swept_ && !sweep_.waypoints.empty()) {
     retry_swept_ = true;
     tail_done_from_ = own_end_ = sweep_.waypoints.size();
+    tail_done_fraction_ = own_end_fraction_ = 0.0;
+    own_end_reached_ = false;
     progress_ = planning::SweepProgress();
     segment_start_ = vehicle_.p_WB;
     Enter(mode_, "sweeping again: " + std::to_string(retry_unseen_) +
@@ -1179,6 +1240,8 @@ void MissionLogic::StepExplore(const MissionInputs& in) {
   if (sweep_pass_ < options_.sweep_passes && !sweep_.waypoints.empty()) {
     ++sweep_pass_;
     tail_done_from_ = own_end_ = sweep_.waypoints.size();
+    tail_done_fraction_ = own_end_fraction_ = 0.0;
+    own_end_reached_ = false;
     progress_ = planning::SweepProgress();
     segment_start_ = vehicle_.p_WB;
     Enter(mode_, "sweep pass " + std::to_string(sweep_pass_) + " of " +
@@ -1602,6 +1665,8 @@ MissionOutput MissionLogic::Output(const MissionInputs& in) {
   status_.sweep_next_index =
       progress_.next_index >= tail_done_from_ ? sweep_.waypoints.size() : progress_.next_index;
   status_.sweep_end = own_end_;
+  status_.sweep_end_fraction = own_end_fraction_;
+  status_.help_begin_fraction = help_.begin_fraction;
   status_.help_region = help_.region;
   status_.help_begin = help_.begin;
   status_.help_next = help_next_;

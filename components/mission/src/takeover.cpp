@@ -18,6 +18,8 @@ std::string TakeoverOptions::Validate() const {
     err << "lost_vehicle_radius_m = " << lost_vehicle_radius_m << ", expected (0, 20] m";
   } else if (!(std::isfinite(help_min_gain_m) && help_min_gain_m > 0.0 && help_min_gain_m <= 1e4)) {
     err << "help_min_gain_m = " << help_min_gain_m << ", expected (0, 1e4] m";
+  } else if (!(std::isfinite(help_ahead_m) && help_ahead_m >= 0.0 && help_ahead_m <= 1e3)) {
+    err << "help_ahead_m = " << help_ahead_m << ", expected [0, 1e3] m";
   }
   return err.str();
 }
@@ -121,26 +123,64 @@ TakeoverPiece ChooseHelp(const std::vector<planning::SweepPlan>& plans,
     }
     if (helped) continue;
     const auto& w = plans[j].waypoints;
-    const size_t next = members[j].sweep_next_index;
-    const size_t end = std::min<size_t>(members[j].sweep_end, w.size());
-    if (next + 1 >= end) continue;
-    std::vector<double> s(end - next, 0.0);  // path length from waypoint `next`
-    for (size_t k = next + 1; k < end; ++k) {
-      s[k - next] = s[k - next - 1] + (w[k].p_W - w[k - 1].p_W).head<2>().norm();
+    const MemberState& m = members[j];
+    if (m.sweep_end_fraction > 0.0) continue;  // cut inside a leg already
+    const size_t next = m.sweep_next_index;
+    const size_t end = std::min<size_t>(m.sweep_end, w.size());
+    if (next >= end) continue;
+    // Path length from the member: its position projected on the leg it flies (or waypoint
+    // `next` when unknown), then along the waypoints.
+    const size_t first = next == 0 ? 0 : next - 1;
+    double t_member = 0.0;  // fraction of the segment first -> next already flown
+    if (next > 0 && m.p_W.allFinite()) {
+      const Eigen::Vector2d a = w[first].p_W.head<2>(), b = w[next].p_W.head<2>();
+      const double len2 = (b - a).squaredNorm();
+      if (len2 > 1e-9) t_member = std::clamp((m.p_W - a).dot(b - a) / len2, 0.0, 1.0);
     }
-    const double total = s.back();
-    for (size_t k = next + 1; k < end; ++k) {
-      if (w[k].kind != planning::WaypointKind::kLegStart) continue;
-      const double transit = (w[k].p_W.head<2>() - p_own_W).norm() * transit_factor;
-      const double cost = std::max(s[k - next], total - s[k - next] + transit);
+    std::vector<double> s(end - first, 0.0);  // path length from waypoint `first`
+    for (size_t k = first + 1; k < end; ++k) {
+      s[k - first] = s[k - first - 1] + (w[k].p_W - w[k - 1].p_W).head<2>().norm();
+    }
+    const double flown = next > 0 ? t_member * s[next - first] : 0.0;
+    const double total = s.back() - flown;
+    auto consider = [&](size_t k, double f) {
+      const Eigen::Vector3d cut = CutPoint(plans[j], k, f);
+      const double at = (f > 0.0 ? s[k - 1 - first] + f * (s[k - first] - s[k - 1 - first])
+                                 : s[k - first]) -
+                        flown;
+      if (at <= 0.0) return;
+      const double transit = (cut.head<2>() - p_own_W).norm() * transit_factor;
+      const double cost = std::max(at, total - at + transit);
       const double gain = total - cost;
       if (gain > best_gain) {
         best_gain = gain;
-        best = TakeoverPiece{j, k, end};
+        best = TakeoverPiece{j, k, end, f};
+      }
+    };
+    for (size_t k = next; k < end; ++k) {
+      if (k > next && w[k].kind == planning::WaypointKind::kLegStart) consider(k, 0.0);
+      // Inside a sweep leg (k - 1 its start, k its end): tenths, ahead of the member.
+      if (k == 0 || w[k].kind != planning::WaypointKind::kLegEnd ||
+          w[k - 1].kind != planning::WaypointKind::kLegStart) {
+        continue;
+      }
+      const double len = (w[k].p_W - w[k - 1].p_W).head<2>().norm();
+      if (len < 1e-6) continue;
+      const double min_f = k == next ? t_member + options.help_ahead_m / len : 0.0;
+      for (int tenth = 1; tenth <= 9; ++tenth) {
+        const double f = 0.1 * tenth;
+        if (f >= min_f) consider(k, f);
       }
     }
   }
   return best;
+}
+
+Eigen::Vector3d CutPoint(const planning::SweepPlan& plan, size_t index, double fraction) {
+  const auto& w = plan.waypoints;
+  if (index >= w.size()) return w.empty() ? Eigen::Vector3d::Zero() : w.back().p_W;
+  if (!(fraction > 0.0) || index == 0) return w[index].p_W;
+  return w[index - 1].p_W + std::min(fraction, 1.0) * (w[index].p_W - w[index - 1].p_W);
 }
 
 bool HelpStands(const TakeoverPiece& offer, const std::vector<MemberState>& members,

@@ -62,6 +62,9 @@ CallbackReturn MissionComponent::OnConfigure() {
   o.takeover.help_min_gain_m = DeclareParameter<double>(
       "takeover_help_min_gain_m", o.takeover.help_min_gain_m,
       {"help only when it shortens the member's remaining sweep path by this much", "m", 0.001, 1e4, {}});
+  o.takeover.help_ahead_m = DeclareParameter<double>(
+      "takeover_help_ahead_m", o.takeover.help_ahead_m,
+      {"a cut inside the leg a member flies lies at least this far ahead of it", "m", 0.0, 1e3, {}});
   const auto drop = DeclareParameter<std::vector<double>>(
       "drop_zone_m", {45.0, -4.0, 0.5}, {"drop box centre x, y and top z, ENU", "m", -1e5, 1e5, {}});
   const auto drop_size = DeclareParameter<std::vector<double>>(
@@ -328,6 +331,12 @@ CallbackReturn MissionComponent::OnConfigure() {
         p.help_region = m.helping() ? m.help_region() : -1;
         p.help_begin = m.help_begin_index();
         p.help_next = m.help_next_index();
+        p.help_begin_fraction = std::isfinite(m.help_begin_fraction())
+                                    ? std::clamp<double>(m.help_begin_fraction(), 0.0, 0.99)
+                                    : 0.0;
+        p.sweep_end_fraction = std::isfinite(m.sweep_end_fraction())
+                                   ? std::clamp<double>(m.sweep_end_fraction(), 0.0, 0.99)
+                                   : 0.0;
         p.on_ground = m.mode() == magpie_msgs::msg::AgentState_Constants::MODE_LANDED;
         peers_.Put(p.agent_id, p, NowNs());  // ordered by when we heard it, not by its own stamp
       });
@@ -478,6 +487,8 @@ void MissionComponent::PublishAgentState() {
   s.help_region(last_.status.help_region);
   s.help_begin_index(static_cast<uint32_t>(last_.status.help_begin));
   s.help_next_index(static_cast<uint32_t>(last_.status.help_next));
+  s.help_begin_fraction(static_cast<float>(last_.status.help_begin_fraction));
+  s.sweep_end_fraction(static_cast<float>(last_.status.sweep_end_fraction));
   agent_state_pub_->Publish(s);
 }
 

@@ -220,7 +220,19 @@ class MissionLogic {
   const planning::Waypoint* TakeoverWaypoint() const;
   void UpdateHelp();
   bool HelpOpen() const { return help_.region >= 0 && help_next_ < help_.end; }
-  bool OwnSweepDone() const { return progress_.next_index >= own_end_; }
+  // Our own sweep's next target: waypoint next_index, or the cut point inside the leg into
+  // own_end_ where a helper takes over. False once the own sweep is done.
+  bool OwnSweepTarget(Eigen::Vector3d* p, double* yaw) const;
+  bool OwnSweepDone() const {
+    Eigen::Vector3d p;
+    double yaw;
+    return !OwnSweepTarget(&p, &yaw);
+  }
+  // The help piece's next target: its cut point first when it starts inside a leg.
+  const Eigen::Vector3d HelpTarget() const;
+  // Where our sweep has got to, as a cut position (waypoint index - 1 + fraction of the leg
+  // into it), from the vehicle or the point where the sweep broke off.
+  double ProgressPosition() const;
   std::string MemberName(int index) const;
   // Where to hover while waiting (for peers' claims, for a helper): mission_logic.cpp.
   Eigen::Vector3d WaitPoint(const MissionInputs& in) const;
@@ -265,8 +277,12 @@ class MissionLogic {
   TakeoverPiece help_;                    // our offer; region -1: none
   size_t help_next_ = 0;                  // next waypoint of it to fly
   bool help_started_ = false;             // transit to it planned
-  size_t own_end_ = 0;                    // our own sweep ends here (a helper sweeps the rest)
-  size_t tail_done_from_ = 0;             // a helper reported our waypoints from here on done
+  bool help_reached_start_ = false;       // at its cut point (pieces starting inside a leg)
+  size_t own_end_ = 0;                    // our own sweep ends here (a helper sweeps the rest) ...
+  double own_end_fraction_ = 0.0;         // ... inside the leg into own_end_ (CutPoint)
+  bool own_end_reached_ = false;          // at that cut point
+  size_t tail_done_from_ = 0;             // a helper reported our sweep from this cut on done
+  double tail_done_fraction_ = 0.0;
   int helper_index_ = -1;                 // team index of the helper our sweep waits for
   bool waiting_for_helper_ = false;       // hovering at wait_W_ for a helper (either side)
   int64_t flight_since_ns_ = -1;          // take-off time (never-heard members)

@@ -32,6 +32,7 @@
 // back: the member sweeps it itself. A member that is helping is not helped.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -54,6 +55,8 @@ struct TakeoverOptions {
   // ratio), (0, 1e4] m.
   bool help_enabled = true;
   double help_min_gain_m = 10.0;
+  // A cut inside the leg a member flies is at least this far ahead of it, [0, 1e3] m.
+  double help_ahead_m = 10.0;
 
   std::string Validate() const;
 };
@@ -71,6 +74,9 @@ struct MemberState {
   int help_region = -1;
   uint32_t help_begin = 0;
   uint32_t help_next = 0;
+  double help_begin_fraction = 0.0;  // the offer starts inside a leg (TakeoverPiece)
+  double sweep_end_fraction = 0.0;   // its own sweep ends inside the leg into sweep_end
+  Eigen::Vector2d p_W = Eigen::Vector2d::Constant(std::nan(""));  // last heard position, m
 };
 
 // A piece of a lost member's region for one agent to sweep: waypoints [begin, end) of
@@ -78,10 +84,19 @@ struct MemberState {
 struct TakeoverPiece {
   int region = -1;
   size_t begin = 0, end = 0;
+  // A help offer may start inside a sweep leg: with begin_fraction f in (0, 1), waypoint begin is
+  // a leg's end and the piece starts at CutPoint (f of the way along the leg from waypoint
+  // begin - 1); the member stops there. 0: the piece starts at waypoint begin.
+  double begin_fraction = 0.0;
   bool operator==(const TakeoverPiece& o) const {
-    return region == o.region && begin == o.begin && end == o.end;
+    return region == o.region && begin == o.begin && end == o.end &&
+           begin_fraction == o.begin_fraction;
   }
 };
+
+// Where a cut (waypoint index, fraction) of `plan` lies: waypoint `index` for fraction 0, else
+// fraction of the way from waypoint index - 1 to waypoint index.
+Eigen::Vector3d CutPoint(const planning::SweepPlan& plan, size_t index, double fraction);
 
 // Lost members, by the rules above. members[i] describes team index i (the caller's own entry is
 // ignored); flight_s: how long the caller has been flying (for never-heard members).
@@ -98,9 +113,11 @@ std::vector<TakeoverPiece> SplitRemainder(const std::vector<planning::SweepPlan>
 // The piece of a live member's own sweep that `own_index` (at p_own_W, nothing left to do)
 // should offer to sweep: over the members not lost, heard, in the air, flying the plan we hold
 // for them, not helping and not helped, the tail [k, end) of the one whose remainder (waypoints
-// from its sweep_next_index to its sweep_end) it shortens most, k on a leg start chosen to minimise
-// max(its part, our part + our transit to k x transit_factor). region -1 when no offer saves
-// help_min_gain_m. transit_factor: cruise speed / transit speed, (0, 1].
+// from its sweep_next_index to its sweep_end) it shortens most, cut at a leg start or inside a
+// leg (tenths of it, at least help_ahead_m ahead of the member's heard position when on the leg
+// it flies) to minimise max(its part, our part + our transit to the cut x transit_factor).
+// Members whose sweep already ends inside a leg are not helped again. region -1 when no offer
+// saves help_min_gain_m. transit_factor: cruise speed / transit speed, (0, 1].
 TakeoverPiece ChooseHelp(const std::vector<planning::SweepPlan>& plans,
                          const std::vector<MemberState>& members, const std::vector<int>& lost,
                          int own_index, const Eigen::Vector2d& p_own_W, double transit_factor,

@@ -94,6 +94,8 @@ struct PeerState {
   int help_region = -1;
   uint32_t help_begin = 0;
   uint32_t help_next = 0;
+  double help_begin_fraction = 0.0;  // the offer starts inside the leg into help_begin
+  double sweep_end_fraction = 0.0;   // its own sweep ends inside the leg into sweep_end
 };
 
 // Commands, from the component's start logic or an operator (MissionCommand). The values match
@@ -191,12 +193,14 @@ struct MissionStatus {
   size_t sweep_next_index = 0;  // SweepProgress
   size_t sweep_waypoints = 0;
   size_t sweep_end = 0;         // our own sweep ends here: a helper swept or sweeps the rest
+  double sweep_end_fraction = 0.0;   // ... inside the leg into sweep_end (CutPoint)
   double sweep_progress = 0.0;  // next_index / waypoints, [0, 1] (MissionStatus.sweep_progress)
   // Our help offer on a live member's sweep (takeover.hpp): waypoints [help_begin, end) of team
   // member help_region's plan, flown up to help_next; help_region -1: none.
   int help_region = -1;
   size_t help_begin = 0;
   size_t help_next = 0;
+  double help_begin_fraction = 0.0;  // the offer starts inside the leg into help_begin
   int objects_known = 0;        // remembered, not delivered, not blacklisted
   int objects_delivered = 0;
   int objects_blacklisted = 0;
