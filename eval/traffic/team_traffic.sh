@@ -20,6 +20,10 @@ if [[ "$(id -u)" != 0 ]] || ! command -v ip > /dev/null || ! command -v nft > /d
   echo "team_traffic: needs root, iproute2 and nftables" >&2
   exit 77
 fi
+if (($(sysctl -n net.core.rmem_max) < 4194304)); then
+  echo "team_traffic: net.core.rmem_max is below 4 MB: the simulator's camera images may not reach" \
+    "the containers (docs/qos.md); raise it (sysctl -w net.core.rmem_max=4194304)" >&2
+fi
 echo "| scenario | agents | sim s | wall s | team B/s per agent, mean | max | simulator link B/s per agent (not team traffic) |"
 echo "|---|---:|---:|---:|---:|---:|---:|"
 for SCENARIO in "$@"; do

@@ -19,6 +19,18 @@ if [[ "$MODE" != simple ]] && ! command -v nft > /dev/null; then
   echo "netns_mission: --discovery $MODE needs nftables (nft) to block multicast; skipped"
   exit 77
 fi
+# The simulator's camera crosses UDP here (on a MAV it stays on board): the QoS XML asks for 4 MB
+# socket buffers, which the kernel caps at net.core.rmem_max / wmem_max (212 KB on a stock host,
+# where a container then gets a few images per second and fails its pre-flight checks). Raised
+# for the run if lower, and restored afterwards.
+RMEM_WAS="$(sysctl -n net.core.rmem_max 2> /dev/null || echo 0)"
+WMEM_WAS="$(sysctl -n net.core.wmem_max 2> /dev/null || echo 0)"
+restore_buffers() {
+  if ((RMEM_WAS < 4194304)); then sysctl -qw net.core.rmem_max="$RMEM_WAS" || true; fi
+  if ((WMEM_WAS < 4194304)); then sysctl -qw net.core.wmem_max="$WMEM_WAS" || true; fi
+}
+if ((RMEM_WAS < 4194304)); then sysctl -qw net.core.rmem_max=4194304 || true; fi
+if ((WMEM_WAS < 4194304)); then sysctl -qw net.core.wmem_max=4194304 || true; fi
 TAG="mg$$"                      # unique per run: parallel tests and leftovers never clash
 BR="br$TAG"
 NODES=(sim mav1 mav2)
@@ -27,6 +39,7 @@ cleanup() {
   for n in "${NODES[@]}"; do ip netns del "${TAG}_$n" 2> /dev/null || true; done
   ip link del "$BR" 2> /dev/null || true
   rm -rf "$WORK"
+  restore_buffers
 }
 trap cleanup EXIT
 
