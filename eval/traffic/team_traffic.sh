@@ -24,6 +24,8 @@ if (($(sysctl -n net.core.rmem_max) < 4194304)); then
   echo "team_traffic: net.core.rmem_max is below 4 MB: the simulator's camera images may not reach" \
     "the containers (docs/qos.md); raise it (sysctl -w net.core.rmem_max=4194304)" >&2
 fi
+# shellcheck source=../../bringup/lib/netns.sh
+source "$SRC/bringup/lib/netns.sh"
 echo "| scenario | agents | sim s | wall s | team B/s per agent, mean | max | simulator link B/s per agent (not team traffic) |"
 echo "|---|---:|---:|---:|---:|---:|---:|"
 for SCENARIO in "$@"; do
@@ -38,30 +40,17 @@ for SCENARIO in "$@"; do
     rm -rf "$WORK"
   }
   trap cleanup EXIT
-  ip link add "$BR" type bridge
-  ip link set "$BR" type bridge mcast_snooping 0
-  ip link set "$BR" up
   NET="10.78.$(( $$ % 200 ))"
   SIM_IP="$NET.10"
-  i=0
-  for n in "${NODES[@]}"; do
+  netns_bridge "$BR"
+  netns_nodes "$TAG" "$BR" "$NET" "${NODES[@]}"
+  for n in "${IDS[@]}"; do
     ns="${TAG}_$n"
-    ip netns add "$ns"
-    ip link add "v${TAG}$i" type veth peer name "p${TAG}$i"
-    ip link set "v${TAG}$i" master "$BR" up
-    ip link set "p${TAG}$i" netns "$ns"
-    ip -n "$ns" link set lo up
-    ip -n "$ns" addr add "$NET.$((10 + i))/24" dev "p${TAG}$i"
-    ip -n "$ns" link set "p${TAG}$i" up
-    ip -n "$ns" route add 224.0.0.0/4 dev "p${TAG}$i"
-    if [[ "$n" != sim ]]; then
-      ip netns exec "$ns" nft add table ip magpie
-      ip netns exec "$ns" nft add chain ip magpie out '{ type filter hook output priority 0; }'
-      ip netns exec "$ns" nft add rule ip magpie out oifname lo accept
-      ip netns exec "$ns" nft add rule ip magpie out ip daddr "$SIM_IP" counter accept
-      ip netns exec "$ns" nft add rule ip magpie out counter
-    fi
-    i=$((i + 1))
+    ip netns exec "$ns" nft add table ip magpie
+    ip netns exec "$ns" nft add chain ip magpie out '{ type filter hook output priority 0; }'
+    ip netns exec "$ns" nft add rule ip magpie out oifname lo accept
+    ip netns exec "$ns" nft add rule ip magpie out ip daddr "$SIM_IP" counter accept
+    ip netns exec "$ns" nft add rule ip magpie out counter
   done
   start=$(date +%s.%N)
   # shellcheck disable=SC2086

@@ -43,24 +43,17 @@ cleanup() {
 }
 trap cleanup EXIT
 
-if ! ip link add "$BR" type bridge 2> /dev/null; then
+# shellcheck source=../../bringup/lib/netns.sh
+source "$SRC/bringup/lib/netns.sh"
+if ! netns_bridge "$BR" 2> /dev/null; then
   echo "netns_mission: cannot create a bridge (no CAP_NET_ADMIN here); skipped"
   exit 77
 fi
-ip link set "$BR" type bridge mcast_snooping 0   # flood DDS discovery multicast to every port
-ip link set "$BR" up
-i=1
-ADDRS=()
-for n in "${NODES[@]}"; do
+NETNS_FIRST=1 netns_nodes "$TAG" "$BR" "10.77.$(( $$ % 200 ))" "${NODES[@]}"
+ADDRS=("${NETNS_ADDRS[@]}")
+for k in "${!NODES[@]}"; do
+  n="${NODES[$k]}"
   ns="${TAG}_$n"
-  ip netns add "$ns"
-  ip link add "v${TAG}$i" type veth peer name "p${TAG}$i"
-  ip link set "v${TAG}$i" master "$BR" up
-  ip link set "p${TAG}$i" netns "$ns"
-  ip -n "$ns" link set lo up
-  ip -n "$ns" addr add "10.77.$(( $$ % 200 )).$((10 + i))/24" dev "p${TAG}$i"
-  ip -n "$ns" link set "p${TAG}$i" up
-  ip -n "$ns" route add 224.0.0.0/4 dev "p${TAG}$i"   # SPDP multicast leaves via the veth
   # With peers or a server, every namespace drops outgoing IP multicast: the run can only succeed
   # over unicast discovery (BLOCK_MULTICAST=1 does it in simple mode too: the negative control).
   if [[ "$MODE" != simple || "${BLOCK_MULTICAST:-0}" == 1 ]]; then
@@ -68,9 +61,7 @@ for n in "${NODES[@]}"; do
     ip netns exec "$ns" nft add chain ip magpie out '{ type filter hook output priority 0; }'
     ip netns exec "$ns" nft add rule ip magpie out ip daddr 224.0.0.0/4 counter drop
   fi
-  echo "netns_mission: $n in namespace $ns at 10.77.$(( $$ % 200 )).$((10 + i))"
-  ADDRS+=("10.77.$(( $$ % 200 )).$((10 + i))")
-  i=$((i + 1))
+  echo "netns_mission: $n in namespace $ns at ${ADDRS[$k]}"
 done
 
 # The simulator (and the report) in its namespace; each MAV's container in its own. At 1.5x real
